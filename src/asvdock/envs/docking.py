@@ -1,0 +1,107 @@
+"""``DockingEnv``: one vessel docking in a harbour, a ``gymnasium.Env`` over the batched core with N = 1.
+
+## Observation
+The raw quantities of the phase's state vector (docking-model.md section 4), float32:
+
+| index | SV1 name | unit | meaning |
+|---|---|---|---|
+| 0, 1 | x~, y~ | m | target position in the body frame |
+| 2 | psi~ | rad | heading error psi - psi_d, wrapped |
+| 3-5 | u, v, r | m/s, m/s, rad/s | body velocity over ground |
+| 6 | l | - | 1 if the safety hull touches land |
+| 7 | d_obs | m | distance from the hull to the closest obstacle |
+| 8 | psi~_obs | rad | bearing of the closest obstacle relative to the heading |
+
+SV2 (LP1-a, LP2-a) appends f_a and f_a_dot [1/s]; SV3 (LP5) appends h; SV4
+(LP4-extended) appends the last applied action and its change, each normalised
+to [-1, 1] in the order f1, f2, f3, a1, a2. Normalisation belongs to the agent.
+
+## Action
+``[f1, f2, f3, a1, a2]`` (LP3: ``[f1, f2, a1, a2]``) in [-1, 1], mapped affinely to
+f1, f2 in [-70, 100] kN, f3 in [-50, 50] kN, a1, a2 in [-90, 90] deg; values outside
+[-1, 1] are saturated, NaN or infinity raises ``ValueError``.
+
+## Reward and episode end
+The phase's reward terms (spec section 6). The episode terminates on contact
+(l = 1) and is truncated after the phase's episode length (1200 steps of 1 s),
+set by ``gymnasium.make(..., max_episode_steps=N)``.
+
+## Info
+Every reward component (``r_obs``, ``r_dd`` ...), ``d_d``, ``d_d_dot``, ``psi_tilde``,
+``l``, ``h``, ``d_obs`` (and ``f_a`` where computed), the true pose ``eta`` [m, m, rad],
+body velocity over ground ``nu`` and the applied physical action ``action`` [kN, kN, kN, rad, rad].
+
+## Version history
+- v0: the thesis model as restored in docking-model.md.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import gymnasium as gym
+import numpy as np
+
+from asvdock.envs.common import action_space, build_simulator, observation_space, reset_options
+from asvdock.envs.render import HarbourRenderer
+from asvdock.harbour import Harbour
+from asvdock.phases import Phase
+from asvdock.vessel import VesselParams
+
+
+class DockingEnv(gym.Env):
+    """A single vessel in one learning phase (see the module docstring for spaces and rewards)."""
+
+    metadata = {"render_modes": ["rgb_array"], "render_fps": 10}
+
+    def __init__(
+        self,
+        phase: str | Path | Phase = "LP4",
+        harbour: str | Path | Harbour | None = None,
+        current: tuple[float, float] | None = None,
+        vessel: str | Path | VesselParams | None = None,
+        render_mode: str | None = None,
+    ) -> None:
+        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
+            raise ValueError(f"render_mode must be one of {self.metadata['render_modes']} or None")
+        self.simulator = build_simulator(phase, 1, harbour, current, vessel)
+        self.phase = self.simulator.phase
+        self.observation_space = observation_space(self.phase.observation_names)
+        self.action_space = action_space(self.phase)
+        self.render_mode = render_mode
+        self._renderer: HarbourRenderer | None = None
+        self._last_info: dict = {}
+
+    def reset(self, *, seed: int | None = None, options: dict | None = None):
+        super().reset(seed=seed)
+        states, targets = reset_options(options, 1)
+        obs = self.simulator.reset(self.np_random, states=states, targets=targets)
+        self._last_info = self._state_info()
+        return obs[0].astype(np.float32), dict(self._last_info)
+
+    def step(self, action):
+        action = np.asarray(action, dtype=float)
+        if action.shape != self.action_space.shape:
+            raise ValueError(f"action must have shape {self.action_space.shape}, got {action.shape}")
+        obs, reward, terminated, _, info = self.simulator.step(action[None])
+        self._last_info = {key: value[0] for key, value in info.items()}
+        return obs[0].astype(np.float32), float(reward[0]), bool(terminated[0]), False, dict(self._last_info)
+
+    def _state_info(self) -> dict:
+        sim = self.simulator
+        m = sim.measurements
+        return {"eta": sim.eta[0].copy(), "nu": m.nu[0].copy(), "d_d": m.d_d[0], "psi_tilde": m.psi_tilde[0],
+                "l": m.l[0], "h": m.h[0], "target": sim.target[0].copy()}
+
+    def render(self):
+        if self.render_mode != "rgb_array":
+            return None
+        if self._renderer is None:
+            self._renderer = HarbourRenderer(self.phase.harbour, self.simulator.vessel)
+        sim = self.simulator
+        return self._renderer.draw(sim.eta[0], sim.target[0], self._last_info.get("action"))
+
+    def close(self):
+        if self._renderer is not None:
+            self._renderer.close()
+            self._renderer = None

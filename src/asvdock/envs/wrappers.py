@@ -1,0 +1,62 @@
+"""Steady-state error compensation (docking-model.md section 8, thesis 3.3.6, table 3.6), for evaluation.
+
+An integrator on the position error shifts the target the agent sees, so that a
+constant disturbance (a current) that leaves a steady offset is compensated:
+``e_ss <- clip(e_ss + k_i h e, -lim, lim)``, then ``x~ += e_ss_x`` and ``y~ += e_ss_y``.
+"""
+
+from __future__ import annotations
+
+import gymnasium as gym
+import numpy as np
+
+THESIS_GAINS = (1e-4, 1e-5)
+"""k_i for (x~, y~) [1/s] (table 3.6)."""
+THESIS_LIMITS = (10.0, 50.0)
+"""Saturation of e_ss for (x~, y~) [m] (table 3.6)."""
+
+
+class SteadyStateCompensator:
+    """Batched integrator over N observation rows; columns 0 and 1 are x~ and y~ [m]."""
+
+    def __init__(
+        self,
+        num_envs: int,
+        gains: tuple[float, float] = THESIS_GAINS,
+        limits: tuple[float, float] = THESIS_LIMITS,
+        time_step: float = 1.0,
+    ) -> None:
+        self.gains = np.asarray(gains, dtype=float)
+        self.limits = np.asarray(limits, dtype=float)
+        self.time_step = time_step
+        self.error = np.zeros((num_envs, 2))
+
+    def reset(self, indices: np.ndarray | None = None) -> None:
+        """Zero the integrator of the given rows (default: all)."""
+        if indices is None:
+            self.error[:] = 0.0
+        else:
+            self.error[indices] = 0.0
+
+    def __call__(self, obs: np.ndarray) -> np.ndarray:
+        """Integrate the raw errors of ``obs`` ``(N, d)`` and return the compensated copy."""
+        self.error = np.clip(self.error + self.gains * self.time_step * obs[:, :2], -self.limits, self.limits)
+        compensated = np.array(obs, copy=True)
+        compensated[:, :2] += self.error
+        return compensated
+
+
+class SteadyStateCompensation(gym.ObservationWrapper):
+    """:class:`SteadyStateCompensator` around a single :class:`~asvdock.envs.DockingEnv`."""
+
+    def __init__(self, env: gym.Env, gains=THESIS_GAINS, limits=THESIS_LIMITS) -> None:
+        super().__init__(env)
+        self.compensator = SteadyStateCompensator(1, gains, limits, env.unwrapped.simulator.vessel.time_step)
+
+    def reset(self, **kwargs):
+        self.compensator.reset()
+        obs, info = self.env.reset(**kwargs)
+        return self.observation(obs), info
+
+    def observation(self, observation):
+        return self.compensator(observation[None])[0].astype(observation.dtype)

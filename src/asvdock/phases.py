@@ -1,0 +1,240 @@
+"""Learning phases as declarative configs (docking-model.md sections 4-7).
+
+A phase is a TOML file naming its state vector, action set, reward terms with
+weights, target, start-state distribution and episode length. The nine
+thesis phases are bundled in ``asvdock/data/phases``; a user's own file may
+``extends = "LP4"`` (or a path) and override only what differs::
+
+    extends = "LP4"
+    name = "LP4-soft"
+    [reward]
+    C_psi = 1.0
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field, fields
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from asvdock.config import ConfigError, as_array, as_float, as_range, data_path, deep_merge, read_toml, require
+from asvdock.harbour import Harbour, load_harbour
+from asvdock.vessel import ACTION_NAMES
+
+STATE_VECTORS: dict[str, tuple[str, ...]] = {
+    "SV1": ("x_tilde", "y_tilde", "psi_tilde", "u", "v", "r", "l", "d_obs", "psi_tilde_obs"),
+    "SV2": ("x_tilde", "y_tilde", "psi_tilde", "u", "v", "r", "l", "d_obs", "psi_tilde_obs", "f_a", "f_a_dot"),
+    "SV3": ("x_tilde", "y_tilde", "psi_tilde", "u", "v", "r", "l", "d_obs", "psi_tilde_obs", "h"),
+    "SV4": (
+        ("x_tilde", "y_tilde", "psi_tilde", "u", "v", "r", "l", "d_obs", "psi_tilde_obs")
+        + tuple(f"last_{name}" for name in ACTION_NAMES)
+        + tuple(f"delta_{name}" for name in ACTION_NAMES)
+    ),
+}
+"""Observation names per state vector (spec table 4). SV4's actions are normalised to [-1, 1]."""
+
+REWARD_TERMS = ("obs", "dd", "psi", "fa", "ddot", "u", "rate")
+"""Reward components of spec section 6, by the suffix of their name (``r_obs`` ...)."""
+
+BUNDLED_PHASES = ("LP1-a", "LP1-eta", "LP2-a", "LP2-eta", "LP3", "LP4", "LP4-penalty", "LP4-extended", "LP5")
+
+
+@dataclass(frozen=True)
+class RewardConfig:
+    """Reward terms and weights (spec section 6, thesis table 3.3)."""
+
+    terms: tuple[str, ...]
+    """Which components are summed: a subset of :data:`REWARD_TERMS`."""
+    C_obsT: float = -600.0
+    """Reward on contact (l = 1), which ends the episode."""
+    C_obs: float = -2.5
+    """Scale of the obstacle-proximity Gaussian."""
+    s_obs: float = 1.0
+    """Width of the obstacle Gaussian [m]."""
+    C_dd: float = 2.5
+    """Scale of the distance-to-target Gaussian."""
+    s_dd: float = 10.0
+    """Width of the distance Gaussian [m] (30 for DDPG, table 3.4)."""
+    C_psi: float = 2.5
+    """Scale of the heading Gaussian."""
+    s_psi: float = 0.17
+    """Width of the heading Gaussian [rad]."""
+    C_fa: float = 5.0
+    """Scale of the overlap Gaussian."""
+    s_fa: float = 0.4
+    """Width of the overlap Gaussian (in units of f_a)."""
+    C_ddot: float = 1.0
+    """Reward per m/s of approach speed, saturated at ddot_saturation."""
+    ddot_saturation: float = 1.0
+    """Approach speed [m/s] above which r_ddot stays at C_ddot."""
+    C_u: float = -5.0
+    """Reward per step for surge above the limit inside the harbour."""
+    C_f: float = -0.15
+    """Rate penalty per unit of |f_dot| / f_range (thesis 4.7)."""
+    C_a: float = -0.15
+    """Rate penalty per unit of |alpha_dot| / alpha_range (thesis 4.7)."""
+
+
+@dataclass(frozen=True)
+class StartConfig:
+    """Start-state distribution (spec section 7, table 3.5); offsets are from the target."""
+
+    x: tuple[float, float]
+    """Offset of x from the target [m]."""
+    y: tuple[float, float]
+    """Offset of y from the target [m]."""
+    psi: tuple[float, float]
+    """Offset of psi from psi_d [rad]."""
+    surge: tuple[float, float]
+    """|u| [m/s]; its sign points the vessel towards its target."""
+    target_heading_offsets: tuple[float, ...] = (0.0,)
+    """psi_d is drawn uniformly from psi_target + these [rad] (quay on port or starboard)."""
+    sea_surge: tuple[float, float] | None = None
+    """If set, starts outside the speed zone get forward surge in this range [m/s] (LP5)."""
+    sea_heading: tuple[float, float] | None = None
+    """Absolute heading range [rad] of sea starts (LP5)."""
+    admissible_braking: bool = False
+    """Keep a sea start only if full astern stops it without contact or speeding (spec 7)."""
+    current_speed: tuple[float, float] = (0.0, 0.0)
+    """Per-episode current speed range [m/s] (variants; the thesis phases have none)."""
+    current_direction: tuple[float, float] = (0.0, 0.0)
+    """Per-episode current direction range [rad] (direction the water moves towards)."""
+
+
+@dataclass(frozen=True)
+class Phase:
+    """One learning phase: what the agent sees, does and is paid for, and where it starts."""
+
+    name: str
+    description: str
+    state_vector: str
+    actions: tuple[str, ...]
+    """Names of the controlled physical actions, a subset of ``f1, f2, f3, a1, a2`` in that order."""
+    reward: RewardConfig
+    start: StartConfig
+    harbour: Harbour
+    target_pose: np.ndarray
+    """(3,): target (x, y, psi) [m, m, rad] before the heading offset is drawn."""
+    position_only: bool = False
+    """True if only the position is the objective (LP3)."""
+    episode_steps: int = 1200
+    """Default episode length [steps of h seconds]."""
+    source: str = field(default="", compare=False)
+    """Where the phase was read from."""
+
+    @property
+    def observation_names(self) -> tuple[str, ...]:
+        return STATE_VECTORS[self.state_vector]
+
+    @property
+    def action_indices(self) -> np.ndarray:
+        """Columns of the 5 physical actions that the policy controls."""
+        return np.array([ACTION_NAMES.index(name) for name in self.actions])
+
+    @property
+    def needs_overlap(self) -> bool:
+        """True if f_a must be computed (SV2 or the r_fa term)."""
+        return self.state_vector == "SV2" or "fa" in self.reward.terms
+
+
+def load_phase(name_or_path: str | Path, harbour: str | Path | Harbour | None = None) -> Phase:
+    """Load a bundled phase by name (``"LP4"``) or a phase file; ``harbour`` overrides the phase's."""
+    path = _phase_path(name_or_path)
+    table = _resolved_table(path, seen=())
+    return phase_from_table(table, str(path), harbour)
+
+
+def _phase_path(name_or_path: str | Path) -> Path:
+    if isinstance(name_or_path, str) and name_or_path in BUNDLED_PHASES:
+        return data_path("phases", f"{name_or_path}.toml")
+    path = Path(name_or_path)
+    if not path.exists() and isinstance(name_or_path, str) and not name_or_path.endswith(".toml"):
+        raise ConfigError(f"unknown phase '{name_or_path}': use one of {', '.join(BUNDLED_PHASES)} or a .toml file")
+    return path
+
+
+def _resolved_table(path: Path, seen: tuple[Path, ...]) -> dict[str, Any]:
+    """The phase table with its ``extends`` chain merged in (base first)."""
+    if path.resolve() in seen:
+        raise ConfigError(f"{path}: 'extends' forms a cycle")
+    table = read_toml(path)
+    base = table.pop("extends", None)
+    if base is None:
+        return table
+    base_path = _phase_path(base) if base in BUNDLED_PHASES else (path.parent / base)
+    return deep_merge(_resolved_table(base_path, (*seen, path.resolve())), table)
+
+
+def phase_from_table(table: dict[str, Any], where: str, harbour: str | Path | Harbour | None = None) -> Phase:
+    """Build a validated :class:`Phase` from a (merged) TOML table."""
+    state_vector = str(require(table, "state_vector", where))
+    if state_vector not in STATE_VECTORS:
+        raise ConfigError(f"{where}: state_vector: '{state_vector}' is not one of {', '.join(STATE_VECTORS)}")
+    actions = tuple(require(table, "actions", where))
+    if not actions or any(a not in ACTION_NAMES for a in actions) or list(actions) != sorted(actions, key=ACTION_NAMES.index):
+        raise ConfigError(f"{where}: actions: expected a subset of {list(ACTION_NAMES)} in that order, got {list(actions)}")
+    if not isinstance(harbour, Harbour):
+        harbour = load_harbour(harbour if harbour is not None else table.get("harbour"))
+    target = require(table, "target", where)
+    if "berth" in target:
+        index = int(target["berth"])
+        if not 0 <= index < len(harbour.berths):
+            raise ConfigError(f"{where}: target.berth: index {index} but the harbour has {len(harbour.berths)} berth(s)")
+        target_pose = harbour.berths[index].pose.copy()
+    else:
+        target_pose = as_array(require(target, "pose", f"{where}: target"), f"{where}: target.pose", (3,))
+    steps = int(table.get("episode_steps", 1200))
+    if steps < 1:
+        raise ConfigError(f"{where}: episode_steps: must be at least 1, got {steps}")
+    return Phase(
+        name=str(require(table, "name", where)),
+        description=str(table.get("description", "")),
+        state_vector=state_vector,
+        actions=actions,
+        reward=_reward(require(table, "reward", where), f"{where}: reward"),
+        start=_start(require(table, "start", where), f"{where}: start"),
+        harbour=harbour,
+        target_pose=target_pose,
+        position_only=bool(target.get("position_only", False)),
+        episode_steps=steps,
+        source=where,
+    )
+
+
+def _reward(table: dict[str, Any], where: str) -> RewardConfig:
+    terms = tuple(require(table, "terms", where))
+    unknown = [t for t in terms if t not in REWARD_TERMS]
+    if unknown:
+        raise ConfigError(f"{where}.terms: unknown term(s) {unknown}; known: {list(REWARD_TERMS)}")
+    known = {f.name for f in fields(RewardConfig)} - {"terms"}
+    extra = set(table) - known - {"terms"}
+    if extra:
+        raise ConfigError(f"{where}: unknown weight(s) {sorted(extra)}")
+    weights = {key: as_float(value, f"{where}.{key}") for key, value in table.items() if key != "terms"}
+    for width in ("s_obs", "s_dd", "s_psi", "s_fa", "ddot_saturation"):
+        if weights.get(width, 1.0) <= 0:
+            raise ConfigError(f"{where}.{width}: must be positive")
+    return RewardConfig(terms=terms, **weights)
+
+
+def _start(table: dict[str, Any], where: str) -> StartConfig:
+    optional = {}
+    for key in ("sea_surge", "sea_heading", "current_speed", "current_direction"):
+        if key in table:
+            optional[key] = as_range(table[key], f"{where}.{key}")
+    if ("sea_surge" in optional) != ("sea_heading" in optional):
+        raise ConfigError(f"{where}: sea_surge and sea_heading must be given together")
+    offsets = tuple(as_array(table.get("target_heading_offsets", [0.0]), f"{where}.target_heading_offsets", (None,)))
+    if not offsets:
+        raise ConfigError(f"{where}.target_heading_offsets: must not be empty")
+    return StartConfig(
+        x=as_range(require(table, "x", where), f"{where}.x"),
+        y=as_range(require(table, "y", where), f"{where}.y"),
+        psi=as_range(require(table, "psi", where), f"{where}.psi"),
+        surge=as_range(require(table, "surge", where), f"{where}.surge"),
+        target_heading_offsets=tuple(float(o) for o in offsets),
+        admissible_braking=bool(table.get("admissible_braking", False)),
+        **optional,
+    )

@@ -1,0 +1,161 @@
+"""The 3-DOF vessel: parameters, thrust allocation and the Euler step (docking-model.md section 2).
+
+Units: tonnes, kN, kNm, metres, seconds, radians. State of N vessels:
+pose ``eta = [x, y, psi]`` ``(N, 3)`` in NED and velocity relative to the water
+``nu_r = [u_r, v_r, r]`` ``(N, 3)`` in the body frame. Physical actions are
+``[f1, f2, f3, alpha1, alpha2]`` ``(N, 5)`` in kN and rad.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from asvdock.config import ConfigError, as_array, as_float, as_range, data_path, read_toml, require
+from asvdock.geometry import counter_clockwise, halfspaces_from_vertices, is_strictly_convex, wrap_angle
+
+ACTION_NAMES = ("f1", "f2", "f3", "a1", "a2")
+"""Physical action order: azimuth forces, tunnel force [kN], azimuth angles [rad]."""
+
+
+@dataclass(frozen=True)
+class VesselParams:
+    """Parameters of a vessel with two azimuth thrusters and one tunnel thruster."""
+
+    name: str
+    mass: np.ndarray
+    """M (3x3): rigid-body plus added mass [t, t m, t m^2] (thesis appendix A.1)."""
+    damping: np.ndarray
+    """D (3x3): linear damping [kN s/m, kN s, kNm s]."""
+    azimuth_positions: np.ndarray
+    """(2, 2): body-frame positions (x_b, y_b) of the azimuths [m]."""
+    tunnel_position: np.ndarray
+    """(2,): body-frame position of the tunnel thruster [m]; it pushes along y_b."""
+    action_low: np.ndarray
+    """(5,): lower limits of [f1, f2, f3, a1, a2] [kN, rad]."""
+    action_high: np.ndarray
+    """(5,): upper limits of [f1, f2, f3, a1, a2] [kN, rad]."""
+    hull: np.ndarray
+    """(K, 2): hull polygon in the body frame [m], counter-clockwise in (x_b, y_b)."""
+    safety_factor: float
+    """Scale of the safety hull S_b about the origin (1.1 in the thesis)."""
+    time_step: float
+    """Euler step h [s]."""
+    mass_inverse: np.ndarray = field(init=False, repr=False)
+    safety_hull: np.ndarray = field(init=False, repr=False)
+    """(K, 2): the safety hull S_b, used by every observation and reward."""
+    safety_hull_A: np.ndarray = field(init=False, repr=False)
+    safety_hull_b: np.ndarray = field(init=False, repr=False)
+
+    def __post_init__(self) -> None:
+        hull = counter_clockwise(self.hull)
+        object.__setattr__(self, "hull", hull)
+        object.__setattr__(self, "mass_inverse", np.linalg.inv(self.mass))
+        object.__setattr__(self, "safety_hull", self.safety_factor * hull)
+        A, b = halfspaces_from_vertices(self.safety_hull)
+        object.__setattr__(self, "safety_hull_A", A)
+        object.__setattr__(self, "safety_hull_b", b)
+
+    @property
+    def action_mean(self) -> np.ndarray:
+        """Centre of each physical action range (the affine map of spec 5)."""
+        return 0.5 * (self.action_high + self.action_low)
+
+    @property
+    def action_scale(self) -> np.ndarray:
+        """Half-width of each physical action range."""
+        return 0.5 * (self.action_high - self.action_low)
+
+
+def load_vessel(path: str | Path | None = None) -> VesselParams:
+    """Read vessel parameters from a TOML file (default: the thesis vessel)."""
+    path = Path(path) if path is not None else data_path("vessel.toml")
+    table = read_toml(path)
+    where = str(path)
+    mass = as_array(require(table, "mass", where), f"{where}: mass", (3, 3))
+    if not np.allclose(mass, mass.T) or np.any(np.linalg.eigvalsh(mass) <= 0):
+        raise ConfigError(f"{where}: mass: must be symmetric positive definite")
+    damping = as_array(require(table, "damping", where), f"{where}: damping", (3, 3))
+    if np.any(np.linalg.eigvalsh(damping + damping.T) <= 0):
+        raise ConfigError(f"{where}: damping: its symmetric part must be positive definite")
+    f_low, f_high = as_range(require(table, "azimuth_force_kn", where), f"{where}: azimuth_force_kn")
+    a_low, a_high = np.deg2rad(as_range(require(table, "azimuth_angle_deg", where), f"{where}: azimuth_angle_deg"))
+    t_low, t_high = as_range(require(table, "tunnel_force_kn", where), f"{where}: tunnel_force_kn")
+    hull = as_array(require(table, "hull", where), f"{where}: hull", (None, 2))
+    if not is_strictly_convex(hull):
+        raise ConfigError(f"{where}: hull: the polygon must be convex with at least 3 vertices")
+    params = VesselParams(
+        name=str(table.get("name", path.stem)),
+        mass=mass,
+        damping=damping,
+        azimuth_positions=as_array(require(table, "azimuth_positions", where), f"{where}: azimuth_positions", (2, 2)),
+        tunnel_position=as_array(require(table, "tunnel_position", where), f"{where}: tunnel_position", (2,)),
+        action_low=np.array([f_low, f_low, t_low, a_low, a_low]),
+        action_high=np.array([f_high, f_high, t_high, a_high, a_high]),
+        hull=hull,
+        safety_factor=as_float(table.get("safety_factor", 1.1), f"{where}: safety_factor", 1.0, 10.0),
+        time_step=as_float(table.get("time_step", 1.0), f"{where}: time_step", 1e-3, 10.0),
+    )
+    if np.any(params.safety_hull_b <= 0):
+        raise ConfigError(f"{where}: hull: the body origin must lie inside the hull")
+    return params
+
+
+def thrust(params: VesselParams, action: np.ndarray) -> np.ndarray:
+    """Generalised force ``tau = T(alpha) f`` [kN, kN, kNm] of physical actions ``(N, 5)``: ``(N, 3)``.
+
+    Each azimuth at (l_x, l_y) gives ``[f cos a, f sin a, l_x f sin a - l_y f cos a]``;
+    the tunnel thruster at (l_x, 0) gives ``[0, f3, l_x f3]`` (spec section 2).
+    """
+    f1, f2, f3, a1, a2 = action.T
+    (x1, y1), (x2, y2) = params.azimuth_positions
+    fx1, fy1 = f1 * np.cos(a1), f1 * np.sin(a1)
+    fx2, fy2 = f2 * np.cos(a2), f2 * np.sin(a2)
+    tx, ty = params.tunnel_position
+    surge = fx1 + fx2
+    sway = fy1 + fy2 + f3
+    yaw = x1 * fy1 - y1 * fx1 + x2 * fy2 - y2 * fx2 + tx * f3
+    return np.stack([surge, sway, yaw], axis=1)
+
+
+def current_in_body(psi: np.ndarray, speed: np.ndarray | float, direction: np.ndarray | float) -> np.ndarray:
+    """Current velocity ``nu_c^b = R(psi)^T [Vc cos beta, Vc sin beta, 0]`` ``(N, 3)`` [m/s].
+
+    ``speed`` Vc [m/s] and ``direction`` beta [rad, the way the water moves, from North]
+    are scalars or ``(N,)`` arrays.
+    """
+    north, east = speed * np.cos(direction), speed * np.sin(direction)
+    c, s = np.cos(psi), np.sin(psi)
+    return np.stack([c * north + s * east, -s * north + c * east, np.zeros_like(psi)], axis=1)
+
+
+def velocity_over_ground(nu_r: np.ndarray, psi: np.ndarray, current: tuple) -> np.ndarray:
+    """Body velocity over ground ``nu = nu_r + nu_c^b`` ``(N, 3)``; ``current`` = (speed m/s, direction rad)."""
+    if not np.any(current[0]):
+        return nu_r
+    return nu_r + current_in_body(psi, *current)
+
+
+def euler_step(
+    params: VesselParams,
+    eta: np.ndarray,
+    nu_r: np.ndarray,
+    tau: np.ndarray,
+    current: tuple = (0.0, 0.0),
+) -> tuple[np.ndarray, np.ndarray]:
+    """One explicit Euler step of h seconds (spec section 2); returns new ``(eta, nu_r)``.
+
+    ``eta' = eta + h R(psi) nu`` with ``nu = nu_r + nu_c^b`` and
+    ``nu_r' = nu_r + h M^-1 (tau - D nu_r)``.
+    """
+    h = params.time_step
+    nu = velocity_over_ground(nu_r, eta[:, 2], current)
+    c, s = np.cos(eta[:, 2]), np.sin(eta[:, 2])
+    eta_next = np.empty_like(eta)
+    eta_next[:, 0] = eta[:, 0] + h * (c * nu[:, 0] - s * nu[:, 1])
+    eta_next[:, 1] = eta[:, 1] + h * (s * nu[:, 0] + c * nu[:, 1])
+    eta_next[:, 2] = wrap_angle(eta[:, 2] + h * nu[:, 2])
+    nu_r_next = nu_r + h * (tau - nu_r @ params.damping.T) @ params.mass_inverse.T
+    return eta_next, nu_r_next
