@@ -50,9 +50,7 @@ def as_array(value: Any, field: str, shape: tuple[int | None, ...]) -> np.ndarra
     except (TypeError, ValueError) as error:
         raise ConfigError(f"{field}: expected numbers, got {value!r}") from error
     wanted = "x".join("n" if n is None else str(n) for n in shape)
-    if array.ndim != len(shape) or any(
-        n is not None and n != m for n, m in zip(shape, array.shape, strict=True)
-    ):
+    if array.ndim != len(shape) or any(n is not None and n != m for n, m in zip(shape, array.shape, strict=True)):
         raise ConfigError(f"{field}: expected an array of shape {wanted}, got shape {array.shape}")
     if not np.all(np.isfinite(array)):
         raise ConfigError(f"{field}: contains NaN or infinity")

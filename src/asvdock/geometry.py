@@ -137,8 +137,8 @@ def closest_obstacle(
     signed_all = distances
     distances = np.maximum(distances, 0.0)
     n, k, m = distances.shape
-    flat = np.argmin(distances.reshape(n, k * m), axis=1)
-    vertex, edge = np.divmod(flat, m)
+    flat = np.argmin(distances.transpose(0, 2, 1).reshape(n, m * k), axis=1)
+    edge, vertex = np.divmod(flat, k)
     rows = np.arange(n)
     return vertices[rows, vertex] + signed_all[rows, vertex, edge][:, None] * A[edge]
 

@@ -84,7 +84,12 @@ class Harbour:
         pose = self.berth.pose if pose is None else np.asarray(pose, float)
         half_length, half_width = self.berth_length / 2, self.berth_width / 2
         corners = np.array(
-            [[half_length, half_width], [-half_length, half_width], [-half_length, -half_width], [half_length, -half_width]]
+            [
+                [half_length, half_width],
+                [-half_length, half_width],
+                [-half_length, -half_width],
+                [half_length, -half_width],
+            ]
         )
         return counter_clockwise(body_to_world(corners, pose[None])[0])
 
@@ -115,11 +120,15 @@ def harbour_from_table(table: dict[str, Any], where: str) -> Harbour:
     area = _region(require(table, "docking_area", where), f"{where}: docking_area")
     zone_table = require(table, "speed_zone", where)
     zone = _region(zone_table, f"{where}: speed_zone")
-    limit = as_float(require(zone_table, "speed_limit", f"{where}: speed_zone"), f"{where}: speed_zone.speed_limit", 0.0)
+    limit = as_float(
+        require(zone_table, "speed_limit", f"{where}: speed_zone"), f"{where}: speed_zone.speed_limit", 0.0
+    )
     if limit <= 0:
         raise ConfigError(f"{where}: speed_zone.speed_limit: must be positive, got {limit}")
     rectangle = require(table, "berth_rectangle", where)
-    length = as_float(require(rectangle, "length", f"{where}: berth_rectangle"), f"{where}: berth_rectangle.length", 0.0)
+    length = as_float(
+        require(rectangle, "length", f"{where}: berth_rectangle"), f"{where}: berth_rectangle.length", 0.0
+    )
     width = as_float(require(rectangle, "width", f"{where}: berth_rectangle"), f"{where}: berth_rectangle.width", 0.0)
     if length <= 0 or width <= 0:
         raise ConfigError(f"{where}: berth_rectangle: length and width must be positive")

@@ -28,9 +28,9 @@ STATE_VECTORS: dict[str, tuple[str, ...]] = {
     "SV2": ("x_tilde", "y_tilde", "psi_tilde", "u", "v", "r", "l", "d_obs", "psi_tilde_obs", "f_a", "f_a_dot"),
     "SV3": ("x_tilde", "y_tilde", "psi_tilde", "u", "v", "r", "l", "d_obs", "psi_tilde_obs", "h"),
     "SV4": (
-        ("x_tilde", "y_tilde", "psi_tilde", "u", "v", "r", "l", "d_obs", "psi_tilde_obs")
-        + tuple(f"last_{name}" for name in ACTION_NAMES)
-        + tuple(f"delta_{name}" for name in ACTION_NAMES)
+        *("x_tilde", "y_tilde", "psi_tilde", "u", "v", "r", "l", "d_obs", "psi_tilde_obs"),
+        *(f"last_{name}" for name in ACTION_NAMES),
+        *(f"delta_{name}" for name in ACTION_NAMES),
     ),
 }
 """Observation names per state vector (spec table 4). SV4's actions are normalised to [-1, 1]."""
@@ -173,15 +173,23 @@ def phase_from_table(table: dict[str, Any], where: str, harbour: str | Path | Ha
     if state_vector not in STATE_VECTORS:
         raise ConfigError(f"{where}: state_vector: '{state_vector}' is not one of {', '.join(STATE_VECTORS)}")
     actions = tuple(require(table, "actions", where))
-    if not actions or any(a not in ACTION_NAMES for a in actions) or list(actions) != sorted(actions, key=ACTION_NAMES.index):
-        raise ConfigError(f"{where}: actions: expected a subset of {list(ACTION_NAMES)} in that order, got {list(actions)}")
+    if (
+        not actions
+        or any(a not in ACTION_NAMES for a in actions)
+        or list(actions) != sorted(actions, key=ACTION_NAMES.index)
+    ):
+        raise ConfigError(
+            f"{where}: actions: expected a subset of {list(ACTION_NAMES)} in that order, got {list(actions)}"
+        )
     if not isinstance(harbour, Harbour):
         harbour = load_harbour(harbour if harbour is not None else table.get("harbour"))
     target = require(table, "target", where)
     if "berth" in target:
         index = int(target["berth"])
         if not 0 <= index < len(harbour.berths):
-            raise ConfigError(f"{where}: target.berth: index {index} but the harbour has {len(harbour.berths)} berth(s)")
+            raise ConfigError(
+                f"{where}: target.berth: index {index} but the harbour has {len(harbour.berths)} berth(s)"
+            )
         target_pose = harbour.berths[index].pose.copy()
     else:
         target_pose = as_array(require(target, "pose", f"{where}: target"), f"{where}: target.pose", (3,))

@@ -9,14 +9,14 @@ import matplotlib
 
 matplotlib.use("Agg")
 
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
-from matplotlib.axes import Axes  # noqa: E402
-from matplotlib.patches import Polygon as PolygonPatch  # noqa: E402
+import matplotlib.pyplot as plt
+import numpy as np
+from matplotlib.axes import Axes
+from matplotlib.patches import Polygon as PolygonPatch
 
-from asvdock.geometry import body_to_world  # noqa: E402
-from asvdock.harbour import Harbour  # noqa: E402
-from asvdock.vessel import VesselParams  # noqa: E402
+from asvdock.geometry import body_to_world
+from asvdock.harbour import Harbour
+from asvdock.vessel import VesselParams
 
 LAND = "#d9cfb8"
 WATER = "#dcecf7"
@@ -37,12 +37,20 @@ def draw_harbour(ax: Axes, harbour: Harbour, margin: float = 60.0) -> None:
     ax.set_facecolor(LAND)
     ax.add_patch(PolygonPatch(_chart(area), closed=True, facecolor=WATER, edgecolor="#555555", lw=1.0))
     ax.add_patch(
-        PolygonPatch(_chart(harbour.speed_zone.vertices), closed=True, fill=False, edgecolor=ZONE, lw=1.0, ls="--",
-                     label=f"harbour (limit {harbour.speed_limit:g} m/s)")
+        PolygonPatch(
+            _chart(harbour.speed_zone.vertices),
+            closed=True,
+            fill=False,
+            edgecolor=ZONE,
+            lw=1.0,
+            ls="--",
+            label=f"harbour (limit {harbour.speed_limit:g} m/s)",
+        )
     )
     for berth in harbour.berths:
-        ax.add_patch(PolygonPatch(_chart(harbour.berth_rectangle(berth.pose)), closed=True, fill=False,
-                                  edgecolor=BERTH, lw=1.2))
+        ax.add_patch(
+            PolygonPatch(_chart(harbour.berth_rectangle(berth.pose)), closed=True, fill=False, edgecolor=BERTH, lw=1.2)
+        )
         draw_pose(ax, berth.pose, BERTH, length=30.0)
     ax.set_xlim(low[1], high[1])
     ax.set_ylim(low[0], high[0])
@@ -55,7 +63,16 @@ def draw_pose(ax: Axes, pose: np.ndarray, color: str, length: float = 20.0) -> N
     """A dot at the pose's position with an arrow along its heading."""
     x, y, psi = pose
     ax.plot([y], [x], "o", color=color, ms=3)
-    ax.arrow(y, x, length * np.sin(psi), length * np.cos(psi), color=color, width=0.8, head_width=5, length_includes_head=True)
+    ax.arrow(
+        y,
+        x,
+        length * np.sin(psi),
+        length * np.cos(psi),
+        color=color,
+        width=0.8,
+        head_width=5,
+        length_includes_head=True,
+    )
 
 
 def draw_vessel(ax: Axes, vessel: VesselParams, eta: np.ndarray, color: str = HULL, alpha: float = 0.9) -> None:

@@ -16,11 +16,8 @@ import numpy as np
 
 from asvdock.geometry import (
     body_to_world,
-    closest_obstacle,
     convex_intersection_area,
     polygon_area,
-    ray_to_boundary,
-    signed_distances,
     wrap_angle,
 )
 from asvdock.phases import Phase
@@ -49,45 +46,96 @@ class Measurements:
     f_a: np.ndarray | None
 
 
-def measure(
-    vessel: VesselParams,
-    phase: Phase,
-    eta: np.ndarray,
-    nu: np.ndarray,
-    target: np.ndarray,
-) -> Measurements:
-    """Observed quantities of vessels at poses ``eta`` with velocity ``nu`` and targets ``target`` ``(N, 3)``."""
-    harbour = phase.harbour
-    psi = eta[:, 2]
-    cos, sin = np.cos(psi), np.sin(psi)
-    dx, dy = target[:, 0] - eta[:, 0], target[:, 1] - eta[:, 1]
-    x_tilde, y_tilde = cos * dx + sin * dy, -sin * dx + cos * dy
-    hull = body_to_world(vessel.safety_hull, eta)
-    area_distances = signed_distances(hull, harbour.docking_area.A, harbour.docking_area.b)
-    contact = np.any(area_distances < 0.0, axis=(1, 2))
-    in_zone = np.all(signed_distances(hull, harbour.speed_zone.A, harbour.speed_zone.b) >= 0.0, axis=(1, 2))
-    obstacle = closest_obstacle(hull, harbour.docking_area.A, harbour.docking_area.b, area_distances)
-    to_obstacle = obstacle - eta[:, :2]
-    distance = np.hypot(to_obstacle[:, 0], to_obstacle[:, 1])
-    psi_tilde_obs = wrap_angle(psi - np.arctan2(to_obstacle[:, 1], to_obstacle[:, 0]))
-    body_direction = np.stack([np.cos(psi_tilde_obs), -np.sin(psi_tilde_obs)], axis=1)
-    d_obs = np.maximum(distance - ray_to_boundary(vessel.safety_hull_A, vessel.safety_hull_b, body_direction), 0.0)
-    f_a = None
-    if phase.needs_overlap:
-        rectangle = berth_rectangles(phase, target)
-        f_a = convex_intersection_area(hull, rectangle) / polygon_area(vessel.safety_hull)
-    return Measurements(
-        x_tilde=x_tilde,
-        y_tilde=y_tilde,
-        psi_tilde=wrap_angle(psi - target[:, 2]),
-        d_d=np.hypot(x_tilde, y_tilde),
-        nu=nu,
-        l=contact.astype(float),
-        h=in_zone.astype(float),
-        d_obs=d_obs,
-        psi_tilde_obs=psi_tilde_obs,
-        f_a=f_a,
-    )
+class Scene:
+    """Precomputed geometry of one vessel in one harbour, for fast batched measurements.
+
+    Every signed distance from a safety-hull vertex ``k`` to an edge line ``j`` of
+    the docking area or speed zone is linear in ``q = [1, x, y, cos psi, sin psi]``:
+    ``b_j - a_j . (p + R(psi) h_k) = q . T[:, j, k]``. One matrix product
+    ``(N, 5) @ (5, m K)`` therefore gives all of them (spec section 4).
+    """
+
+    def __init__(self, vessel: VesselParams, phase: Phase) -> None:
+        self.vessel, self.phase = vessel, phase
+        harbour = phase.harbour
+        area, zone = harbour.docking_area, harbour.speed_zone
+        self.area_lines = len(area.b)
+        lines_A = np.vstack([area.A, zone.A])
+        lines_b = np.concatenate([area.b, zone.b])
+        hx, hy = vessel.safety_hull[:, 0], vessel.safety_hull[:, 1]
+        a0, a1 = lines_A[:, :1], lines_A[:, 1:]
+        self.distance_map = np.stack(
+            [
+                np.repeat(lines_b[:, None], len(hx), axis=1),
+                np.repeat(-a0, len(hx), axis=1),
+                np.repeat(-a1, len(hx), axis=1),
+                -(a0 * hx + a1 * hy),
+                -(a1 * hx - a0 * hy),
+            ]
+        ).reshape(5, -1)
+        """T (5, m K): line-major, then vertex."""
+        self.lines_A = lines_A
+        self.hull_scaled_normals = vessel.safety_hull_A / vessel.safety_hull_b[:, None]
+        self.hull_area = float(polygon_area(vessel.safety_hull))
+
+    def hull_distances(self, eta: np.ndarray) -> np.ndarray:
+        """Signed distances ``(N, m, K)`` [m] of each hull vertex to every area line, then every zone line."""
+        q = np.empty((len(eta), 5))
+        q[:, 0] = 1.0
+        q[:, 1:3] = eta[:, :2]
+        q[:, 3] = np.cos(eta[:, 2])
+        q[:, 4] = np.sin(eta[:, 2])
+        return (q @ self.distance_map).reshape(len(eta), len(self.lines_A), -1)
+
+    def contact_and_zone(self, distances: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """``l`` (any vertex outside S_s) and ``h`` (every vertex inside S_h) from :meth:`hull_distances`."""
+        area = distances[:, : self.area_lines].reshape(len(distances), -1)
+        zone = distances[:, self.area_lines :].reshape(len(distances), -1)
+        return area.min(axis=1) < 0.0, zone.min(axis=1) >= 0.0
+
+    def measure(self, eta: np.ndarray, nu: np.ndarray, target: np.ndarray) -> Measurements:
+        """Observed quantities of vessels at ``eta`` with velocity ``nu`` heading for ``target`` ``(N, 3)``."""
+        n = len(eta)
+        x, y, psi = eta[:, 0], eta[:, 1], eta[:, 2]
+        cos, sin = np.cos(psi), np.sin(psi)
+        dx, dy = target[:, 0] - x, target[:, 1] - y
+        x_tilde, y_tilde = cos * dx + sin * dy, cos * dy - sin * dx
+        distances = self.hull_distances(eta)
+        contact, in_zone = self.contact_and_zone(distances)
+        # Closest obstacle, thesis eqs. 3.14-3.15: the vertex/area-line pair of least distance
+        # (a vertex outside counts as 0), projected on that line.
+        area = np.maximum(distances[:, : self.area_lines], 0.0).reshape(n, -1)
+        pair = area.argmin(axis=1)
+        line, vertex = np.divmod(pair, self.vessel.safety_hull.shape[0])
+        gap = distances[np.arange(n), line, vertex]
+        hx, hy = self.vessel.safety_hull[vertex, 0], self.vessel.safety_hull[vertex, 1]
+        normal = self.lines_A[line]
+        to_x = cos * hx - sin * hy + gap * normal[:, 0]
+        to_y = sin * hx + cos * hy + gap * normal[:, 1]
+        # d_obs (eq. 3.17): distance to the obstacle minus the hull's extent along that ray,
+        # |v| - |v| / max_j (v_b . a_j / b_j) for the body-frame vector v_b to the obstacle.
+        reach = np.hypot(to_x, to_y)
+        body = np.empty((n, 2))
+        body[:, 0] = cos * to_x + sin * to_y
+        body[:, 1] = cos * to_y - sin * to_x
+        extent = np.max(body @ self.hull_scaled_normals.T, axis=1)
+        d_obs = np.maximum(reach - reach / np.maximum(extent, 1e-12), 0.0)
+        f_a = None
+        if self.phase.needs_overlap:
+            hull = body_to_world(self.vessel.safety_hull, eta)
+            f_a = convex_intersection_area(hull, berth_rectangles(self.phase, target)) / self.hull_area
+        return Measurements(
+            x_tilde=x_tilde,
+            y_tilde=y_tilde,
+            psi_tilde=wrap_angle(psi - target[:, 2]),
+            d_d=np.hypot(x_tilde, y_tilde),
+            nu=nu,
+            l=contact.astype(float),
+            h=in_zone.astype(float),
+            d_obs=d_obs,
+            psi_tilde_obs=wrap_angle(psi - np.arctan2(to_y, to_x)),
+            f_a=f_a,
+        )
 
 
 def berth_rectangles(phase: Phase, target: np.ndarray) -> np.ndarray:
@@ -143,6 +191,7 @@ class DockingSimulator:
         self.previous_d_d = np.zeros(n)
         self.previous_f_a = np.zeros(n)
         self.f_a_dot = np.zeros(n)
+        self.scene = Scene(self.vessel, phase)
         self.measurements: Measurements | None = None
 
     # ------------------------------------------------------------------ resets
@@ -174,7 +223,7 @@ class DockingSimulator:
         self.action_change[indices] = 0.0
         self.elapsed[indices] = 0
         self.f_a_dot[indices] = 0.0
-        self._update_measurements()
+        self._update_measurements(indices if n < self.num_vessels else None)
         m = self.measurements
         self.previous_d_d[indices] = m.d_d[indices]
         if m.f_a is not None:
@@ -221,7 +270,8 @@ class DockingSimulator:
         eta[:, 2] = wrap_angle(target[:, 2] + rng.uniform(*start.psi, size=n))
         speed = rng.uniform(*start.surge, size=n)
         if start.sea_surge is not None:
-            at_sea = measure(self.vessel, self.phase, eta, np.zeros((n, 3)), target).h < 0.5
+            _, in_zone = self.scene.contact_and_zone(self.scene.hull_distances(eta))
+            at_sea = ~in_zone
             eta[at_sea, 2] = rng.uniform(*start.sea_heading, size=int(at_sea.sum()))
             speed[at_sea] = rng.uniform(*start.sea_surge, size=int(at_sea.sum()))
         ahead = np.cos(eta[:, 2]) * (target[:, 0] - eta[:, 0]) + np.sin(eta[:, 2]) * (target[:, 1] - eta[:, 1])
@@ -230,16 +280,13 @@ class DockingSimulator:
         return eta, nu_r
 
     def _valid_starts(self, eta: np.ndarray, nu_r: np.ndarray, speed: np.ndarray, direction: np.ndarray) -> np.ndarray:
-        hull = body_to_world(self.vessel.safety_hull, eta)
-        area = self.phase.harbour.docking_area
-        valid = np.all(signed_distances(hull, area.A, area.b) >= 0.0, axis=(1, 2))
+        contact, _ = self.scene.contact_and_zone(self.scene.hull_distances(eta))
+        valid = ~contact
         if self.phase.start.admissible_braking:
             valid &= self.brakes_safely(eta, nu_r, speed, direction)
         return valid
 
-    def brakes_safely(
-        self, eta: np.ndarray, nu_r: np.ndarray, speed: np.ndarray, direction: np.ndarray
-    ) -> np.ndarray:
+    def brakes_safely(self, eta: np.ndarray, nu_r: np.ndarray, speed: np.ndarray, direction: np.ndarray) -> np.ndarray:
         """True where holding full astern (f1 = f2 = min, alpha = 0, f3 = 0) stops the vessel
         (surge < 0.05 m/s) without contact and without exceeding the speed limit inside the harbour."""
         harbour = self.phase.harbour
@@ -251,9 +298,7 @@ class DockingSimulator:
         for _ in range(BRAKING_HORIZON):
             surge = velocity_over_ground(nu_r, eta[:, 2], (speed, direction))[:, 0]
             stopped |= ~failed & (surge < BRAKING_STOP_SPEED)
-            hull = body_to_world(self.vessel.safety_hull, eta)
-            contact = np.any(signed_distances(hull, harbour.docking_area.A, harbour.docking_area.b) < 0, axis=(1, 2))
-            in_zone = np.all(signed_distances(hull, harbour.speed_zone.A, harbour.speed_zone.b) >= 0, axis=(1, 2))
+            contact, in_zone = self.scene.contact_and_zone(self.scene.hull_distances(eta))
             failed |= ~stopped & (contact | (in_zone & (surge > harbour.speed_limit)))
             if np.all(stopped | failed):
                 break
@@ -334,9 +379,18 @@ class DockingSimulator:
             info["f_a"] = m.f_a
         return self.observations(), reward, m.l > 0.5, self.elapsed.copy(), info
 
-    def _update_measurements(self) -> None:
-        nu = velocity_over_ground(self.nu_r, self.eta[:, 2], (self.current_speed, self.current_direction))
-        self.measurements = measure(self.vessel, self.phase, self.eta, nu, self.target)
+    def _update_measurements(self, indices: np.ndarray | None = None) -> None:
+        """Measure every vessel, or only ``indices`` (after a partial reset)."""
+        if indices is None or self.measurements is None:
+            nu = velocity_over_ground(self.nu_r, self.eta[:, 2], (self.current_speed, self.current_direction))
+            self.measurements = self.scene.measure(self.eta, nu, self.target)
+            return
+        current = (self.current_speed[indices], self.current_direction[indices])
+        nu = velocity_over_ground(self.nu_r[indices], self.eta[indices, 2], current)
+        fresh = self.scene.measure(self.eta[indices], nu, self.target[indices])
+        for name, values in vars(fresh).items():
+            if values is not None:
+                getattr(self.measurements, name)[indices] = values
 
     def observations(self) -> np.ndarray:
         """Raw observations ``(N, d)`` in the order of the phase's state vector (spec table 4)."""

@@ -113,7 +113,7 @@ def thrust(params: VesselParams, action: np.ndarray) -> np.ndarray:
     (x1, y1), (x2, y2) = params.azimuth_positions
     fx1, fy1 = f1 * np.cos(a1), f1 * np.sin(a1)
     fx2, fy2 = f2 * np.cos(a2), f2 * np.sin(a2)
-    tx, ty = params.tunnel_position
+    tx = params.tunnel_position[0]
     surge = fx1 + fx2
     sway = fy1 + fy2 + f3
     yaw = x1 * fy1 - y1 * fx1 + x2 * fy2 - y2 * fx2 + tx * f3

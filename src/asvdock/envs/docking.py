@@ -90,8 +90,15 @@ class DockingEnv(gym.Env):
     def _state_info(self) -> dict:
         sim = self.simulator
         m = sim.measurements
-        return {"eta": sim.eta[0].copy(), "nu": m.nu[0].copy(), "d_d": m.d_d[0], "psi_tilde": m.psi_tilde[0],
-                "l": m.l[0], "h": m.h[0], "target": sim.target[0].copy()}
+        return {
+            "eta": sim.eta[0].copy(),
+            "nu": m.nu[0].copy(),
+            "d_d": m.d_d[0],
+            "psi_tilde": m.psi_tilde[0],
+            "l": m.l[0],
+            "h": m.h[0],
+            "target": sim.target[0].copy(),
+        }
 
     def render(self):
         if self.render_mode != "rgb_array":

@@ -60,8 +60,15 @@ class DockingVectorEnv(VectorEnv):
         obs = self.simulator.reset(self._rng, states=states, targets=targets)
         sim = self.simulator
         m = sim.measurements
-        info = {"eta": sim.eta.copy(), "nu": m.nu.copy(), "d_d": m.d_d.copy(), "psi_tilde": m.psi_tilde.copy(),
-                "l": m.l.copy(), "h": m.h.copy(), "target": sim.target.copy()}
+        info = {
+            "eta": sim.eta.copy(),
+            "nu": m.nu.copy(),
+            "d_d": m.d_d.copy(),
+            "psi_tilde": m.psi_tilde.copy(),
+            "l": m.l.copy(),
+            "h": m.h.copy(),
+            "target": sim.target.copy(),
+        }
         return obs.astype(np.float32), info
 
     def step(self, actions):
@@ -72,8 +79,9 @@ class DockingVectorEnv(VectorEnv):
             ended = np.flatnonzero(done)
             info["final_obs"] = obs.astype(np.float32)
             info["_final_obs"] = done
-            info["final_info"] = {key: np.array(value, copy=True) for key, value in info.items() if key[0] != "_"
-                                  and key != "final_obs"}
+            info["final_info"] = {
+                key: np.array(value, copy=True) for key, value in info.items() if key[0] != "_" and key != "final_obs"
+            }
             info["_final_info"] = done
             obs = obs.copy()
             obs[ended] = self.simulator.reset(self._rng, indices=ended)
