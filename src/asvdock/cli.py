@@ -47,6 +47,77 @@ def simulate(
     typer.echo(json.dumps(summary, indent=2))
 
 
+# --------------------------------------------------------------------------- training (issue 3)
+@app.command()
+def train(
+    phase: Annotated[str | None, typer.Argument(help="Phase name (LP1-a ... LP5) or phase file")] = None,
+    algo: Annotated[str | None, typer.Option(help="ppo, ddpg, td3 or sac")] = None,
+    steps: Annotated[int | None, typer.Option(help="Total interactions (vessel-steps)")] = None,
+    seed: Annotated[int | None, typer.Option(help="Seed of networks, exploration and start states")] = None,
+    out: Annotated[str | None, typer.Option(help="Run directory to create")] = None,
+    preset: Annotated[str | None, typer.Option(help="Hyperparameters: thesis or fast")] = None,
+    config: Annotated[str | None, typer.Option(help="TOML file overriding any TrainConfig field")] = None,
+    n_envs: Annotated[int | None, typer.Option(help="Parallel vessels (default: the preset's)")] = None,
+    checkpoint_every: Annotated[int | None, typer.Option(help="Interactions between checkpoints")] = None,
+    resume: Annotated[str | None, typer.Option(help="Continue the run in this directory")] = None,
+    progress: Annotated[bool, typer.Option(help="Show a progress bar")] = True,
+) -> None:
+    """Train an agent on a phase with Stable-Baselines3; writes a run directory and agent.safetensors."""
+    from asvdock import training
+    from asvdock.config import ConfigError
+
+    try:
+        if resume:
+            agent = training.resume(resume, progress=progress)
+        else:
+            fields = {
+                "phase": phase,
+                "algo": algo,
+                "steps": steps,
+                "seed": seed,
+                "preset": preset,
+                "n_envs": n_envs,
+                "checkpoint_every": checkpoint_every,
+            }
+            if config:
+                run_config = training.load_train_config(config, **fields)
+            else:
+                run_config = training.TrainConfig(**{k: v for k, v in fields.items() if v is not None})
+            if run_config.phase is None:
+                raise ConfigError("give a PHASE (or phase in --config)")
+            agent = training.train(
+                run_config, out or f"runs/{run_config.phase}-{run_config.algo}-{run_config.seed}", progress=progress
+            )
+    except (ConfigError, FileExistsError, FileNotFoundError, ValueError) as error:
+        typer.echo(f"error: {error}", err=True)
+        raise typer.Exit(2) from error
+    typer.echo(f"agent written to {agent}")
+
+
+@app.command()
+def curriculum(
+    out: Annotated[str, typer.Option(help="Directory holding one run directory per phase")] = "runs/curriculum",
+    steps: Annotated[int, typer.Option(help="Interactions per phase (unless --config sets [steps])")] = 2_000_000,
+    seed: Annotated[int, typer.Option(help="Seed of every phase")] = 0,
+    preset: Annotated[str, typer.Option(help="Hyperparameters: thesis or fast")] = "fast",
+    config: Annotated[str | None, typer.Option(help="TOML with [steps] per phase and an optional chain")] = None,
+    progress: Annotated[bool, typer.Option(help="Show a progress bar")] = True,
+) -> None:
+    """Run the progressive methodology (thesis fig. 3.10), each phase starting from the one before it."""
+    from asvdock.config import ConfigError
+    from asvdock.curriculum import DEFAULT_CHAIN, load_curriculum_config, run_curriculum
+    from asvdock.training import TrainConfig
+
+    per_phase, chain = load_curriculum_config(config) if config else ({}, DEFAULT_CHAIN)
+    try:
+        agents = run_curriculum(out, TrainConfig(steps=steps, seed=seed, preset=preset), per_phase, chain, progress)
+    except (ConfigError, ValueError) as error:
+        typer.echo(f"error: {error}", err=True)
+        raise typer.Exit(2) from error
+    for phase_name, agent in agents.items():
+        typer.echo(f"{phase_name}: {agent}")
+
+
 def main() -> None:
     """Entry point of the ``asvdock`` script."""
     app()

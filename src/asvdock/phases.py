@@ -139,11 +139,26 @@ class Phase:
         return self.state_vector == "SV2" or "fa" in self.reward.terms
 
 
-def load_phase(name_or_path: str | Path, harbour: str | Path | Harbour | None = None) -> Phase:
-    """Load a bundled phase by name (``"LP4"``) or a phase file; ``harbour`` overrides the phase's."""
+def load_phase(
+    name_or_path: str | Path,
+    harbour: str | Path | Harbour | None = None,
+    overrides: dict[str, Any] | None = None,
+) -> Phase:
+    """Load a bundled phase by name (``"LP4"``) or a phase file.
+
+    ``harbour`` overrides the phase's harbour; ``overrides`` is a table merged over
+    the phase's own (e.g. ``{"reward": {"C_psi": 1.0}}``), as a training config does.
+    """
     path = _phase_path(name_or_path)
-    table = _resolved_table(path, seen=())
+    table = phase_table(path)
+    if overrides:
+        table = deep_merge(table, overrides)
     return phase_from_table(table, str(path), harbour)
+
+
+def phase_table(name_or_path: str | Path) -> dict[str, Any]:
+    """The raw phase table of a bundled phase or file, with its ``extends`` chain merged in."""
+    return _resolved_table(_phase_path(name_or_path), seen=())
 
 
 def _phase_path(name_or_path: str | Path) -> Path:

@@ -1,0 +1,165 @@
+"""The progressive methodology of thesis figure 3.10 and the weight transfer between phases.
+
+Default chain (``asvdock curriculum``): LP1-eta -> LP2-eta -> LP3 -> LP4 -> LP5. The
+thesis combines LP2 and LP3 into LP4 without saying how; here LP4 starts from LP3,
+which itself started from LP2-eta, so LP4 inherits both.
+
+Transfer (PPO): each network's first layer maps observation columns and the
+action head maps action rows, so both are matched **by name**:
+
+- an observation the source also had keeps its input weights and its normalisation
+  statistics; a new one (``h`` for LP5) starts with zero input weights, mean 0 and
+  variance 1, so at the moment of transfer it does not change any output;
+- an action the source also had keeps its output row, bias and log-std; a new one
+  (``f3`` for LP3 -> LP4) starts with a zero row and bias (its mean is mid-range,
+  0 kN) and log-std 0; an action the target lacks (``f3`` for LP2 -> LP3) is dropped;
+- hidden layers and the value head are copied as they are (same sizes required).
+
+The transferred network's outputs on the shared inputs therefore equal the
+source's exactly (tested).
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import replace
+from pathlib import Path
+
+import numpy as np
+import torch
+from stable_baselines3 import PPO
+from stable_baselines3.common.base_class import BaseAlgorithm
+from stable_baselines3.common.save_util import load_from_zip_file
+from stable_baselines3.common.vec_env import VecNormalize
+
+from asvdock.config import ConfigError, read_toml
+from asvdock.phases import Phase
+from asvdock.training import TrainConfig, latest_checkpoint, train
+
+DEFAULT_CHAIN: tuple[tuple[str, str | None], ...] = (
+    ("LP1-eta", None),
+    ("LP2-eta", "LP1-eta"),
+    ("LP3", "LP2-eta"),
+    ("LP4", "LP3"),
+    ("LP5", "LP4"),
+)
+"""(phase, phase whose final weights start it)."""
+
+INPUT_LAYERS = ("mlp_extractor.policy_net.0.weight", "mlp_extractor.value_net.0.weight")
+ACTION_ROWS = ("action_net.weight", "action_net.bias", "log_std")
+
+
+def transfer_state_dict(
+    source: dict[str, torch.Tensor],
+    target: dict[str, torch.Tensor],
+    source_observations: list[str],
+    target_observations: list[str],
+    source_actions: list[str],
+    target_actions: list[str],
+) -> dict[str, torch.Tensor]:
+    """A PPO policy state dict for the target spaces built from the source's (see module docstring)."""
+    result = {}
+    for name, template in target.items():
+        if name not in source:
+            raise ConfigError(f"cannot transfer: the source policy has no parameter '{name}'")
+        weights = source[name]
+        if name in INPUT_LAYERS:
+            weights = _match_columns(weights, template, source_observations, target_observations)
+        elif name in ACTION_ROWS:
+            weights = _match_rows(weights, template, source_actions, target_actions)
+        if weights.shape != template.shape:
+            raise ConfigError(
+                f"cannot transfer '{name}': source shape {tuple(weights.shape)}, target {tuple(template.shape)} "
+                "(the hidden layers must have the same sizes)"
+            )
+        result[name] = weights.clone()
+    return result
+
+
+def _match_columns(weights, template, source_names, target_names) -> torch.Tensor:
+    columns = torch.zeros(weights.shape[0], len(target_names), dtype=weights.dtype)
+    for index, name in enumerate(target_names):
+        if name in source_names:
+            columns[:, index] = weights[:, source_names.index(name)]
+    return columns
+
+
+def _match_rows(weights, template, source_names, target_names) -> torch.Tensor:
+    rows = torch.zeros((len(target_names), *weights.shape[1:]), dtype=weights.dtype)
+    for index, name in enumerate(target_names):
+        if name in source_names:
+            rows[index] = weights[source_names.index(name)]
+    return rows
+
+
+def transfer_normalisation(state: dict, source_names: list[str], target_names: list[str], venv: VecNormalize) -> None:
+    """Copy running observation statistics by name; new observations get mean 0, variance 1."""
+    mean, var = np.zeros(len(target_names)), np.ones(len(target_names))
+    for index, name in enumerate(target_names):
+        if name in source_names:
+            mean[index] = state["obs_mean"][source_names.index(name)]
+            var[index] = state["obs_var"][source_names.index(name)]
+    venv.obs_rms.mean, venv.obs_rms.var, venv.obs_rms.count = mean, var, state["obs_count"]
+    venv.ret_rms.mean, venv.ret_rms.var, venv.ret_rms.count = state["ret_mean"], state["ret_var"], state["ret_count"]
+
+
+def transfer_from_run(model: BaseAlgorithm, venv: VecNormalize, source_run: Path, phase: Phase) -> None:
+    """Start ``model`` (a fresh PPO for ``phase``) from the final weights and statistics of another run."""
+    checkpoint = latest_checkpoint(source_run)
+    if checkpoint is None:
+        raise ConfigError(f"init_from: {source_run} has no checkpoint to transfer from")
+    record = json.loads((source_run / "config.json").read_text())
+    if record["config"]["algo"] != "ppo" or not isinstance(model, PPO):
+        raise ConfigError("weight transfer between phases is implemented for PPO only")
+    _, params, _ = load_from_zip_file(str(checkpoint / "model.zip"), load_data=False, device="cpu")
+    target_observations, target_actions = list(phase.observation_names), list(phase.actions)
+    state = transfer_state_dict(
+        params["policy"],
+        model.policy.state_dict(),
+        record["observation_names"],
+        target_observations,
+        record["action_names"],
+        target_actions,
+    )
+    model.policy.load_state_dict(state, strict=True)
+    normalisation = json.loads((checkpoint / "normalisation.json").read_text())
+    transfer_normalisation(normalisation, record["observation_names"], target_observations, venv)
+
+
+def run_curriculum(
+    out: str | Path,
+    base: TrainConfig,
+    steps: dict[str, int],
+    chain: tuple[tuple[str, str | None], ...] = DEFAULT_CHAIN,
+    progress: bool = True,
+) -> dict[str, Path]:
+    """Train every phase of ``chain`` into ``out/<phase>``, each from its source's final weights.
+
+    A phase whose agent file exists is skipped, and one with a run directory but no
+    agent is resumed, so an interrupted curriculum continues where it stopped.
+    """
+    from asvdock.training import resume
+
+    out = Path(out)
+    agents = {}
+    for phase, source in chain:
+        run_dir = out / phase
+        if (run_dir / "agent.safetensors").exists():
+            agents[phase] = run_dir / "agent.safetensors"
+            continue
+        if (run_dir / "config.json").exists():
+            agents[phase] = resume(run_dir, progress=progress)
+            continue
+        config = replace(
+            base, phase=phase, steps=steps.get(phase, base.steps), init_from=str(out / source) if source else None
+        )
+        agents[phase] = train(config, run_dir, progress=progress)
+    return agents
+
+
+def load_curriculum_config(path: str | Path) -> tuple[dict[str, int], tuple[tuple[str, str | None], ...]]:
+    """``[steps]`` per phase and an optional ``chain = [["LP1-eta", ""], ["LP2-eta", "LP1-eta"], ...]``."""
+    table = read_toml(path)
+    steps = {str(k): int(v) for k, v in table.get("steps", {}).items()}
+    chain = tuple((str(p), str(s) or None) for p, s in table.get("chain", DEFAULT_CHAIN))
+    return steps, chain

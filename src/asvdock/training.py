@@ -1,0 +1,455 @@
+"""Training docking agents with Stable-Baselines3: run directories, checkpoints, resume, export.
+
+A run directory holds everything about one training run::
+
+    DIR/config.json            resolved config, preset settings, versions, git commit, seed
+    DIR/monitor/*.monitor.csv  one row per episode (SB3 VecMonitor), one file per run segment
+    DIR/tb/                    TensorBoard logs
+    DIR/checkpoints/step-N/    model.zip (weights + optimiser), normalisation.json, state.json,
+                               replay_buffer.npz for off-policy algorithms; written atomically
+    DIR/checkpoints/latest     name of the newest complete checkpoint
+    DIR/agent.safetensors      the final agent (see asvdock.agents)
+    DIR/training_curve.png/svg return vs interactions (thesis figure 4.1)
+
+Checkpoints are the user's own files for resuming: they are read with
+``set_parameters`` (torch weights-only loading) and JSON/NPZ without pickle.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import platform
+import shutil
+import subprocess
+import sys
+import time
+from dataclasses import asdict, dataclass, field, fields
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import torch
+from stable_baselines3 import DDPG, PPO, SAC, TD3
+from stable_baselines3.common.base_class import BaseAlgorithm
+from stable_baselines3.common.callbacks import BaseCallback
+from stable_baselines3.common.noise import NormalActionNoise
+from stable_baselines3.common.off_policy_algorithm import OffPolicyAlgorithm
+from stable_baselines3.common.vec_env import VecMonitor, VecNormalize
+from torch import nn
+
+import asvdock
+from asvdock.agents import write_agent_file
+from asvdock.config import ConfigError, read_toml
+from asvdock.envs import DockingVectorEnv, SB3VecEnv
+from asvdock.phases import Phase, load_phase, phase_table
+from asvdock.presets import ALGORITHMS, preset
+
+ALGORITHM_CLASSES: dict[str, type[BaseAlgorithm]] = {"ppo": PPO, "ddpg": DDPG, "td3": TD3, "sac": SAC}
+ACTIVATION_CLASSES = {"relu": nn.ReLU, "tanh": nn.Tanh}
+CHECKPOINTS_KEPT = 2
+
+
+@dataclass
+class TrainConfig:
+    """Everything that defines a training run; readable from a TOML file (see :func:`load_train_config`)."""
+
+    phase: str = "LP2-eta"
+    """Bundled phase name or phase file."""
+    algo: str = "ppo"
+    """One of ppo, ddpg, td3, sac."""
+    steps: int = 1_000_000
+    """Total environment interactions (vessel-steps)."""
+    seed: int = 0
+    preset: str = "fast"
+    """Hyperparameter preset: thesis or fast (asvdock.presets)."""
+    n_envs: int | None = None
+    """Parallel vessels; None = the preset's."""
+    checkpoint_every: int = 100_000
+    """Interactions between checkpoints (PPO checkpoints at the end of the rollout reaching it)."""
+    max_episode_steps: int | None = None
+    """Episode length; None = the phase's (1200)."""
+    current: list[float] | None = None
+    """Constant current [speed m/s, direction rad] for every episode; None = the phase's."""
+    harbour: str | None = None
+    """Harbour name or file; None = the phase's."""
+    phase_overrides: dict[str, Any] = field(default_factory=dict)
+    """Table merged over the phase's (e.g. {"reward": {"C_psi": 1.0}})."""
+    hyperparameters: dict[str, Any] = field(default_factory=dict)
+    """SB3 constructor keywords overriding the preset's."""
+    net_arch: dict[str, list[int]] | None = None
+    activation: str | None = None
+    normalize_reward: bool | None = None
+    init_from: str | None = None
+    """Run directory whose final weights and normalisation start this run (curriculum transfer)."""
+
+    def validate(self) -> None:
+        if self.algo not in ALGORITHMS:
+            raise ConfigError(f"algo: '{self.algo}' is not one of {', '.join(ALGORITHMS)}")
+        if self.steps < 1:
+            raise ConfigError(f"steps: must be positive, got {self.steps}")
+        if self.checkpoint_every < 1:
+            raise ConfigError(f"checkpoint_every: must be positive, got {self.checkpoint_every}")
+        if self.n_envs is not None and self.n_envs < 1:
+            raise ConfigError(f"n_envs: must be positive, got {self.n_envs}")
+        if self.activation is not None and self.activation not in ACTIVATION_CLASSES:
+            raise ConfigError(f"activation: '{self.activation}' is not one of {', '.join(ACTIVATION_CLASSES)}")
+        preset(self.preset, self.algo)
+
+
+def load_train_config(path: str | Path, **overrides: Any) -> TrainConfig:
+    """Read a training config TOML (top-level keys are :class:`TrainConfig` fields); ``overrides`` win."""
+    table = read_toml(path)
+    known = {f.name for f in fields(TrainConfig)}
+    unknown = set(table) - known
+    if unknown:
+        raise ConfigError(f"{path}: unknown field(s) {sorted(unknown)}; known: {sorted(known)}")
+    table.update({k: v for k, v in overrides.items() if v is not None})
+    return TrainConfig(**table)
+
+
+def resolved_settings(config: TrainConfig) -> dict[str, Any]:
+    """The preset's settings for the algorithm with the config's overrides applied."""
+    settings = preset(config.preset, config.algo)
+    settings["kwargs"].update(config.hyperparameters)
+    for name in ("n_envs", "net_arch", "activation", "normalize_reward"):
+        if getattr(config, name) is not None:
+            settings[name] = getattr(config, name)
+    return settings
+
+
+def config_phase(config: TrainConfig) -> Phase:
+    """The phase of a config, with its harbour and overrides."""
+    return load_phase(config.phase, harbour=config.harbour, overrides=config.phase_overrides or None)
+
+
+# --------------------------------------------------------------------------- environments and models
+def build_env(config: TrainConfig, settings: dict[str, Any], monitor_file: Path | None) -> VecNormalize:
+    """The batched env as an SB3 VecEnv, monitored and observation-normalised."""
+    phase = config_phase(config)
+    current = tuple(config.current) if config.current is not None else None
+    vector = DockingVectorEnv(
+        settings["n_envs"], phase=phase, current=current, max_episode_steps=config.max_episode_steps
+    )
+    venv = VecMonitor(SB3VecEnv(vector), filename=str(monitor_file) if monitor_file else None)
+    gamma = settings["kwargs"].get("gamma", 0.99)
+    return VecNormalize(venv, norm_obs=True, norm_reward=bool(settings["normalize_reward"]), gamma=gamma)
+
+
+def build_model(
+    config: TrainConfig, settings: dict[str, Any], venv: VecNormalize, run_dir: Path | None, seed: int
+) -> BaseAlgorithm:
+    """A fresh SB3 model for the config, on the CPU."""
+    policy_kwargs = {"net_arch": settings["net_arch"], "activation_fn": ACTIVATION_CLASSES[settings["activation"]]}
+    kwargs = dict(settings["kwargs"])
+    if "action_noise" in settings:
+        dim = venv.action_space.shape[0]
+        kwargs["action_noise"] = NormalActionNoise(np.zeros(dim), settings["action_noise"] * np.ones(dim))
+    algorithm = ALGORITHM_CLASSES[config.algo]
+    return algorithm(
+        "MlpPolicy",
+        venv,
+        policy_kwargs=policy_kwargs,
+        seed=seed,
+        device="cpu",
+        verbose=0,
+        tensorboard_log=str(run_dir / "tb") if run_dir else None,
+        **kwargs,
+    )
+
+
+# --------------------------------------------------------------------------- checkpoints
+def save_checkpoint(model: BaseAlgorithm, venv: VecNormalize, run_dir: Path, state: dict[str, Any]) -> Path:
+    """Write a complete checkpoint atomically (a temporary directory renamed into place), then prune."""
+    folder = run_dir / "checkpoints"
+    folder.mkdir(parents=True, exist_ok=True)
+    name = f"step-{model.num_timesteps:012d}"
+    temporary = folder / f".tmp-{name}-{os.getpid()}"
+    shutil.rmtree(temporary, ignore_errors=True)
+    temporary.mkdir()
+    model.save(temporary / "model.zip")
+    (temporary / "normalisation.json").write_text(json.dumps(normalisation_state(venv)))
+    if isinstance(model, OffPolicyAlgorithm):
+        save_replay_buffer(model, temporary / "replay_buffer.npz")
+    (temporary / "state.json").write_text(json.dumps({**state, "num_timesteps": model.num_timesteps}))
+    _fsync_tree(temporary)
+    final = folder / name
+    shutil.rmtree(final, ignore_errors=True)
+    os.replace(temporary, final)
+    _write_atomically(folder / "latest", name)
+    for old in sorted(p for p in folder.glob("step-*") if p.is_dir())[:-CHECKPOINTS_KEPT]:
+        shutil.rmtree(old, ignore_errors=True)
+    return final
+
+
+def latest_checkpoint(run_dir: Path) -> Path | None:
+    """The newest complete checkpoint of a run, or None."""
+    pointer = run_dir / "checkpoints" / "latest"
+    if not pointer.exists():
+        return None
+    folder = run_dir / "checkpoints" / pointer.read_text().strip()
+    return folder if (folder / "state.json").exists() else None
+
+
+def normalisation_state(venv: VecNormalize) -> dict[str, Any]:
+    """VecNormalize's running statistics and settings as JSON-ready data."""
+    return {
+        "obs_mean": venv.obs_rms.mean.tolist(),
+        "obs_var": venv.obs_rms.var.tolist(),
+        "obs_count": float(venv.obs_rms.count),
+        "ret_mean": float(venv.ret_rms.mean),
+        "ret_var": float(venv.ret_rms.var),
+        "ret_count": float(venv.ret_rms.count),
+        "clip_obs": float(venv.clip_obs),
+        "epsilon": float(venv.epsilon),
+    }
+
+
+def restore_normalisation(venv: VecNormalize, state: dict[str, Any]) -> None:
+    """Load statistics written by :func:`normalisation_state`."""
+    venv.obs_rms.mean = np.asarray(state["obs_mean"], dtype=np.float64)
+    venv.obs_rms.var = np.asarray(state["obs_var"], dtype=np.float64)
+    venv.obs_rms.count = state["obs_count"]
+    venv.ret_rms.mean, venv.ret_rms.var, venv.ret_rms.count = state["ret_mean"], state["ret_var"], state["ret_count"]
+
+
+_BUFFER_ARRAYS = ("observations", "next_observations", "actions", "rewards", "dones", "timeouts")
+
+
+def save_replay_buffer(model: OffPolicyAlgorithm, path: Path) -> None:
+    """The replay buffer's arrays and position as NPZ (no pickle)."""
+    buffer = model.replay_buffer
+    arrays = {name: getattr(buffer, name) for name in _BUFFER_ARRAYS if getattr(buffer, name, None) is not None}
+    np.savez(path, pos=np.array(buffer.pos), full=np.array(buffer.full), **arrays)
+
+
+def load_replay_buffer(model: OffPolicyAlgorithm, path: Path) -> None:
+    """Restore a buffer written by :func:`save_replay_buffer` into the model's (same-sized) buffer."""
+    buffer = model.replay_buffer
+    with np.load(path, allow_pickle=False) as data:
+        for name in _BUFFER_ARRAYS:
+            if name in data:
+                getattr(buffer, name)[...] = data[name]
+        buffer.pos, buffer.full = int(data["pos"]), bool(data["full"])
+
+
+def _write_atomically(path: Path, text: str) -> None:
+    temporary = path.with_name(f".{path.name}.tmp")
+    with temporary.open("w") as stream:
+        stream.write(text)
+        stream.flush()
+        os.fsync(stream.fileno())
+    os.replace(temporary, path)
+
+
+def _fsync_tree(folder: Path) -> None:
+    for item in folder.iterdir():
+        with item.open("rb") as stream:
+            os.fsync(stream.fileno())
+
+
+# --------------------------------------------------------------------------- callbacks
+class RunCallback(BaseCallback):
+    """Checkpoints every ``checkpoint_every`` interactions and shows a progress bar with recent return."""
+
+    def __init__(
+        self, venv: VecNormalize, run_dir: Path, config: TrainConfig, state: dict[str, Any], progress: bool
+    ) -> None:
+        super().__init__()
+        self.venv, self.run_dir, self.config, self.state = venv, run_dir, config, state
+        self.next_checkpoint = 0
+        self.progress = progress
+        self.bar = None
+        self.segment_start = time.monotonic()
+
+    def _on_training_start(self) -> None:
+        self.next_checkpoint = self.model.num_timesteps + self.config.checkpoint_every
+        if self.progress:
+            from tqdm.auto import tqdm
+
+            self.bar = tqdm(
+                total=self.config.steps,
+                initial=self.model.num_timesteps,
+                unit="step",
+                unit_scale=True,
+                desc=f"{self.config.phase} {self.config.algo}",
+                file=sys.stderr,
+            )
+
+    def _on_step(self) -> bool:
+        if self.bar is not None:
+            self.bar.update(self.training_env.num_envs)
+            if self.n_calls % 50 == 0 and self.model.ep_info_buffer:
+                self.bar.set_postfix(mean_return=f"{np.mean([e['r'] for e in self.model.ep_info_buffer]):.0f}")
+        if not isinstance(self.model, PPO) and self.model.num_timesteps >= self.next_checkpoint:
+            self.checkpoint()
+        return True
+
+    def _on_rollout_end(self) -> None:
+        if isinstance(self.model, PPO) and self.model.num_timesteps >= self.next_checkpoint:
+            self.checkpoint()
+
+    def checkpoint(self) -> None:
+        self.state["wall_seconds"] = self.state.get("wall_seconds_before", 0.0) + time.monotonic() - self.segment_start
+        save_checkpoint(self.model, self.venv, self.run_dir, self.state)
+        self.next_checkpoint = self.model.num_timesteps + self.config.checkpoint_every
+
+    def _on_training_end(self) -> None:
+        if self.bar is not None:
+            self.bar.close()
+
+
+# --------------------------------------------------------------------------- runs
+def environment_versions() -> dict[str, str]:
+    """Versions of asvdock, Python and the libraries a run depends on, and the git commit."""
+    import gymnasium
+    import stable_baselines3
+
+    return {
+        "asvdock": asvdock.__version__,
+        "python": platform.python_version(),
+        "numpy": np.__version__,
+        "torch": torch.__version__,
+        "gymnasium": gymnasium.__version__,
+        "stable_baselines3": stable_baselines3.__version__,
+        "git_commit": git_commit(),
+    }
+
+
+def git_commit() -> str:
+    """The commit of the asvdock checkout (``+dirty`` if modified), or ``unknown``."""
+    source = Path(asvdock.__file__).resolve().parent
+    try:
+        commit = subprocess.run(
+            ["git", "rev-parse", "HEAD"], cwd=source, capture_output=True, text=True, check=True, timeout=10
+        ).stdout.strip()
+        dirty = subprocess.run(
+            ["git", "status", "--porcelain", "--untracked-files=no"],
+            cwd=source,
+            capture_output=True,
+            text=True,
+            check=True,
+            timeout=10,
+        ).stdout.strip()
+    except (OSError, subprocess.SubprocessError):
+        return "unknown"
+    return commit + ("+dirty" if dirty else "")
+
+
+def train(config: TrainConfig, out: str | Path, progress: bool = True) -> Path:
+    """Train a new run into ``out`` (which must not hold a run yet); returns the agent file."""
+    config.validate()
+    run_dir = Path(out)
+    if (run_dir / "config.json").exists():
+        raise FileExistsError(f"{run_dir} already holds a run: use `asvdock train --resume {run_dir}`")
+    run_dir.mkdir(parents=True, exist_ok=True)
+    settings = resolved_settings(config)
+    phase = config_phase(config)
+    record = {
+        "config": asdict(config),
+        "settings": settings,
+        "phase": phase_table(config.phase) if not config.phase_overrides else {"overrides": config.phase_overrides},
+        "observation_names": list(phase.observation_names),
+        "action_names": list(phase.actions),
+        "versions": environment_versions(),
+        "command": sys.argv,
+        "started": time.strftime("%Y-%m-%dT%H:%M:%S%z"),
+    }
+    (run_dir / "config.json").write_text(json.dumps(record, indent=2, default=str))
+    return _run_segment(config, settings, run_dir, checkpoint=None, progress=progress)
+
+
+def resume(run_dir: str | Path, progress: bool = True) -> Path:
+    """Continue an interrupted run from its last checkpoint; returns the agent file."""
+    run_dir = Path(run_dir)
+    if not (run_dir / "config.json").exists():
+        raise FileNotFoundError(f"{run_dir} is not a run directory (no config.json)")
+    record = json.loads((run_dir / "config.json").read_text())
+    config = TrainConfig(**record["config"])
+    return _run_segment(config, record["settings"], run_dir, checkpoint=latest_checkpoint(run_dir), progress=progress)
+
+
+def _run_segment(
+    config: TrainConfig, settings: dict[str, Any], run_dir: Path, checkpoint: Path | None, progress: bool
+) -> Path:
+    """Train from scratch (or a curriculum source) or from ``checkpoint`` up to ``config.steps``."""
+    for stale in (run_dir / "checkpoints").glob(".tmp-*"):
+        shutil.rmtree(stale, ignore_errors=True)
+    state = json.loads((checkpoint / "state.json").read_text()) if checkpoint else {"segment": -1}
+    state["segment"] += 1
+    state["wall_seconds_before"] = state.get("wall_seconds", 0.0)
+    monitor = run_dir / "monitor" / f"segment-{state['segment']}"
+    monitor.parent.mkdir(parents=True, exist_ok=True)
+    venv = build_env(config, settings, monitor)
+    model = build_model(config, settings, venv, run_dir, seed=config.seed + 1000 * state["segment"])
+    if checkpoint is not None:
+        model.set_parameters(str(checkpoint / "model.zip"), exact_match=True, device="cpu")
+        restore_normalisation(venv, json.loads((checkpoint / "normalisation.json").read_text()))
+        if isinstance(model, OffPolicyAlgorithm) and (checkpoint / "replay_buffer.npz").exists():
+            load_replay_buffer(model, checkpoint / "replay_buffer.npz")
+        model.num_timesteps = int(state["num_timesteps"])
+    elif config.init_from:
+        from asvdock.curriculum import transfer_from_run
+
+        transfer_from_run(model, venv, Path(config.init_from), config_phase(config))
+    callback = RunCallback(venv, run_dir, config, state, progress)
+    remaining = config.steps - model.num_timesteps
+    if remaining > 0:
+        model.learn(
+            total_timesteps=remaining, callback=callback, reset_num_timesteps=checkpoint is None, tb_log_name="train"
+        )
+        callback.checkpoint()
+    agent = export_agent(model, venv, config, run_dir / "agent.safetensors", state)
+    venv.close()
+    from asvdock.training_curves import write_training_curve
+
+    write_training_curve(run_dir)
+    return agent
+
+
+# --------------------------------------------------------------------------- export
+def actor_layers(model: BaseAlgorithm) -> tuple[list[nn.Linear], str]:
+    """The actor's linear layers in order, and its output kind (linear or tanh)."""
+    policy = model.policy
+    if isinstance(model, PPO):
+        hidden = [m for m in policy.mlp_extractor.policy_net if isinstance(m, nn.Linear)]
+        return [*hidden, policy.action_net], "linear"
+    if isinstance(model, SAC):
+        hidden = [m for m in policy.actor.latent_pi if isinstance(m, nn.Linear)]
+        return [*hidden, policy.actor.mu], "tanh"
+    return [m for m in policy.actor.mu if isinstance(m, nn.Linear)], "tanh"
+
+
+def export_agent(
+    model: BaseAlgorithm, venv: VecNormalize, config: TrainConfig, path: Path, state: dict[str, Any] | None = None
+) -> Path:
+    """Write the model's actor and normalisation statistics as an agent file (asvdock.agents)."""
+    phase = config_phase(config)
+    layers, output = actor_layers(model)
+    tensors: dict[str, torch.Tensor] = {}
+    for index, layer in enumerate(layers):
+        tensors[f"actor.{2 * index}.weight"] = layer.weight.detach().clone().contiguous()
+        tensors[f"actor.{2 * index}.bias"] = layer.bias.detach().clone().contiguous()
+    tensors["obs_mean"] = torch.as_tensor(venv.obs_rms.mean, dtype=torch.float64)
+    tensors["obs_var"] = torch.as_tensor(venv.obs_rms.var, dtype=torch.float64)
+    if isinstance(model, PPO):
+        tensors["log_std"] = model.policy.log_std.detach().clone().contiguous()
+    settings = resolved_settings(config)
+    metadata = {
+        "phase": phase.name,
+        "algorithm": config.algo,
+        "observation_names": list(phase.observation_names),
+        "action_names": list(phase.actions),
+        "actor": {
+            "sizes": [layers[0].in_features] + [layer.out_features for layer in layers],
+            "activation": settings["activation"],
+            "output": output,
+        },
+        "normalisation": {"clip_obs": float(venv.clip_obs), "epsilon": float(venv.epsilon)},
+        "config": asdict(config),
+        "hyperparameters": settings,
+        "trained_steps": int(model.num_timesteps),
+        "wall_seconds": (state or {}).get("wall_seconds"),
+        "versions": environment_versions(),
+    }
+    return write_agent_file(path, tensors, json.loads(json.dumps(metadata, default=str)))
