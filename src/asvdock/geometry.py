@@ -203,6 +203,12 @@ def _clipped_boundary_sum(polygon: np.ndarray, clipper: np.ndarray, shared_edges
 
 
 def wrap_angle(angle: np.ndarray) -> np.ndarray:
-    """Wrap angles [rad] to (-pi, pi]."""
-    wrapped = np.remainder(angle + np.pi, 2 * np.pi) - np.pi
-    return np.where(wrapped == -np.pi, np.pi, wrapped)
+    """Wrap angles [rad] to (-pi, pi] (``angle - 2 pi floor((angle + pi) / 2 pi)``, cheaper than remainder)."""
+    angle = np.asarray(angle, dtype=float)
+    turns = angle + np.pi
+    turns *= 1.0 / (2 * np.pi)
+    wrapped = angle - (2 * np.pi) * np.floor(turns)
+    if wrapped.ndim == 0:
+        return np.float64(np.pi) if wrapped <= -np.pi else np.float64(min(wrapped, np.pi))
+    wrapped[wrapped <= -np.pi] = np.pi
+    return np.minimum(wrapped, np.pi, out=wrapped)

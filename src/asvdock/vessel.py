@@ -48,6 +48,16 @@ class VesselParams:
     """(K, 2): the safety hull S_b, used by every observation and reward."""
     safety_hull_A: np.ndarray = field(init=False, repr=False)
     safety_hull_b: np.ndarray = field(init=False, repr=False)
+    thrust_matrix: np.ndarray = field(init=False, repr=False)
+    """G (5, 3): ``tau = [f1 cos a1, f2 cos a2, f1 sin a1, f2 sin a2, f3] @ G`` (spec section 2)."""
+    velocity_matrix: np.ndarray = field(init=False, repr=False)
+    """(3, 3): ``(I - h M^-1 D)^T``, so that one Euler step is ``nu_r @ this + tau @ force_matrix``."""
+    force_matrix: np.ndarray = field(init=False, repr=False)
+    """(3, 3): ``(h M^-1)^T``."""
+    action_mean: np.ndarray = field(init=False, repr=False)
+    """(5,): centre of each physical action range (the affine map of spec 5)."""
+    action_scale: np.ndarray = field(init=False, repr=False)
+    """(5,): half-width of each physical action range."""
 
     def __post_init__(self) -> None:
         hull = counter_clockwise(self.hull)
@@ -57,16 +67,15 @@ class VesselParams:
         A, b = halfspaces_from_vertices(self.safety_hull)
         object.__setattr__(self, "safety_hull_A", A)
         object.__setattr__(self, "safety_hull_b", b)
-
-    @property
-    def action_mean(self) -> np.ndarray:
-        """Centre of each physical action range (the affine map of spec 5)."""
-        return 0.5 * (self.action_high + self.action_low)
-
-    @property
-    def action_scale(self) -> np.ndarray:
-        """Half-width of each physical action range."""
-        return 0.5 * (self.action_high - self.action_low)
+        (x1, y1), (x2, y2) = self.azimuth_positions
+        tunnel_x = self.tunnel_position[0]
+        G = np.array([[1, 0, -y1], [1, 0, -y2], [0, 1, x1], [0, 1, x2], [0, 1, tunnel_x]], dtype=float)
+        object.__setattr__(self, "thrust_matrix", G)
+        h_minv = self.time_step * np.linalg.inv(self.mass)
+        object.__setattr__(self, "velocity_matrix", (np.eye(3) - h_minv @ self.damping).T)
+        object.__setattr__(self, "force_matrix", h_minv.T)
+        object.__setattr__(self, "action_mean", 0.5 * (self.action_high + self.action_low))
+        object.__setattr__(self, "action_scale", 0.5 * (self.action_high - self.action_low))
 
 
 def load_vessel(path: str | Path | None = None) -> VesselParams:
@@ -109,15 +118,13 @@ def thrust(params: VesselParams, action: np.ndarray) -> np.ndarray:
     Each azimuth at (l_x, l_y) gives ``[f cos a, f sin a, l_x f sin a - l_y f cos a]``;
     the tunnel thruster at (l_x, 0) gives ``[0, f3, l_x f3]`` (spec section 2).
     """
-    f1, f2, f3, a1, a2 = action.T
-    (x1, y1), (x2, y2) = params.azimuth_positions
-    fx1, fy1 = f1 * np.cos(a1), f1 * np.sin(a1)
-    fx2, fy2 = f2 * np.cos(a2), f2 * np.sin(a2)
-    tx = params.tunnel_position[0]
-    surge = fx1 + fx2
-    sway = fy1 + fy2 + f3
-    yaw = x1 * fy1 - y1 * fx1 + x2 * fy2 - y2 * fx2 + tx * f3
-    return np.stack([surge, sway, yaw], axis=1)
+    rows = np.ascontiguousarray(action.T)  # (5, N): elementwise passes over contiguous rows
+    forces, angles = rows[:2], rows[3:5]
+    parts = np.empty((5, len(action)))
+    np.multiply(forces, np.cos(angles), out=parts[:2])
+    np.multiply(forces, np.sin(angles), out=parts[2:4])
+    parts[4] = rows[2]
+    return (params.thrust_matrix.T @ parts).T
 
 
 def current_in_body(psi: np.ndarray, speed: np.ndarray | float, direction: np.ndarray | float) -> np.ndarray:
@@ -133,7 +140,8 @@ def current_in_body(psi: np.ndarray, speed: np.ndarray | float, direction: np.nd
 
 def velocity_over_ground(nu_r: np.ndarray, psi: np.ndarray, current: tuple) -> np.ndarray:
     """Body velocity over ground ``nu = nu_r + nu_c^b`` ``(N, 3)``; ``current`` = (speed m/s, direction rad)."""
-    if not np.any(current[0]):
+    speed = current[0]
+    if not (np.any(speed) if isinstance(speed, np.ndarray) else speed):
         return nu_r
     return nu_r + current_in_body(psi, *current)
 
@@ -144,18 +152,26 @@ def euler_step(
     nu_r: np.ndarray,
     tau: np.ndarray,
     current: tuple = (0.0, 0.0),
+    cos_sin: tuple[np.ndarray, np.ndarray] | None = None,
 ) -> tuple[np.ndarray, np.ndarray]:
     """One explicit Euler step of h seconds (spec section 2); returns new ``(eta, nu_r)``.
 
+    The results keep ``eta``'s memory layout; ``nu_r`` comes back column-major
+    (the transpose of a ``(3, N)`` array), which makes its columns contiguous.
+
     ``eta' = eta + h R(psi) nu`` with ``nu = nu_r + nu_c^b`` and
-    ``nu_r' = nu_r + h M^-1 (tau - D nu_r)``.
+    ``nu_r' = nu_r + h M^-1 (tau - D nu_r)`` (evaluated as ``nu_r (I - h M^-1 D)^T + tau (h M^-1)^T``).
+    ``cos_sin`` may pass ``(cos psi, sin psi)`` if the caller has them already.
     """
     h = params.time_step
-    nu = velocity_over_ground(nu_r, eta[:, 2], current)
-    c, s = np.cos(eta[:, 2]), np.sin(eta[:, 2])
+    psi = eta[:, 2]
+    nu = velocity_over_ground(nu_r, psi, current)
+    c, s = (np.cos(psi), np.sin(psi)) if cos_sin is None else cos_sin
+    u, v = nu[:, 0], nu[:, 1]
     eta_next = np.empty_like(eta)
-    eta_next[:, 0] = eta[:, 0] + h * (c * nu[:, 0] - s * nu[:, 1])
-    eta_next[:, 1] = eta[:, 1] + h * (s * nu[:, 0] + c * nu[:, 1])
-    eta_next[:, 2] = wrap_angle(eta[:, 2] + h * nu[:, 2])
-    nu_r_next = nu_r + h * (tau - nu_r @ params.damping.T) @ params.mass_inverse.T
-    return eta_next, nu_r_next
+    eta_next[:, 0] = eta[:, 0] + h * (c * u - s * v)
+    eta_next[:, 1] = eta[:, 1] + h * (s * u + c * v)
+    eta_next[:, 2] = wrap_angle(psi + h * nu[:, 2])
+    nu_r_next = params.velocity_matrix.T @ nu_r.T
+    nu_r_next += params.force_matrix.T @ tau.T
+    return eta_next, nu_r_next.T
