@@ -8,3 +8,10 @@ from asvdock.envs.registration import register_envs
 __version__ = "0.1.0"
 
 register_envs()
+
+
+def load_agent(path_or_name, phase=None):
+    """Load an agent file or a bundled agent by name (see :func:`asvdock.agents.load_agent`)."""
+    from asvdock.agents import load_agent as _load_agent
+
+    return _load_agent(path_or_name, phase)

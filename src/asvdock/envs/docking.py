@@ -43,7 +43,6 @@ import gymnasium as gym
 import numpy as np
 
 from asvdock.envs.common import action_space, build_simulator, observation_space, reset_options
-from asvdock.envs.render import HarbourRenderer
 from asvdock.harbour import Harbour
 from asvdock.phases import Phase
 from asvdock.vessel import VesselParams
@@ -69,7 +68,7 @@ class DockingEnv(gym.Env):
         self.observation_space = observation_space(self.phase.observation_names)
         self.action_space = action_space(self.phase)
         self.render_mode = render_mode
-        self._renderer: HarbourRenderer | None = None
+        self._renderer = None
         self._last_info: dict = {}
 
     def reset(self, *, seed: int | None = None, options: dict | None = None):
@@ -104,6 +103,8 @@ class DockingEnv(gym.Env):
         if self.render_mode != "rgb_array":
             return None
         if self._renderer is None:
+            from asvdock.envs.render import HarbourRenderer
+
             self._renderer = HarbourRenderer(self.phase.harbour, self.simulator.vessel)
         sim = self.simulator
         return self._renderer.draw(sim.eta[0], sim.target[0], self._last_info.get("action"))

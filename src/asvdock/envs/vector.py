@@ -17,7 +17,6 @@ from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
 from asvdock.envs.common import action_space, build_simulator, observation_space, reset_options
-from asvdock.envs.render import HarbourRenderer
 from asvdock.harbour import Harbour
 from asvdock.phases import Phase
 from asvdock.vessel import VesselParams
@@ -49,7 +48,7 @@ class DockingVectorEnv(VectorEnv):
         self.observation_space = batch_space(self.single_observation_space, num_envs)
         self.action_space = batch_space(self.single_action_space, num_envs)
         self.render_mode = render_mode
-        self._renderer: HarbourRenderer | None = None
+        self._renderer = None
         self._rng = np.random.default_rng()
 
     def reset(self, *, seed: int | None = None, options: dict | None = None):
@@ -92,6 +91,8 @@ class DockingVectorEnv(VectorEnv):
         if self.render_mode != "rgb_array":
             return None
         if self._renderer is None:
+            from asvdock.envs.render import HarbourRenderer
+
             self._renderer = HarbourRenderer(self.phase.harbour, self.simulator.vessel)
         sim = self.simulator
         return self._renderer.draw(sim.eta[0], sim.target[0], None)
