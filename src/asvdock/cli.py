@@ -118,6 +118,193 @@ def curriculum(
         typer.echo(f"{phase_name}: {agent}")
 
 
+@app.command()
+def evaluate(
+    controller: Annotated[str, typer.Argument(help="Agent file, bundled agent name, 'classical' or module:callable")],
+    phase: Annotated[str | None, typer.Option(help="Phase name or file (default: the agent's phase)")] = None,
+    episodes: Annotated[int, typer.Option(help="Episodes from the phase's start distribution")] = 100,
+    seed: Annotated[int, typer.Option(help="Seed of the start states")] = 0,
+    current: Annotated[
+        tuple[float, float] | None, typer.Option(help="Ocean current: SPEED [m/s] DIRECTION [deg, towards]")
+    ] = None,
+    sse: Annotated[bool, typer.Option(help="Steady-state error compensation (thesis 3.3.6)")] = False,
+    thesis_states: Annotated[bool, typer.Option(help="Run the thesis's test starts of the phase instead")] = False,
+    max_steps: Annotated[int | None, typer.Option(help="Episode length [steps of 1 s]")] = None,
+    position_tolerance: Annotated[float, typer.Option(help="Success: final position error [m]")] = 1.0,
+    heading_tolerance: Annotated[float, typer.Option(help="Success: final heading error [rad]")] = 0.05,
+    out: Annotated[str, typer.Option(help="Directory for metrics.json and metrics.csv")] = "asvdock-eval",
+    figures: Annotated[
+        bool, typer.Option(help="Also write the summary figure and the first episode's figures")
+    ] = False,
+) -> None:
+    """Evaluate a controller over seeded episodes (batched); write metrics.json and metrics.csv and print a table."""
+    from asvdock.config import ConfigError
+    from asvdock.controllers import ControllerError
+    from asvdock.evaluation import SuccessCriteria, evaluate_thesis_starts
+    from asvdock.evaluation import evaluate as run_evaluation
+
+    criteria = SuccessCriteria(position_tolerance=position_tolerance, heading_tolerance=heading_tolerance)
+    current_rad = None if current is None else (current[0], float(np.deg2rad(current[1])))
+    try:
+        ctrl, phase_obj = _controller_and_phase(controller, phase)
+        if thesis_states:
+            result = evaluate_thesis_starts(
+                ctrl, phase_obj, current=current_rad, max_steps=max_steps, sse=sse, criteria=criteria, keep=1
+            )
+        else:
+            result = run_evaluation(
+                ctrl,
+                phase_obj,
+                episodes=episodes,
+                seed=seed,
+                current=current_rad,
+                max_steps=max_steps,
+                sse=sse,
+                criteria=criteria,
+                keep=1,
+            )
+    except (ConfigError, ControllerError, ValueError) as error:
+        typer.echo(f"error: {error}", err=True)
+        raise typer.Exit(2) from error
+    paths = list(result.write(out))
+    if figures:
+        paths += _evaluation_figures(result, phase_obj.harbour, out)
+    _print_evaluation(result)
+    for path in paths:
+        typer.echo(f"wrote {path}")
+
+
+def _controller_and_phase(controller: str, phase: str | None):
+    """The resolved controller and the phase to run it in (the agent's own phase by default)."""
+    from asvdock.controllers import ControllerError, resolve_controller
+    from asvdock.phases import load_phase
+
+    if phase is not None:
+        phase_obj = load_phase(phase)
+        return resolve_controller(controller, phase_obj), phase_obj
+    if controller == "classical":
+        raise ControllerError("the classical controller needs --phase")
+    ctrl = resolve_controller(controller)
+    if ctrl.phase is None:
+        raise ControllerError(f"controller '{controller}' does not say its phase: give --phase")
+    return ctrl, load_phase(ctrl.phase)
+
+
+def _evaluation_figures(result, harbour, out: str) -> list:
+    """The summary figure and the first episode's trajectory, state, thruster and reward figures."""
+    from pathlib import Path
+
+    from asvdock.figures import episode_figures, summary_figure
+    from asvdock.plotting import save_figure
+
+    paths = []
+    if result.trajectories:
+        paths += episode_figures(result.trajectories[0], harbour, Path(out), prefix="episode0-")
+    criteria = result.settings["criteria"]
+    figure = summary_figure(result.records, harbour, criteria["position_tolerance"], criteria["heading_tolerance"])
+    return paths + save_figure(figure, Path(out) / "summary")
+
+
+def _print_evaluation(result) -> None:
+    """A summary table (and one row per episode for up to 20 episodes), with rich."""
+    from rich.console import Console
+    from rich.markup import escape
+    from rich.table import Table
+
+    s = result.summary
+    table = Table(title=f"{result.controller} on {result.phase}: {s['episodes']} episodes")
+    table.add_column("metric")
+    table.add_column("value", justify="right")
+    low, high = s["success_ci95"]
+    table.add_row("success rate (95 % CI)", f"{s['success_rate']:.1%} ({low:.1%} – {high:.1%})")
+    table.add_row("contact rate", f"{s['contact_rate']:.1%}")
+    table.add_row("speed-violation rate", f"{s['violation_rate']:.1%}")
+    for key, label in (
+        ("final_position_error_m", "final position error [m]"),
+        ("final_heading_error_rad", "final heading error [rad]"),
+        ("time_to_berth_s", "time to berth [s]"),
+        ("thrust_energy_kNs", "thrust energy [kN s]"),
+        ("mean_f_rate", "mean |Δf| / range"),
+        ("mean_alpha_rate", "mean |Δα| / range"),
+        ("return", "return"),
+        ("min_clearance_m", "min clearance [m]"),
+    ):
+        entry = s[key]
+        table.add_row(escape(f"{label}: median / p95"), f"{entry['median']:.4g} / {entry['p95']:.4g}")
+    console = Console()
+    console.print(table)
+    if len(result.records) <= 20:
+        episodes = Table(title="episodes")
+        for name in ("#", "start x, y, psi, u", "ok", "contact", "pos err [m]", "psi err", "berth [s]", "return"):
+            episodes.add_column(escape(name), justify="right")
+        for r in result.records:
+            berth = r["time_to_berth_s"]
+            episodes.add_row(
+                str(r["episode"]),
+                f"{r['start_x']:.0f},{r['start_y']:.0f},{r['start_psi']:.2f},{r['start_u']:.2f}",
+                "yes" if r["success"] else "no",
+                "yes" if r["contact"] else "no",
+                f"{r['final_position_error_m']:.3f}",
+                f"{r['final_heading_error_rad']:.3f}",
+                "-" if np.isnan(berth) else f"{berth:.0f}",
+                f"{r['return']:.1f}",
+            )
+        console.print(episodes)
+
+
+LP5_THESIS_START = (317.0, 664.0, 0.334, 3.0, 0.0, 0.0)
+"""The first LP5 test start of thesis table 4.7: from sea at 3 m/s, just outside the harbour."""
+
+
+@app.command()
+def dock(
+    phase: Annotated[str, typer.Option(help="Phase name or file")] = "LP5",
+    start: Annotated[
+        tuple[float, float, float, float, float, float],
+        typer.Option(help="Start state x y psi u v r [m, m, rad, m/s, m/s, rad/s]"),
+    ] = LP5_THESIS_START,
+    current: Annotated[
+        tuple[float, float] | None, typer.Option(help="Ocean current: SPEED [m/s] DIRECTION [deg, towards]")
+    ] = None,
+    controller: Annotated[
+        str | None, typer.Option(help="Controller (default: the bundled agent of the phase); e.g. classical")
+    ] = None,
+    steps: Annotated[int, typer.Option(help="Episode length [s] (the thesis's LP5 tests last 2000 s)")] = 2000,
+    out: Annotated[str, typer.Option(help="Output directory")] = "asvdock-out",
+    frame_every: Annotated[float, typer.Option(help="Seconds of simulation between animation frames")] = 10.0,
+) -> None:
+    """Dock the ship once (by default the bundled LP5 agent from the thesis's sea start); print its metrics and
+    write the trajectory figure, time series and the animation to ./asvdock-out/."""
+    from pathlib import Path
+
+    from asvdock.animation import animate
+    from asvdock.config import ConfigError
+    from asvdock.controllers import ControllerError
+    from asvdock.evaluation import evaluate as run_evaluation
+    from asvdock.figures import episode_figures
+
+    name = controller or phase
+    current_rad = None if current is None else (current[0], float(np.deg2rad(current[1])))
+    try:
+        ctrl, phase_obj = _controller_and_phase(name, phase)
+        result = run_evaluation(ctrl, phase_obj, starts=np.array([start]), current=current_rad, max_steps=steps, keep=1)
+    except ControllerError as error:
+        hint = "" if controller else f"\nno bundled docking agent '{name}' is available yet; try --controller classical"
+        typer.echo(f"error: {error}{hint}", err=True)
+        raise typer.Exit(1) from error
+    except (ConfigError, ValueError) as error:
+        typer.echo(f"error: {error}", err=True)
+        raise typer.Exit(2) from error
+    directory = Path(out)
+    paths = list(result.write(directory))
+    trajectory = result.trajectories[0]
+    paths += episode_figures(trajectory, phase_obj.harbour, directory)
+    paths += animate(trajectory, phase_obj.harbour, directory / "dock.gif", every_s=frame_every)
+    _print_evaluation(result)
+    for path in paths:
+        typer.echo(f"wrote {path}")
+
+
 def main() -> None:
     """Entry point of the ``asvdock`` script."""
     app()

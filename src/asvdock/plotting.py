@@ -5,6 +5,8 @@ Maps are drawn with East (y) to the right and North (x) up, as a chart.
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import matplotlib
 
 matplotlib.use("Agg")
@@ -97,3 +99,39 @@ def figure_to_array(fig: plt.Figure) -> np.ndarray:
     """The figure's pixels as an RGB ``uint8`` array ``(H, W, 3)``."""
     fig.canvas.draw()
     return np.asarray(fig.canvas.buffer_rgba())[..., :3].copy()
+
+
+def draw_current(ax: Axes, current: tuple[float, float], length: float = 0.09) -> None:
+    """An arrow in the upper left corner pointing where the current flows, labelled with its speed.
+
+    ``current`` = (speed [m/s], direction [rad] from North, the way the water moves); nothing is
+    drawn for a zero speed. ``length`` is the arrow's length as a fraction of the axes.
+    """
+    speed, direction = current
+    if speed <= 0:
+        return
+    x0, y0 = 0.12, 0.86
+    dx, dy = length * np.sin(direction), length * np.cos(direction)
+    ax.annotate(
+        "",
+        xy=(x0 + dx / 2, y0 + dy / 2),
+        xytext=(x0 - dx / 2, y0 - dy / 2),
+        xycoords="axes fraction",
+        arrowprops={"arrowstyle": "-|>", "color": "#1f4e79", "lw": 2.0},
+    )
+    ax.text(x0, y0 - 0.075, f"current\n{speed:g} m/s", transform=ax.transAxes, ha="center", va="top", fontsize=8)
+
+
+def save_figure(
+    fig: plt.Figure, stem: str | Path, formats: tuple[str, ...] = ("png", "svg"), dpi: int = 120
+) -> list[Path]:
+    """Save ``fig`` as ``stem.png`` and ``stem.svg`` (creating the folder) and close it; returns the paths."""
+    stem = Path(stem)
+    stem.parent.mkdir(parents=True, exist_ok=True)
+    paths = []
+    for fmt in formats:
+        path = stem.with_name(f"{stem.name}.{fmt}")
+        fig.savefig(path, dpi=dpi)
+        paths.append(path)
+    plt.close(fig)
+    return paths
