@@ -150,7 +150,7 @@ def ray_to_boundary(A: np.ndarray, b: np.ndarray, direction: np.ndarray) -> np.n
     This is the intersection search of thesis eq. 3.17 in closed form.
     """
     along = direction @ A.T
-    with np.errstate(divide="ignore"):
+    with np.errstate(divide="ignore", over="ignore"):
         hits = np.where(along > 1e-15, b / along, np.inf)
     return np.min(hits, axis=1)
 

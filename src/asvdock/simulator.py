@@ -401,6 +401,7 @@ class DockingSimulator:
         eta[:, 1] = target[:, 1] + rng.uniform(*start.y, size=n)
         eta[:, 2] = wrap_angle(target[:, 2] + rng.uniform(*start.psi, size=n))
         speed = rng.uniform(*start.surge, size=n)
+        at_sea = np.zeros(n, dtype=bool)
         if start.sea_surge is not None:
             _, in_zone = self.scene.contact_and_zone_at(eta)
             at_sea = ~in_zone
@@ -408,7 +409,7 @@ class DockingSimulator:
             speed[at_sea] = rng.uniform(*start.sea_surge, size=int(at_sea.sum()))
         ahead = np.cos(eta[:, 2]) * (target[:, 0] - eta[:, 0]) + np.sin(eta[:, 2]) * (target[:, 1] - eta[:, 1])
         nu_r = np.zeros((n, 3))
-        nu_r[:, 0] = np.where(ahead >= 0, speed, -speed)
+        nu_r[:, 0] = np.where((ahead >= 0) | at_sea, speed, -speed)  # ships from sea move ahead (spec 7)
         return eta, nu_r
 
     def _valid_starts(self, eta: np.ndarray, nu_r: np.ndarray, speed: np.ndarray, direction: np.ndarray) -> np.ndarray:

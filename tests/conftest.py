@@ -1,0 +1,41 @@
+"""Shared fixtures: the default vessel, harbour, phases and the thesis's test table."""
+
+from __future__ import annotations
+
+import csv
+import functools
+
+import numpy as np
+import pytest
+
+from asvdock.config import data_path
+from asvdock.harbour import load_harbour
+from asvdock.phases import load_phase
+from asvdock.vessel import load_vessel
+
+
+@functools.cache
+def cached_phase(name: str):
+    """A bundled phase, loaded once per test session (phases are immutable)."""
+    return load_phase(name)
+
+
+def thesis_rows() -> list[dict[str, str]]:
+    """Rows of the bundled ``thesis_tables.csv`` (comment lines skipped)."""
+    with data_path("thesis_tables.csv").open() as stream:
+        return list(csv.DictReader(line for line in stream if not line.startswith("#")))
+
+
+def thesis_state(row: dict[str, str]) -> np.ndarray:
+    """The initial state [x, y, psi, u, v, r] of a test-table row."""
+    return np.array([float(row[key]) for key in ("x", "y", "psi", "u", "v", "r")])
+
+
+@pytest.fixture(scope="session")
+def vessel():
+    return load_vessel()
+
+
+@pytest.fixture(scope="session")
+def harbour():
+    return load_harbour()

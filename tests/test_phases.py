@@ -1,0 +1,148 @@
+"""Learning phases as declarative configs (docking-model.md sections 4-7)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from conftest import cached_phase
+
+from asvdock.config import ConfigError
+from asvdock.phases import BUNDLED_PHASES, STATE_VECTORS, load_phase
+from asvdock.simulator import DockingSimulator
+
+EXPECTED = {
+    "LP1-a": ("SV2", {"fa", "obs"}),
+    "LP1-eta": ("SV1", {"dd", "psi", "obs"}),
+    "LP2-a": ("SV2", {"fa", "obs", "ddot"}),
+    "LP2-eta": ("SV1", {"dd", "psi", "obs", "ddot"}),
+    "LP3": ("SV1", {"dd", "obs", "ddot"}),
+    "LP4": ("SV1", {"dd", "psi", "obs", "ddot"}),
+    "LP4-penalty": ("SV1", {"dd", "psi", "obs", "ddot", "rate"}),
+    "LP4-extended": ("SV4", {"dd", "psi", "obs", "ddot", "rate"}),
+    "LP5": ("SV3", {"dd", "psi", "obs", "ddot", "u"}),
+}
+
+
+@pytest.mark.parametrize("name", BUNDLED_PHASES)
+def test_every_bundled_phase_loads_as_table_3_2_and_3_3(name):
+    phase = cached_phase(name)
+    vector, terms = EXPECTED[name]
+    assert phase.name == name and phase.state_vector == vector and set(phase.reward.terms) == terms
+    assert phase.actions == (("f1", "f2", "a1", "a2") if name == "LP3" else ("f1", "f2", "f3", "a1", "a2"))
+    assert phase.episode_steps == 1200
+    assert phase.observation_names == STATE_VECTORS[vector]
+    w = phase.reward
+    assert (w.C_obsT, w.C_obs, w.s_obs) == (-600.0, -2.5, 1.0)
+    if "dd" in terms:
+        assert (w.C_dd, w.s_dd) == (2.5, 10.0)
+    if "psi" in terms:
+        assert (w.C_psi, w.s_psi) == (2.5, 0.17)
+    if "fa" in terms:
+        assert (w.C_fa, w.s_fa) == (5.0, 0.4)
+    if "u" in terms:
+        assert w.C_u == -5.0
+    if "rate" in terms:
+        assert w.C_f == w.C_a == -0.15
+    berth = np.array([700, 529.5, -np.pi / 27])
+    if name.startswith(("LP1", "LP3")):
+        np.testing.assert_allclose(phase.target_pose[:2], [700, 640])
+    else:
+        np.testing.assert_allclose(phase.target_pose, berth)
+    assert phase.position_only == (name == "LP3")
+
+
+def test_user_phase_extends_a_bundled_one(tmp_path):
+    path = tmp_path / "soft.toml"
+    path.write_text('extends = "LP4"\nname = "LP4-soft"\nepisode_steps = 300\n[reward]\nC_psi = 1.0\ns_dd = 30.0\n')
+    phase = load_phase(path)
+    assert phase.name == "LP4-soft" and phase.episode_steps == 300
+    assert phase.reward.C_psi == 1.0 and phase.reward.s_dd == 30.0
+    assert phase.reward.terms == cached_phase("LP4").reward.terms and phase.state_vector == "SV1"
+    sim = DockingSimulator(phase, 4)
+    sim.reset(np.random.default_rng(0))
+    _, reward, *_ = sim.step(np.zeros((4, 5)))
+    assert reward.shape == (4,) and np.all(np.isfinite(reward))
+    # and a chain: a file extending the user's file, with another harbour given at load time
+    child = tmp_path / "child.toml"
+    child.write_text('extends = "soft.toml"\nname = "child"\n')
+    assert load_phase(child).reward.C_psi == 1.0
+
+
+@pytest.mark.parametrize(
+    ("text", "message"),
+    [
+        ('extends = "LP4"\nstate_vector = "SV9"', "state_vector: 'SV9'"),
+        ('extends = "LP4"\nactions = ["f2", "f1"]', "actions: expected a subset"),
+        ('extends = "LP4"\nactions = ["f9"]', "actions"),
+        ('extends = "LP4"\n[reward]\nterms = ["dd", "magic"]', r"reward.terms: unknown term"),
+        ('extends = "LP4"\n[reward]\nC_magic = 1.0', "unknown weight"),
+        ('extends = "LP4"\n[reward]\ns_dd = 0.0', "s_dd: must be positive"),
+        ('extends = "LP4"\n[reward]\nC_dd = nan', "C_dd: contains NaN"),
+        ('extends = "LP4"\n[start]\nx = [10.0, -10.0]', r"start.x: lower bound"),
+        ('extends = "LP4"\n[start]\nsea_surge = [2.0, 3.0]', "sea_surge and sea_heading"),
+        ('extends = "LP4"\n[target]\nberth = 3', "target.berth: index 3"),
+        ('extends = "LP4"\nepisode_steps = 0', "episode_steps"),
+        ('extends = "LP4"\nharbour = "atlantis"', "atlantis"),
+        ('extends = "nothing"', "nothing: no such file"),
+        ('extends = "cycle.toml"', "cycle"),
+        ('name = "bare"', "missing field"),
+    ],
+)
+def test_bad_phase_files_raise_config_error(tmp_path, text, message):
+    path = tmp_path / "cycle.toml"
+    path.write_text(text)
+    with pytest.raises(ConfigError, match=message):
+        load_phase(path)
+
+
+def test_unknown_phase_name():
+    with pytest.raises(ConfigError, match="unknown phase"):
+        load_phase("LP9")
+
+
+@pytest.mark.parametrize("name", ["LP1-eta", "LP2-a", "LP3", "LP4", "LP5"])
+def test_start_states_follow_table_3_5(name):
+    phase = cached_phase(name)
+    sim = DockingSimulator(phase, 400)
+    eta, nu_r, target, *_ = sim.sample_starts(np.random.default_rng(1), 400)
+    start = phase.start
+    assert np.all(sim.scene.contact(eta) == 0)
+    assert np.all(nu_r[:, 1:] == 0)
+    np.testing.assert_allclose(target[:, :2], np.tile(phase.target_pose[:2], (400, 1)))
+    offset = eta[:, :2] - target[:, :2]
+    assert np.all((offset[:, 0] >= start.x[0]) & (offset[:, 0] <= start.x[1]))
+    assert np.all((offset[:, 1] >= start.y[0]) & (offset[:, 1] <= start.y[1]))
+    # the surge points the vessel towards its target
+    ahead = np.cos(eta[:, 2]) * -offset[:, 0] + np.sin(eta[:, 2]) * -offset[:, 1]
+    harbour_start = np.abs(nu_r[:, 0]) <= start.surge[1]  # LP5's sea starts always move ahead
+    assert np.all(nu_r[harbour_start, 0] * ahead[harbour_start] >= 0)
+    headings = set(np.round(target[:, 2], 9))
+    psi_b = -np.pi / 27
+    if name in ("LP2-a", "LP4", "LP5"):
+        assert headings == {round(psi_b, 9), round(np.pi + psi_b, 9)}
+    if name != "LP5":
+        assert np.all(np.abs(nu_r[:, 0]) <= start.surge[1])
+        relative = (eta[:, 2] - target[:, 2] + np.pi) % (2 * np.pi) - np.pi
+        assert np.all(np.abs(relative) <= np.pi / 4 + 1e-12)
+
+
+def test_lp5_sea_starts_arrive_fast_and_can_brake(vessel):
+    phase = cached_phase("LP5")
+    sim = DockingSimulator(phase, 300)
+    eta, nu_r, target, speed, direction = sim.sample_starts(np.random.default_rng(2), 300)
+    _, in_zone = sim.scene.contact_and_zone_at(eta)
+    at_sea = ~in_zone
+    assert at_sea.sum() > 30 and in_zone.sum() > 30
+    # Sea starts are classified with the first drawn heading; the sea heading can bring a hull that
+    # stuck out of S_h fully inside, so "fast" is checked on the surge, not on the final h.
+    fast = np.abs(nu_r[:, 0]) > 0.5
+    assert np.all(fast[at_sea])
+    assert np.all((nu_r[fast, 0] > 2.0) & (nu_r[fast, 0] < 3.5))
+    assert np.all(np.abs(eta[fast, 2] + np.pi / 27) <= np.pi / 4 + 1e-12)
+    assert np.mean(fast[in_zone]) < 0.1
+    assert np.all(sim.brakes_safely(eta, nu_r, speed, direction))
+    # braking really is needed: some raw draws fail the test (spec 7: about one in six)
+    raw_eta, raw_nu = sim._draw(np.random.default_rng(3), target)
+    _, raw_zone = sim.scene.contact_and_zone_at(raw_eta)
+    fine = sim.brakes_safely(raw_eta, raw_nu, speed, direction) | sim.scene.contact(raw_eta)
+    assert not np.all(fine[~raw_zone])
