@@ -153,7 +153,7 @@ def episode_metrics(trajectory: Trajectory, criteria: SuccessCriteria | None = N
     contact_speed = float(np.hypot(*tr.nu[contact_rows[0], :2])) if contact else math.nan
     violating = (tr.h[1:] > 0.5) & (tr.nu[1:, 0] > tr.speed_limit)
     violation_s = float(violating.sum() * dt)
-    final = tr.times > tr.times[-1] - c.final_window_s - 1e-9 * dt
+    final = tr.times > tr.times[-1] - c.final_window_s + 1e-9 * dt  # the last window_s / h states
     final_position = float(d_d[final].mean())
     final_heading = float(psi_abs[final].mean())
     berthed = d_d <= c.position_tolerance
