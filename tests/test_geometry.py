@@ -93,9 +93,7 @@ def test_inside_and_edge_distances_match_shapely(vertices, points):
     shrunk = vertices.mean(axis=0) + 0.999 * (vertices - vertices.mean(axis=0))
     assert all_inside(shrunk[None], A, b).item()
     assert not all_inside((vertices.mean(axis=0) + 1.001 * (vertices - vertices.mean(axis=0)))[None], A, b).item()
-    np.testing.assert_array_equal(
-        all_inside(points[:, None], A, b), np.all(d >= 0, axis=1)
-    )
+    np.testing.assert_array_equal(all_inside(points[:, None], A, b), np.all(d >= 0, axis=1))
 
 
 def vertices_on_line(vertices, a, b):
@@ -135,11 +133,11 @@ def test_overlap_touching_and_collinear_cases(vessel, harbour):
         (square, square, 1.0),
         (square * 0.5, square, 0.25),
         (square, square * 0.5, 0.25),
-        (square, square + [1.0, 0.0], 0.0),
-        (square, square + [1.0, 1.0], 0.0),
-        (square, square + [0.5, 0.0], 0.5),
-        (square, square + [0.5, 0.5], 0.25),
-        (square, square + [3.0, 0.0], 0.0),
+        (square, square + np.array([1.0, 0.0]), 0.0),
+        (square, square + np.array([1.0, 1.0]), 0.0),
+        (square, square + np.array([0.5, 0.0]), 0.5),
+        (square, square + np.array([0.5, 0.5]), 0.25),
+        (square, square + np.array([3.0, 0.0]), 0.0),
     ]
     for first, second, expected in cases:
         area = convex_intersection_area(first[None], second[None])[0]

@@ -4,11 +4,11 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from conftest import cached_phase
 
 from asvdock.config import ConfigError
 from asvdock.phases import BUNDLED_PHASES, STATE_VECTORS, load_phase
 from asvdock.simulator import DockingSimulator
+from conftest import cached_phase
 
 EXPECTED = {
     "LP1-a": ("SV2", {"fa", "obs"}),

@@ -444,7 +444,9 @@ class DockingSimulator:
         action = np.asarray(action, dtype=float)
         if action.shape != self._action_shape:
             raise ValueError(f"action must have shape {self._action_shape}, got {action.shape}")
-        if not np.isfinite(np.add.reduce(action, axis=None)):
+        with np.errstate(over="ignore", invalid="ignore"):
+            total = np.add.reduce(action, axis=None)
+        if not np.isfinite(total):
             bad = ~np.isfinite(action)
             if np.any(bad):
                 vessel, column = np.argwhere(bad)[0]

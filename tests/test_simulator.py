@@ -1,0 +1,197 @@
+"""The batched simulator core: fast measurements vs plain geometry, thesis starts, invariance, actions."""
+
+from __future__ import annotations
+
+from dataclasses import replace
+
+import numpy as np
+import pytest
+
+from asvdock.geometry import (
+    body_to_world,
+    closest_obstacle,
+    convex_intersection_area,
+    polygon_area,
+    ray_to_boundary,
+    signed_distances,
+    wrap_angle,
+)
+from asvdock.harbour import load_harbour
+from asvdock.phases import load_phase
+from asvdock.simulator import DockingSimulator, Scene, berth_rectangles
+from conftest import cached_phase, thesis_rows, thesis_state
+from test_harbour import transformed_layout
+
+
+def plain_measurements(vessel, phase, eta, target):
+    """Spec section 4 evaluated with the general geometry functions, one formula per quantity."""
+    area, zone = phase.harbour.docking_area, phase.harbour.speed_zone
+    hull = body_to_world(vessel.safety_hull, eta)
+    distances = signed_distances(hull, area.A, area.b)
+    p = eta[:, :2]
+    to_target = target[:, :2] - p
+    c, s = np.cos(eta[:, 2]), np.sin(eta[:, 2])
+    x_tilde = c * to_target[:, 0] + s * to_target[:, 1]
+    y_tilde = -s * to_target[:, 0] + c * to_target[:, 1]
+    obstacle = closest_obstacle(hull, area.A, area.b)
+    vector = obstacle - p
+    reach = np.linalg.norm(vector, axis=1)
+    body = np.stack([c * vector[:, 0] + s * vector[:, 1], -s * vector[:, 0] + c * vector[:, 1]], axis=1)
+    extent = ray_to_boundary(vessel.safety_hull_A, vessel.safety_hull_b, body / reach[:, None])
+    overlap = convex_intersection_area(hull, berth_rectangles(phase, target)) / polygon_area(vessel.safety_hull)
+    return {
+        "x_tilde": x_tilde,
+        "y_tilde": y_tilde,
+        "psi_tilde": wrap_angle(eta[:, 2] - target[:, 2]),
+        "d_d": np.hypot(x_tilde, y_tilde),
+        "l": np.any(distances < 0, axis=(1, 2)).astype(float),
+        "h": zone.contains(hull).astype(float),
+        "d_obs": np.maximum(reach - extent, 0.0),
+        "psi_tilde_obs": wrap_angle(eta[:, 2] - np.arctan2(vector[:, 1], vector[:, 0])),
+        "f_a": overlap,
+    }
+
+
+def random_poses(rng, n, harbour, spread=450.0):
+    centre = harbour.berth.pose
+    eta = np.empty((n, 3))
+    eta[:, 0] = centre[0] + rng.uniform(-spread, spread, n)
+    eta[:, 1] = centre[1] + rng.uniform(-spread, spread, n)
+    eta[:, 2] = rng.uniform(-np.pi, np.pi, n)
+    return eta
+
+
+def near_berth(rng, n, harbour):
+    eta = np.tile(harbour.berth.pose, (n, 1))
+    eta[:, :2] += rng.normal(0, 15, (n, 2))
+    eta[:, 2] += rng.normal(0, 0.3, n)
+    return eta
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_scene_measure_equals_plain_geometry(vessel, seed):
+    phase = cached_phase("LP2-a")
+    rng = np.random.default_rng(seed)
+    eta = np.vstack([random_poses(rng, 300, phase.harbour), near_berth(rng, 300, phase.harbour)])
+    target = np.tile(phase.target_pose, (len(eta), 1))
+    target[::2, 2] += np.pi
+    nu = rng.normal(size=(len(eta), 3))
+    m = Scene(vessel, phase).measure(eta, nu, target)
+    expected = plain_measurements(vessel, phase, eta, target)
+    for name, values in expected.items():
+        np.testing.assert_allclose(getattr(m, name), values, rtol=1e-9, atol=1e-9, err_msg=name)
+    assert m.nu is nu
+    assert 0 < m.l.mean() < 1 and 0 < m.h.mean() < 1 and np.any(m.f_a > 0.5)
+
+
+def test_overlap_at_the_berth_is_one_and_symmetric(vessel, harbour):
+    phase = cached_phase("LP2-a")
+    scene = Scene(vessel, phase)
+    pose = harbour.berth.pose
+    eta = pose + np.array([[0, 0, 0], [0, 0, np.pi], [100.0, 0, 0], [0, 0, np.pi / 2]])
+    target = np.tile(pose, (4, 1))
+    f_a = scene.overlap(eta, np.cos(eta[:, 2]), np.sin(eta[:, 2]), target)
+    assert f_a[0] == pytest.approx(1.0, abs=1e-9)
+    assert f_a[1] == pytest.approx(1.0, abs=1e-9)  # the box is the hull's symmetric bounding box
+    assert f_a[2] == 0.0
+    expected = plain_measurements(vessel, phase, eta, target)["f_a"]
+    np.testing.assert_allclose(f_a, expected, atol=1e-9)
+
+
+def test_every_thesis_start_is_valid_in_the_default_layout(vessel):
+    rows = thesis_rows()
+    assert len(rows) >= 70
+    phase = cached_phase("LP4")
+    states = np.array([thesis_state(row) for row in rows])
+    target = np.tile(phase.target_pose, (len(states), 1))
+    m = Scene(vessel, phase).measure(states[:, :3], states[:, 3:], target)
+    assert np.all(m.l == 0), [rows[i]["table"] for i in np.flatnonzero(m.l)]
+
+
+def test_lp5_starts_fall_inside_and_outside_the_harbour_as_spec_3(vessel):
+    rows = [row for row in thesis_rows() if row["phase"] == "LP5"]
+    phase = cached_phase("LP5")
+    states = np.array([thesis_state(row) for row in rows])
+    m = Scene(vessel, phase).measure(states[:, :3], states[:, 3:], np.tile(phase.target_pose, (len(rows), 1)))
+    outside = np.isin(np.round(states[:, 3], 3), [3.0, 1.178, 3.21])
+    assert outside.sum() == 3 and len(rows) == 6
+    assert np.all(m.h[outside] == 0.0) and np.all(m.l == 0.0)
+    assert np.all(states[outside, 0] < 500) and np.all(states[~outside, 0] > 500)
+    zone = phase.harbour.speed_zone
+    origin_inside = zone.contains(states[:, None, :2])
+    np.testing.assert_array_equal(origin_inside, ~outside)
+    # h needs the whole safety hull inside: the failed start (524, 639, -2.598) points its bow out of S_h.
+    np.testing.assert_array_equal(m.h, [0.0, 1.0, 1.0, 0.0, 0.0, 0.0])
+
+
+def test_translating_and_rotating_the_scene_leaves_sv1_unchanged(tmp_path, harbour):
+    angle, shift = 1.1, np.array([-2500.0, 800.0])
+    path = tmp_path / "moved.toml"
+    path.write_text(transformed_layout(angle, tuple(shift), harbour))
+    rotation = np.array([[np.cos(angle), -np.sin(angle)], [np.sin(angle), np.cos(angle)]])
+    phase = cached_phase("LP4")
+    moved_phase = load_phase("LP4", harbour=path)
+    n = 48
+    original = DockingSimulator(phase, n)
+    moved = DockingSimulator(moved_phase, n)
+    obs = original.reset(np.random.default_rng(7))
+    states = np.hstack([original.eta, original.nu_r])
+    moved_states = states.copy()
+    moved_states[:, :2] = states[:, :2] @ rotation.T + shift
+    moved_states[:, 2] += angle
+    moved_targets = original.target.copy()
+    moved_targets[:, :2] = moved_targets[:, :2] @ rotation.T + shift
+    moved_targets[:, 2] += angle
+    moved_obs = moved.reset(np.random.default_rng(0), states=moved_states, targets=moved_targets)
+    np.testing.assert_allclose(moved_obs, obs, atol=1e-7)
+    rng = np.random.default_rng(8)
+    for _ in range(40):
+        action = rng.uniform(-1, 1, (n, 5))
+        obs, reward, *_ = original.step(action)
+        moved_obs, moved_reward, *_ = moved.step(action)
+        np.testing.assert_allclose(moved_obs, obs, atol=1e-6)
+        np.testing.assert_allclose(moved_reward, reward, atol=1e-6)
+
+
+def test_nan_action_names_the_entry_and_large_actions_saturate():
+    sim = DockingSimulator(cached_phase("LP3"), 3)
+    sim.reset(np.random.default_rng(0))
+    action = np.zeros((3, 4))
+    action[2, 1] = np.nan
+    with pytest.raises(ValueError, match=r"vessel 2, entry 1 \(f2\)"):
+        sim.step(action)
+    action[2, 1] = -np.inf
+    with pytest.raises(ValueError, match="-inf at vessel 2, entry 1"):
+        sim.step(action)
+    with pytest.raises(ValueError, match="shape"):
+        sim.step(np.zeros((3, 5)))
+    physical = sim.physical_action(np.array([[5.0, -5.0, 2.0, -1e300], [1.0, -1.0, 1.0, -1.0], [0, 0, 0, 0]]))
+    np.testing.assert_allclose(physical[0], physical[1])
+    np.testing.assert_allclose(physical[1], [100.0, -70.0, 0.0, np.pi / 2, -np.pi / 2])
+    np.testing.assert_allclose(physical[2], [15.0, 15.0, 0.0, 0.0, 0.0])
+    huge = np.full((3, 4), 1e308)
+    np.testing.assert_allclose(sim.physical_action(huge)[0], [100.0, 100.0, 0.0, np.pi / 2, np.pi / 2])
+
+
+def test_partial_reset_matches_a_fresh_simulator():
+    phase = cached_phase("LP2-a")
+    sim = DockingSimulator(phase, 6)
+    sim.reset(np.random.default_rng(0))
+    for _ in range(5):
+        sim.step(np.random.default_rng(1).uniform(-1, 1, (6, 5)))
+    state = np.array([[650.0, 560.0, 0.2, 0.3, 0.0, 0.0], [720.0, 600.0, -0.1, -0.2, 0.0, 0.0]])
+    target = np.tile(phase.target_pose, (2, 1))
+    obs = sim.reset(np.random.default_rng(2), indices=np.array([1, 4]), states=state, targets=target)
+    fresh = DockingSimulator(phase, 2).reset(np.random.default_rng(3), states=state, targets=target)
+    np.testing.assert_allclose(obs, fresh)
+    np.testing.assert_allclose(sim.observations()[[1, 4]], fresh)
+    assert np.all(sim.elapsed[[1, 4]] == 0) and np.all(sim.elapsed[[0, 2, 3, 5]] == 5)
+
+
+def test_velocity_observation_is_over_ground_with_current():
+    phase = cached_phase("LP4")
+    sim = DockingSimulator(phase, 1, current=(0.25, np.pi / 4))
+    obs = sim.reset(np.random.default_rng(0), states=np.array([[600.0, 650.0, 0.0, 0.0, 0.0, 0.0]]))
+    np.testing.assert_allclose(obs[0, 3:5], [0.25 / np.sqrt(2), 0.25 / np.sqrt(2)])
+    other = DockingSimulator(replace(phase, harbour=load_harbour()), 1)
+    assert other.reset(np.random.default_rng(0), states=np.array([[600.0, 650, 0, 0, 0, 0]]))[0, 3] == 0.0
