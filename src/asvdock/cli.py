@@ -235,13 +235,13 @@ def _print_evaluation(result) -> None:
     console.print(table)
     if len(result.records) <= 20:
         episodes = Table(title="episodes")
-        for name in ("#", "start x, y, psi, u", "ok", "contact", "pos err [m]", "psi err", "berth [s]", "return"):
+        for name in ("#", "start x, y", "ok", "contact", "pos err [m]", "psi err", "berth [s]", "return"):
             episodes.add_column(escape(name), justify="right")
         for r in result.records:
             berth = r["time_to_berth_s"]
             episodes.add_row(
                 str(r["episode"]),
-                f"{r['start_x']:.0f},{r['start_y']:.0f},{r['start_psi']:.2f},{r['start_u']:.2f}",
+                f"{r['start_x']:.0f}, {r['start_y']:.0f}",
                 "yes" if r["success"] else "no",
                 "yes" if r["contact"] else "no",
                 f"{r['final_position_error_m']:.3f}",
