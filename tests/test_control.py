@@ -49,8 +49,9 @@ def test_allocation_handles_pure_directions(vessel):
     assert np.all(action[1, :2] < 0) and np.allclose(action[1, 3:], 0.0, atol=1e-9)  # astern: negative force
 
 
-def test_allocation_saturates_sensibly(vessel):
-    allocator = ThrustAllocator(vessel)
+@pytest.mark.parametrize("yaw_priority", [False, True])
+def test_allocation_saturates_sensibly(vessel, yaw_priority):
+    allocator = ThrustAllocator(vessel, yaw_priority=yaw_priority)
     tau = np.array(
         [[1000.0, 0.0, 0.0], [-1000.0, 0.0, 0.0], [0.0, 500.0, 0.0], [300.0, 200.0, -20000.0], [-400.0, -150.0, 9000.0]]
     )
@@ -59,13 +60,13 @@ def test_allocation_saturates_sensibly(vessel):
     achieved = thrust(vessel, action)
     np.testing.assert_allclose(achieved[0], [200.0, 0.0, 0.0], atol=1e-6)  # full ahead
     np.testing.assert_allclose(achieved[1], [-140.0, 0.0, 0.0], atol=1e-6)  # full astern
-    # Pure sway beyond the limits: at least tunnel 50 + azimuths 50 kN, without yaw or surge
-    # (differential azimuth surge can balance a little more azimuth sway).
-    assert 100.0 - 1e-6 <= achieved[2, 1] <= 500.0
-    np.testing.assert_allclose(achieved[2, [0, 2]], 0.0, atol=1e-6)
-    # Outside the limits the achieved force still points the requested way and is nearer than zero.
-    assert np.all(np.linalg.norm(achieved - tau, axis=1) < np.linalg.norm(tau, axis=1))
+    assert 100.0 - 1e-6 <= achieved[2, 1] <= 500.0  # at least tunnel 50 + azimuths 50 kN of sway
+    # Outside the limits the achieved force is nearer the request than zero, and points its way.
+    scale = np.array([1.0, 1.0, 35.0])  # yaw moment as a force at the azimuths' lever arm
+    assert np.all(np.linalg.norm((achieved - tau) / scale, axis=1) < np.linalg.norm(tau / scale, axis=1))
     assert np.all(np.sum(achieved * tau / np.array([1, 1, 35.0]) ** 2, axis=1) > 0)
+    if yaw_priority:  # pure sway beyond the limits: no yaw moment (differential surge balances extra sway)
+        assert abs(achieved[2, 2]) < 1e-6 and abs(achieved[2, 0]) < 1e-6
 
 
 def test_allocation_without_tunnel(vessel):

@@ -4,9 +4,9 @@ Extended thrust formulation: each azimuth ``i`` at body position ``(l_xi, l_yi)`
 orthogonal forces ``(f_xi, f_yi)``; the tunnel thruster at ``(l_x3, 0)`` is one force along
 ``y_b``. With ``u = [f_x1, f_y1, f_x2, f_y2, f_3]`` [kN] the generalised force is linear,
 ``tau = B u`` [kN, kN, kNm], and is solved by the weighted pseudo-inverse
-``u = W^-1 B^T (B W^-1 B^T)^-1 tau`` (Fossen eq. 12.254). Outside the limits the yaw moment has
-priority: surge and sway are scaled down until the thrusters fit, and the unmet force is then
-redistributed over the unsaturated thrusters (redistributed pseudo-inverse). Each
+``u = W^-1 B^T (B W^-1 B^T)^-1 tau`` (Fossen eq. 12.254). Outside the limits the violating
+thrusters are saturated and the unmet force is redistributed over the others (redistributed
+pseudo-inverse); optionally the yaw moment gets priority instead (``yaw_priority``). Each
 azimuth vector is then turned into ``(f, alpha)`` with ``alpha`` in [-90, 90] deg (a force
 pointing aft becomes a negative force with the flipped angle).
 
@@ -34,6 +34,10 @@ class ThrustAllocator:
         thruster is used in proportion to its capacity.
     redistributions:
         How often the unmet force of saturated thrusters is handed to the free ones.
+    yaw_priority:
+        Outside the limits, keep the yaw moment and scale surge and sway down (safer heading,
+        but slower transits: measured 84.8 % instead of 97 % LP4 success in 1200 s). Default
+        False: saturate the violating thrusters and redistribute the unmet force over the others.
     """
 
     def __init__(
@@ -42,6 +46,7 @@ class ThrustAllocator:
         use_tunnel: bool = True,
         weights: np.ndarray | None = None,
         redistributions: int = 3,
+        yaw_priority: bool = False,
     ) -> None:
         self.vessel = vessel
         (x1, y1), (x2, y2) = vessel.azimuth_positions
@@ -68,6 +73,7 @@ class ThrustAllocator:
             self.inverse_weights = self.inverse_weights.copy()
             self.inverse_weights[4] = 0.0
         self.redistributions = redistributions
+        self.yaw_priority = yaw_priority
 
     # ------------------------------------------------------------------ pieces
     def solve(self, tau: np.ndarray, inverse_weights: np.ndarray) -> np.ndarray:
@@ -123,10 +129,11 @@ class ThrustAllocator:
     def extended(self, tau: np.ndarray) -> np.ndarray:
         """Feasible extended thrust ``u (N, 5)`` for ``tau (N, 3)``; exact where the limits allow.
 
-        Outside the limits the yaw moment has priority (the heading is what keeps a long hull
-        off the quay): surge and sway are scaled down together until the thrusters fit (bisection),
-        then what is left of them is redistributed over unsaturated thrusters wherever that keeps
-        the yaw moment. If the yaw moment alone does not fit, it is scaled down and surge and sway are 0.
+        Outside the limits, by default, violating thrusters are saturated and the unmet force is
+        redistributed over the others. With ``yaw_priority`` the yaw moment is kept: surge and sway
+        are scaled down together until the thrusters fit (bisection), then what is left of them is
+        redistributed over unsaturated thrusters wherever that keeps the yaw moment. If the yaw
+        moment alone does not fit, it is scaled down and surge and sway are 0.
         """
         tau = np.asarray(tau, dtype=float)
         inverse_weights = np.tile(self.inverse_weights, (len(tau), 1))
@@ -134,6 +141,8 @@ class ThrustAllocator:
         bad = ~self.feasible(u)
         if not np.any(bad):
             return u
+        if not self.yaw_priority:
+            return self._redistribute_saturated(tau, u, inverse_weights)
         t = tau[bad]
         yaw_only = np.zeros_like(t)
         yaw_only[:, 2] = t[:, 2]
@@ -148,6 +157,32 @@ class ThrustAllocator:
         fixed = k_yaw[:, None] * u_yaw + k_force[:, None] * u_force
         u[bad] = self._redistribute(t, fixed, inverse_weights[bad])
         return u
+
+    def _redistribute_saturated(self, tau: np.ndarray, u: np.ndarray, inverse_weights: np.ndarray) -> np.ndarray:
+        """Redistributed pseudo-inverse: freeze saturated thrusters, solve the unmet force with the rest.
+
+        A round is kept for a vessel only if it brings the achieved force nearer the request in
+        :meth:`force_error` (yaw moment divided by the azimuths' lever arm).
+        """
+        u, saturated = self.saturate(u)
+        for _ in range(self.redistributions):
+            if not np.any(saturated):
+                break
+            free = inverse_weights.copy()
+            free[:, 0:2] *= ~saturated[:, :1]
+            free[:, 2:4] *= ~saturated[:, 1:2]
+            free[:, 4] *= ~saturated[:, 2]
+            candidate, newly = self.saturate(u + self.solve(tau - u @ self.B.T, free))
+            better = self.force_error(tau, candidate) < self.force_error(tau, u)
+            u = np.where(better[:, None], candidate, u)
+            saturated |= newly & better[:, None]
+        return u
+
+    def force_error(self, tau: np.ndarray, u: np.ndarray) -> np.ndarray:
+        """``|tau - B u|`` ``(N,)`` with the yaw moment in kN at the azimuths' lever arm (|l_x|) [kN]."""
+        error = tau - u @ self.B.T
+        arm = np.max(np.abs(self.vessel.azimuth_positions[:, 0]))
+        return np.hypot(np.hypot(error[:, 0], error[:, 1]), error[:, 2] / arm)
 
     def _redistribute(self, tau: np.ndarray, u: np.ndarray, inverse_weights: np.ndarray) -> np.ndarray:
         """Hand the unmet force to the unsaturated thrusters, keeping only steps that do not worsen yaw."""
