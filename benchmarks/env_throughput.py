@@ -13,6 +13,7 @@ so the figures are per core. Prints a markdown table::
 
     python benchmarks/env_throughput.py
     python benchmarks/env_throughput.py --phases LP4 --sizes 1024 4096 --seconds 2
+    python benchmarks/env_throughput.py --clock cpu   # CPU time of this process (shared machines)
 """
 
 from __future__ import annotations
@@ -36,19 +37,21 @@ from asvdock.envs.registration import ENV_IDS  # noqa: E402
 
 PHASE_IDS = {phase: env_id for env_id, phase in ENV_IDS.items()}
 ACTION_POOL = 64  # distinct random action batches cycled through
+CLOCKS = {"wall": time.perf_counter, "cpu": time.process_time}
+clock = time.perf_counter
 
 
 def timed(step: Callable[[int], None], seconds: float, warmup: int = 3) -> tuple[int, float]:
     """Call ``step(i)`` repeatedly for at least ``seconds``; returns (calls, elapsed seconds)."""
     for i in range(warmup):
         step(i)
-    calls, start = 0, time.perf_counter()
+    calls, start = 0, clock()
     deadline = start + seconds
     while True:
         for _ in range(8):
             step(calls)
             calls += 1
-        now = time.perf_counter()
+        now = clock()
         if now >= deadline:
             return calls, now - start
 
@@ -91,7 +94,15 @@ def main() -> None:
     parser.add_argument("--seconds", type=float, default=1.0, help="measuring time per cell [s]")
     parser.add_argument("--repeats", type=int, default=3, help="measurements per cell; the best is reported")
     parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument(
+        "--clock",
+        choices=sorted(CLOCKS),
+        default="wall",
+        help="wall: elapsed time; cpu: this process's CPU time (fairer on a shared machine)",
+    )
     args = parser.parse_args()
+    global clock
+    clock = CLOCKS[args.clock]
 
     def best(measure: Callable[..., float], *measure_args) -> float:
         return max(measure(*measure_args) for _ in range(args.repeats))
@@ -104,7 +115,8 @@ def main() -> None:
 
     columns = ["gym.make", "DockingEnv", *(f"N={n}" for n in args.sizes)]
     print(
-        f"vessel-steps/s, best of {args.repeats} x {args.seconds} s, 1 thread; numpy {np.__version__}, "
+        f"vessel-steps/s ({args.clock} clock), best of {args.repeats} x {args.seconds} s, 1 thread; "
+        f"numpy {np.__version__}, "
         f"Python {platform.python_version()}, {platform.processor() or platform.machine()}\n"
     )
     print("| phase | " + " | ".join(columns) + " |")
