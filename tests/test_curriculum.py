@@ -1,0 +1,90 @@
+"""Weight transfer between phases: the transferred network reproduces the source on shared inputs."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+import torch
+
+from asvdock.curriculum import run_curriculum, transfer_from_run
+from asvdock.phases import load_phase
+from asvdock.training import build_env, build_model, config_phase, resolved_settings, train
+from training_helpers import tiny_config
+
+
+@pytest.fixture(scope="module")
+def lp4_run(tmp_path_factory):
+    run = tmp_path_factory.mktemp("lp4") / "LP4"
+    train(tiny_config(phase="LP4", steps=512), run, progress=False)
+    return run
+
+
+def _policy_outputs(model, venv, obs):
+    tensor = torch.as_tensor(venv.normalize_obs(obs), dtype=torch.float32)
+    with torch.no_grad():
+        mean = model.policy.get_distribution(tensor).distribution.mean.numpy()
+        value = model.policy.predict_values(tensor).numpy()
+    return mean, value
+
+
+def _source_model(run):
+    from asvdock.training import TrainConfig, latest_checkpoint, restore_normalisation
+
+    config = TrainConfig(**json.loads((run / "config.json").read_text())["config"])
+    settings = resolved_settings(config)
+    venv = build_env(config, settings, None)
+    model = build_model(config, settings, venv, None, seed=0)
+    model.set_parameters(str(latest_checkpoint(run) / "model.zip"), exact_match=True, device="cpu")
+    restore_normalisation(venv, json.loads((latest_checkpoint(run) / "normalisation.json").read_text()))
+    return model, venv
+
+
+def _target_model(run, phase):
+    config = tiny_config(phase=phase, init_from=str(run))
+    settings = resolved_settings(config)
+    venv = build_env(config, settings, None)
+    model = build_model(config, settings, venv, None, seed=1)
+    transfer_from_run(model, venv, run, config_phase(config))
+    return model, venv
+
+
+def _lp4_observations(count=32):
+    rng = np.random.default_rng(0)
+    obs = rng.normal(0, 30, size=(count, 9))
+    obs[:, 6] = 0.0
+    return obs
+
+
+def test_lp5_gets_h_at_zero_weight_and_reproduces_lp4(lp4_run):
+    source, source_env = _source_model(lp4_run)
+    target, target_env = _target_model(lp4_run, "LP5")
+    obs = _lp4_observations()
+    with_h = np.hstack([obs, np.random.default_rng(1).integers(0, 2, size=(len(obs), 1))])
+    mean, value = _policy_outputs(source, source_env, obs)
+    new_mean, new_value = _policy_outputs(target, target_env, with_h)
+    np.testing.assert_allclose(new_mean, mean, atol=1e-6)
+    np.testing.assert_allclose(new_value, value, atol=1e-5)
+    assert target_env.obs_rms.mean[-1] == 0.0 and target_env.obs_rms.var[-1] == 1.0
+
+
+def test_lp3_drops_the_tunnel_thruster(lp4_run):
+    source, source_env = _source_model(lp4_run)
+    target, target_env = _target_model(lp4_run, "LP3")
+    obs = _lp4_observations()
+    mean, _ = _policy_outputs(source, source_env, obs)
+    new_mean, _ = _policy_outputs(target, target_env, obs)
+    kept = [load_phase("LP4").actions.index(a) for a in load_phase("LP3").actions]
+    np.testing.assert_allclose(new_mean, mean[:, kept], atol=1e-6)
+
+
+def test_curriculum_chains_phases_and_skips_finished_ones(tmp_path):
+    chain = (("LP1-eta", None), ("LP2-eta", "LP1-eta"))
+    agents = run_curriculum(tmp_path, tiny_config(steps=256), {}, chain, progress=False)
+    assert set(agents) == {"LP1-eta", "LP2-eta"}
+    record = json.loads((tmp_path / "LP2-eta" / "config.json").read_text())
+    assert record["config"]["init_from"] == str(tmp_path / "LP1-eta")
+    before = agents["LP2-eta"].stat().st_mtime_ns
+    again = run_curriculum(tmp_path, tiny_config(steps=256), {}, chain, progress=False)
+    assert again["LP2-eta"].stat().st_mtime_ns == before

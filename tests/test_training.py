@@ -1,0 +1,127 @@
+"""Training runs: run directories, exported agents, checkpoints and resume after SIGKILL."""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+
+import numpy as np
+import pytest
+
+from asvdock.agents import load_agent
+from asvdock.config import ConfigError
+from asvdock.training import (
+    build_env,
+    build_model,
+    latest_checkpoint,
+    load_train_config,
+    resolved_settings,
+    restore_normalisation,
+    resume,
+    train,
+)
+from training_helpers import tiny_config
+
+
+def _model_from_checkpoint(config, run_dir):
+    """The SB3 model and normalisation of a run's last checkpoint, rebuilt without unpickling."""
+    settings = resolved_settings(config)
+    venv = build_env(config, settings, None)
+    model = build_model(config, settings, venv, None, seed=0)
+    checkpoint = latest_checkpoint(run_dir)
+    model.set_parameters(str(checkpoint / "model.zip"), exact_match=True, device="cpu")
+    restore_normalisation(venv, json.loads((checkpoint / "normalisation.json").read_text()))
+    return model, venv
+
+
+@pytest.mark.parametrize("algo", ["ppo", "ddpg", "td3", "sac"])
+def test_short_training_writes_a_complete_run_directory(tmp_path, algo):
+    config = tiny_config(algo)
+    agent_path = train(config, tmp_path / "run", progress=False)
+    run = tmp_path / "run"
+    record = json.loads((run / "config.json").read_text())
+    assert record["config"]["seed"] == 0 and record["config"]["algo"] == algo
+    assert record["versions"]["git_commit"] and record["versions"]["stable_baselines3"]
+    assert record["settings"]["n_envs"] == 4
+    monitor = next((run / "monitor").glob("*.monitor.csv")).read_text().splitlines()
+    assert len(monitor) >= 3  # metadata line, header, at least one episode
+    assert any((run / "tb").rglob("events.out.tfevents.*"))
+    assert latest_checkpoint(run) is not None
+    assert (run / "training_curve.png").stat().st_size > 1000
+    state = json.loads((latest_checkpoint(run) / "state.json").read_text())
+    assert state["num_timesteps"] >= config.steps
+
+    agent = load_agent(agent_path)
+    assert agent.algorithm == algo and agent.phase == "LP1-eta"
+    model, venv = _model_from_checkpoint(config, run)
+    obs = np.random.default_rng(0).normal(0, 20, size=(16, 9))
+    expected, _ = model.predict(venv.normalize_obs(obs), deterministic=True)
+    np.testing.assert_allclose(agent.act(obs), expected, atol=1e-5)
+
+
+def test_training_refuses_to_overwrite_a_run(tmp_path):
+    train(tiny_config(steps=256), tmp_path / "run", progress=False)
+    with pytest.raises(FileExistsError, match="--resume"):
+        train(tiny_config(steps=256), tmp_path / "run", progress=False)
+
+
+def test_sigkilled_run_resumes_to_the_requested_step_count(tmp_path):
+    run = tmp_path / "run"
+    config_file = tmp_path / "train.toml"
+    config_file.write_text(
+        'phase = "LP1-eta"\nalgo = "ppo"\nsteps = 20480\nseed = 3\nn_envs = 4\ncheckpoint_every = 512\n'
+        "max_episode_steps = 200\n[net_arch]\npi = [16, 16]\nvf = [16, 16]\n"
+        "[hyperparameters]\nn_steps = 64\nbatch_size = 128\nn_epochs = 2\n"
+    )
+    command = [
+        sys.executable,
+        "-m",
+        "asvdock.cli",
+        "train",
+        "--config",
+        str(config_file),
+        "--out",
+        str(run),
+        "--no-progress",
+    ]
+    process = subprocess.Popen(command, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+    deadline = time.monotonic() + 240
+    while latest_checkpoint(run) is None and time.monotonic() < deadline and process.poll() is None:
+        time.sleep(0.2)
+    os.kill(process.pid, signal.SIGKILL)
+    process.wait()
+    killed_at = json.loads((latest_checkpoint(run) / "state.json").read_text())["num_timesteps"]
+    assert 0 < killed_at < 20480, "the run should have been killed part-way"
+    (run / "checkpoints" / ".tmp-step-half-written").mkdir()  # what a kill during a checkpoint leaves
+
+    agent = resume(run, progress=False)
+    state = json.loads((latest_checkpoint(run) / "state.json").read_text())
+    assert state["num_timesteps"] == 20480
+    assert state["segment"] == 1
+    assert not list((run / "checkpoints").glob(".tmp-*"))
+    assert len(list((run / "monitor").glob("segment-*.monitor.csv"))) == 2
+    assert load_agent(agent).metadata["trained_steps"] == 20480
+
+
+def test_config_file_overrides_hyperparameters_and_phase_settings(tmp_path):
+    path = tmp_path / "c.toml"
+    path.write_text('phase = "LP4"\n[hyperparameters]\nlearning_rate = 1e-3\n[phase_overrides.reward]\nC_psi = 1.0\n')
+    config = load_train_config(path, seed=5)
+    assert config.seed == 5 and config.phase == "LP4"
+    assert resolved_settings(config)["kwargs"]["learning_rate"] == 1e-3
+    from asvdock.training import config_phase
+
+    assert config_phase(config).reward.C_psi == 1.0
+
+
+def test_bad_config_is_rejected_with_the_field_named(tmp_path):
+    path = tmp_path / "c.toml"
+    path.write_text('phase = "LP4"\nlearning_rat = 1e-3\n')
+    with pytest.raises(ConfigError, match="learning_rat"):
+        load_train_config(path)
+    with pytest.raises(ConfigError, match="algo"):
+        tiny_config(algo="ppo", steps=10).__class__(algo="a2c").validate()
