@@ -413,9 +413,14 @@ class DockingSimulator:
         return eta, nu_r
 
     def _valid_starts(self, eta: np.ndarray, nu_r: np.ndarray, speed: np.ndarray, direction: np.ndarray) -> np.ndarray:
-        contact = self.scene.contact(eta)
-        valid = ~contact
-        if self.phase.start.admissible_braking:
+        start = self.phase.start
+        if start.sea_surge is None:
+            valid = ~self.scene.contact(eta)
+        else:
+            # A sea start whose redrawn heading put its whole hull inside the harbour is not one.
+            contact, in_zone = self.scene.contact_and_zone_at(eta)
+            valid = ~contact & ~(in_zone & (np.abs(nu_r[:, 0]) > start.surge[1]))
+        if start.admissible_braking:
             valid &= self.brakes_safely(eta, nu_r, speed, direction)
         return valid
 
