@@ -305,6 +305,49 @@ def dock(
         typer.echo(f"wrote {path}")
 
 
+# --------------------------------------------------------------------------- sweeps on Ray Tune (issue 8)
+@app.command()
+def sweep(
+    config: Annotated[str, typer.Argument(help="Sweep file: [train], [search] and [tune] tables (docs/sweeps.md)")],
+    address: Annotated[str, typer.Option(help="local (a private Ray), auto (this cluster) or ray://head:10001")] = (
+        "local"
+    ),
+    trials: Annotated[int | None, typer.Option(help="Samples of the search space (overrides tune.num_samples)")] = None,
+    cpus_per_trial: Annotated[float, typer.Option(help="CPUs Ray reserves for each trial")] = 1,
+    num_cpus: Annotated[int | None, typer.Option(help="CPUs of the local Ray instance (default: all)")] = None,
+    out: Annotated[str, typer.Option(help="Sweep directory: trials/<id> run directories, results, best.toml")] = (
+        "runs/sweep"
+    ),
+    resume: Annotated[bool, typer.Option(help="Continue the interrupted sweep in --out")] = False,
+) -> None:
+    """Sweep seeds, hyperparameters and reward weights with Ray Tune (needs `pip install asvdock[sweep]`):
+    every trial trains in chunks, is evaluated after each and may be stopped early; writes results.csv,
+    sweep.png and best.toml (for `asvdock train --config`) into --out."""
+    from asvdock.config import ConfigError
+
+    try:
+        from asvdock import sweep as sweeps
+
+        sweep_config = sweeps.load_sweep_config(config, trials=trials)
+        import ray  # noqa: F401  (checked here for a clear message)
+    except ModuleNotFoundError as error:
+        typer.echo(f"error: {error}; install the extra: pip install 'asvdock[sweep]'", err=True)
+        raise typer.Exit(2) from error
+    except ConfigError as error:
+        typer.echo(f"error: {error}", err=True)
+        raise typer.Exit(2) from error
+    try:
+        result = sweeps.run_sweep(
+            sweep_config, out, address=address, num_cpus=num_cpus, cpus_per_trial=cpus_per_trial, resume=resume
+        )
+    except (FileExistsError, FileNotFoundError) as error:
+        typer.echo(f"error: {error}", err=True)
+        raise typer.Exit(2) from error
+    typer.echo(sweeps.format_table(sweep_config, result.rows))
+    for name, path in result.files.items():
+        typer.echo(f"{name}: {path}")
+
+
 def main() -> None:
     """Entry point of the ``asvdock`` script."""
     app()
