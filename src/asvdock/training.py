@@ -82,6 +82,9 @@ class TrainConfig:
     normalize_reward: bool | None = None
     init_from: str | None = None
     """Run directory whose final weights and normalisation start this run (curriculum transfer)."""
+    torch_threads: int = 1
+    """torch intra-op threads. The networks are small: more threads mostly add synchronisation,
+    and on a busy machine they slow training down many times over (measured in docs/performance.md)."""
 
     def validate(self) -> None:
         if self.algo not in ALGORITHMS:
@@ -373,6 +376,7 @@ def _run_segment(
     config: TrainConfig, settings: dict[str, Any], run_dir: Path, checkpoint: Path | None, progress: bool
 ) -> Path:
     """Train from scratch (or a curriculum source) or from ``checkpoint`` up to ``config.steps``."""
+    torch.set_num_threads(config.torch_threads)
     for stale in (run_dir / "checkpoints").glob(".tmp-*"):
         shutil.rmtree(stale, ignore_errors=True)
     state = json.loads((checkpoint / "state.json").read_text()) if checkpoint else {"segment": -1}
