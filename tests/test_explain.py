@@ -9,7 +9,7 @@ import pytest
 import torch
 from torch import nn
 
-from asvdock.explain import analysis, figures, shapley, states
+from asvdock.explain import analysis, shapley, states
 from asvdock.explain.policy import (
     from_callable,
     from_module,
@@ -174,6 +174,10 @@ def test_physical_head_equals_simulator_action_map():
     # the exact explainer works on the normalised module inputs: the result must still be additive
     explanation = exact_shap(policy, obs[:3], obs[10:30])
     np.testing.assert_allclose(explanation.reconstruction, policy(obs[:3]), atol=1e-3)
+    # DeepExplainer sees the saturation as Linear -> ReLU -> Linear; DeepLIFT still sums to f(x) - E[f]
+    deep = deep_shap(policy, obs[:3], obs[10:30])
+    np.testing.assert_allclose(deep.reconstruction, policy(obs[:3]), atol=1e-3)
+    np.testing.assert_allclose(deep.base_values[0], policy(obs[10:30]).mean(axis=0), atol=1e-3)
 
 
 class StandInAgent:
@@ -304,7 +308,7 @@ def test_run_writes_every_output_and_exact_reproduces_the_policy(tmp_path):
         "fidelity_episode.png",
         "summary.json",
     ):
-        assert (tmp_path / name).exists(), name
+        assert (tmp_path / name).stat().st_size > 500, name
     written = json.loads((tmp_path / "summary.json").read_text())
     assert written["test"]["states"] == 20 and written["episode"]["steps"] == 20
     for block in (summary["test"], summary["episode"]):
@@ -327,21 +331,6 @@ def test_compare_two_agents(tmp_path):
     entry = result["agents"]["one side"]
     assert {"all", "quay on port", "quay on starboard", "asymmetry"} <= set(entry)
     assert (tmp_path / "comparison.png").exists() and (tmp_path / "comparison.csv").exists()
-
-
-def test_figures_draw_every_analysis(tmp_path):
-    rng = np.random.default_rng(0)
-    policy = from_callable(lambda o: np.column_stack([o.sum(1), o[:, 0] ** 2]), names(3), ["f1", "a1"], ["kN", "rad"])
-    explanation = exact_shap(policy, rng.normal(size=(15, 3)), rng.normal(size=(5, 3)))
-    for name, fig in {
-        "general": figures.plot_general_contribution(explanation),
-        "episode": figures.plot_episode(explanation),
-        "relative": figures.plot_episode(explanation, relative=True),
-        "fidelity": figures.plot_fidelity(explanation),
-        "compare": figures.plot_comparison({"a": np.ones((3, 2)), "b": np.eye(3, 2)}, names(3), ["f1", "a1"]),
-    }.items():
-        written = figures.save(fig, tmp_path / name)
-        assert all(p.stat().st_size > 1000 for p in written)
 
 
 def test_shapley_module_methods_dispatch(data):

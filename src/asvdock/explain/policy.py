@@ -116,10 +116,9 @@ def clip_layers(
 
     ``clip(z, lo, hi) = relu(z - lo) - relu(z - hi) + lo``.
     """
-    low = np.broadcast_to(np.asarray(low, float), (width,))
-    high = np.broadcast_to(np.asarray(high, float), (width,))
-    scale = np.broadcast_to(np.asarray(scale, float), (width,))
-    offset = np.broadcast_to(np.asarray(offset, float), (width,))
+    low, high, scale, offset = (
+        np.broadcast_to(np.asarray(v, float), (width,)).copy() for v in (low, high, scale, offset)
+    )
     split = nn.Linear(width, 2 * width)
     join = nn.Linear(2 * width, width)
     eye = torch.eye(width)
@@ -131,11 +130,41 @@ def clip_layers(
     return [split, nn.ReLU(), join]
 
 
+class Saturation(nn.Module):
+    """``offset + scale * clip(z, -1, 1)`` per column: the simulator's action map (spec 5) as a module."""
+
+    def __init__(self, scale: np.ndarray, offset: np.ndarray) -> None:
+        super().__init__()
+        self.register_buffer("scale", torch.as_tensor(np.asarray(scale, float).copy()))
+        self.register_buffer("offset", torch.as_tensor(np.asarray(offset, float).copy()))
+
+    def forward(self, z: torch.Tensor) -> torch.Tensor:
+        return torch.clamp(z, -1.0, 1.0) * self.scale.to(z.dtype) + self.offset.to(z.dtype)
+
+    def as_layers(self) -> list[nn.Module]:
+        """The same map as ``Linear -> ReLU -> Linear`` (:func:`clip_layers`), which DeepExplainer supports."""
+        return clip_layers(len(self.scale), -1.0, 1.0, self.scale.numpy(), self.offset.numpy())
+
+
 def physical_head(phase: Phase, vessel: VesselParams | None = None) -> list[nn.Module]:
     """Saturation to [-1, 1] and the affine map to kN / rad for the phase's controlled actions (spec 5)."""
     vessel = vessel or load_vessel()
     columns = phase.action_indices
-    return clip_layers(len(columns), -1.0, 1.0, vessel.action_scale[columns], vessel.action_mean[columns])
+    return [Saturation(vessel.action_scale[columns], vessel.action_mean[columns])]
+
+
+def deep_compatible(module: nn.Module) -> nn.Module:
+    """A copy of ``module`` with every :class:`Saturation` written as layers DeepExplainer knows."""
+    if isinstance(module, Saturation):
+        return nn.Sequential(*module.as_layers()).to(module.scale.dtype)
+    if isinstance(module, nn.Sequential):
+        layers: list[nn.Module] = []
+        for layer in module:
+            converted = deep_compatible(layer)
+            layers += list(converted) if isinstance(layer, Saturation) else [converted]
+        dtype = next(module.parameters()).dtype
+        return nn.Sequential(*layers).to(dtype).eval()
+    return module
 
 
 def saturate_physical(raw: np.ndarray, phase: Phase, vessel: VesselParams | None = None) -> np.ndarray:

@@ -24,7 +24,7 @@ import numpy as np
 from asvdock.explain.analysis import fidelity, general_contribution, quay_side, relative_contribution, side_asymmetry
 from asvdock.explain.figures import plot_comparison, plot_episode, plot_fidelity, plot_general_contribution, save
 from asvdock.explain.policy import PolicyFunction, policy_from_agent
-from asvdock.explain.shapley import Background, Explanation, explain
+from asvdock.explain.shapley import METHODS, Background, Explanation, explain
 from asvdock.explain.states import Controller, background_and_test, run_episode
 from asvdock.phases import Phase, load_phase
 
@@ -41,12 +41,13 @@ class Subject:
 
 def agent_subject(agent_or_path, phase: str | Phase | None = None, output: str = "physical") -> Subject:
     """A :class:`Subject` from an agent file / bundled name (via ``asvdock.agents.load_agent``) or agent object."""
-    label = str(agent_or_path)
-    agent = agent_or_path
+    agent, label = agent_or_path, type(agent_or_path).__name__
     if isinstance(agent_or_path, str | Path):
         from asvdock.agents import load_agent
 
         agent = load_agent(agent_or_path)
+        path = Path(agent_or_path)
+        label = path.parent.name if path.stem == "agent" and path.parent.name else path.stem
     if not isinstance(phase, Phase):
         phase = load_phase(phase or agent.phase)
     policy = policy_from_agent(agent, phase, output)
@@ -77,6 +78,7 @@ def run(
 
     Returns the summary (also written to ``out/summary.json`` when ``out`` is given).
     """
+    _check_method(method)
     rng = np.random.default_rng(seed)
     started = time.perf_counter()
     sets = background_and_test(
@@ -149,6 +151,7 @@ def compare(
     states whose berth has the quay on port and on starboard (:func:`quay_side`), and the
     per-state difference of shares between the two azimuths (:func:`side_asymmetry`).
     """
+    _check_method(method)
     if first.policy.input_names != second.policy.input_names:
         raise ValueError("the two agents observe different states; they cannot share background states")
     rng = np.random.default_rng(seed)
@@ -187,6 +190,11 @@ def compare(
         save(plot_comparison(tables, first.policy.input_names, first.policy.output_names), out / "comparison")
         (out / "comparison.json").write_text(json.dumps(result, indent=2))
     return result
+
+
+def _check_method(method: str) -> None:
+    if method not in METHODS:
+        raise ValueError(f"method must be one of {', '.join(METHODS)}, got '{method}'")
 
 
 def _describe(explanation: Explanation, policy_outputs: np.ndarray) -> dict:

@@ -32,11 +32,11 @@ from dataclasses import dataclass, field
 import numpy as np
 import torch
 
-from asvdock.explain.policy import PolicyFunction
+from asvdock.explain.policy import PolicyFunction, Saturation, deep_compatible
 
 METHODS = ("exact", "kernel", "deep")
 MAX_EXACT_FEATURES = 14
-DEFAULT_MAX_ROWS = 1 << 16
+DEFAULT_MAX_ROWS = 1 << 14
 """Policy evaluations per batch of the exact method (memory: rows x widest layer x 4 bytes)."""
 
 
@@ -152,8 +152,8 @@ def _coalition_values_torch(
     module's dtype (float32 for agents; float64 modules give float64 values).
     """
     first, rest = _split_first_linear(module)
-    parameter = next(module.parameters())
-    dtype = parameter.dtype
+    forward = _in_place_forward(rest)
+    dtype = next(module.parameters()).dtype
     bg = torch.as_tensor(background.data, dtype=dtype)
     weights = torch.as_tensor(background.weights, dtype=torch.float64)
     xt = torch.as_tensor(x, dtype=dtype)
@@ -180,11 +180,36 @@ def _coalition_values_torch(
             part_high = torch.einsum("sj,tbj,hj->tsbh", masks_high, delta[..., high], weight[:, high])
             chunks = []
             for h0 in range(0, n_high, highs_per_batch):
-                z = base + part_low[:, None] + part_high[:, h0 : h0 + highs_per_batch, None, :, :]
-                out = rest(z.reshape(-1, z.shape[-1])).reshape(*z.shape[:4], -1)  # (T, H, L, B, k)
+                z = torch.add(part_low[:, None], part_high[:, h0 : h0 + highs_per_batch, None, :, :])
+                z.add_(base)
+                out = forward(z.reshape(-1, z.shape[-1])).reshape(*z.shape[:4], -1)  # (T, H, L, B, k)
                 chunks.append(torch.einsum("thlbk,b->thlk", out.double(), weights))
             values.append(torch.cat(chunks, dim=1).reshape(len(delta), n_low * n_high, -1))
     return torch.cat(values).numpy()
+
+
+IN_PLACE_ACTIVATIONS = {torch.nn.Tanh: torch.Tensor.tanh_, torch.nn.ReLU: torch.Tensor.relu_}
+
+
+def _in_place_forward(module: torch.nn.Module):
+    """``module``'s forward; for a Sequential of Linear / Tanh / ReLU / Saturation one that fuses the
+    bias into the matrix product and works in place (same values, less memory traffic)."""
+    layers = list(module) if isinstance(module, torch.nn.Sequential) else [module]
+    known = (torch.nn.Linear, Saturation)
+    if not all(isinstance(layer, known) or type(layer) in IN_PLACE_ACTIVATIONS for layer in layers):
+        return module
+
+    def forward(z: torch.Tensor) -> torch.Tensor:
+        for layer in layers:
+            if isinstance(layer, torch.nn.Linear):
+                z = z @ layer.weight.T if layer.bias is None else torch.addmm(layer.bias, z, layer.weight.T)
+            elif isinstance(layer, Saturation):
+                z = z.clamp_(-1.0, 1.0).mul_(layer.scale.to(z.dtype)).add_(layer.offset.to(z.dtype))
+            else:
+                IN_PLACE_ACTIVATIONS[type(layer)](z)
+        return z
+
+    return forward
 
 
 def _split_first_linear(module: torch.nn.Module) -> tuple[torch.nn.Linear | None, torch.nn.Module]:
@@ -322,7 +347,7 @@ def deep_shap(policy: PolicyFunction, x: np.ndarray, background: Background | np
     started = time.perf_counter()
     background = background if isinstance(background, Background) else Background.uniform(background)
     x = _checked_inputs(x, policy)
-    module = policy.module
+    module = deep_compatible(policy.module)
     dtype = next(module.parameters()).dtype
     reference = torch.as_tensor(policy.preprocess(background.unweighted()), dtype=dtype)
     with warnings.catch_warnings():
