@@ -305,6 +305,81 @@ def dock(
         typer.echo(f"wrote {path}")
 
 
+# --------------------------------------------------------------------------- explaining (issue 6)
+@app.command()
+def explain(
+    agent: Annotated[str, typer.Argument(help="Agent file or bundled agent name")],
+    phase: Annotated[str | None, typer.Option(help="Phase name or file (default: the agent's phase)")] = None,
+    method: Annotated[str, typer.Option(help="exact, kernel (shap KernelExplainer) or deep (DeepExplainer)")] = "exact",
+    episode: Annotated[
+        tuple[float, float, float, float, float, float] | None,
+        typer.Option(help="Also explain the episode from this start: x y psi u v r [m, m, rad, m/s, m/s, rad/s]"),
+    ] = None,
+    steps: Annotated[int | None, typer.Option(help="Episode length [s] (default: the phase's)")] = None,
+    background: Annotated[int, typer.Option(help="Background rows after summarising (0: all)")] = 100,
+    summary: Annotated[str, typer.Option(help="Background summary: kmeans, sample or none")] = "kmeans",
+    source: Annotated[str, typer.Option(help="States: valid (thesis table 3.7) or rollout (the agent's episodes)")] = (
+        "valid"
+    ),
+    states: Annotated[int, typer.Option(help="States drawn; 80 % background, 20 % test (thesis 3.5.1)")] = 2000,
+    tests: Annotated[int | None, typer.Option(help="Use only this many test states")] = None,
+    output: Annotated[str, typer.Option(help="physical (kN, rad after saturation) or raw network output")] = (
+        "physical"
+    ),
+    nsamples: Annotated[str, typer.Option(help="Kernel SHAP coalition samples per state ('auto' or a number)")] = (
+        "auto"
+    ),
+    compare: Annotated[
+        str | None, typer.Option(help="A second agent: compare both on the same states (thesis 4.2.4)")
+    ] = None,
+    seed: Annotated[int, typer.Option(help="Seed of the states")] = 0,
+    threads: Annotated[int | None, typer.Option(help="torch threads (1 is often fastest on a busy machine)")] = None,
+    out: Annotated[str, typer.Option(help="Output directory")] = "explain-out",
+) -> None:
+    """Explain an agent with Shapley values: general contribution of every state to every action, fidelity of the
+    explanation and, with --episode, contributions along one docking episode; CSV, JSON and figures in --out."""
+    from asvdock.agents import AgentFileError
+    from asvdock.config import ConfigError
+    from asvdock.explain import agent_subject
+    from asvdock.explain import compare as compare_agents
+    from asvdock.explain import run as run_explanation
+
+    samples: int | str = int(nsamples) if nsamples.isdigit() else nsamples
+    if threads:
+        import torch
+
+        torch.set_num_threads(threads)
+    try:
+        subject = agent_subject(agent, phase, output)
+        result = run_explanation(
+            subject,
+            out,
+            method,
+            episode_start=None if episode is None else np.array(episode),
+            episode_steps=steps,
+            total=states,
+            test_size=tests,
+            background_size=background or None,
+            summary=summary,
+            source=source,
+            nsamples=samples,
+            seed=seed,
+        )
+        if compare:
+            other = agent_subject(compare, subject.phase, output)
+            compare_agents(subject, other, out, method, states, tests, background or None, summary, samples, seed)
+    except (AgentFileError, ConfigError, ValueError) as error:
+        typer.echo(f"error: {error}", err=True)
+        raise typer.Exit(2) from error
+    brief = {key: result[key] for key in ("subject", "phase", "method", "states", "background")}
+    brief["test"] = {k: result["test"][k] for k in ("seconds", "max_efficiency_error")}
+    brief["test"]["rmse"] = {name: entry["rmse"] for name, entry in result["test"]["fidelity"].items()}
+    if "episode" in result:
+        brief["episode"] = {k: result["episode"][k] for k in ("steps", "contact", "seconds", "max_efficiency_error")}
+    typer.echo(json.dumps(brief, indent=2))
+    typer.echo(f"wrote {out}/")
+
+
 # --------------------------------------------------------------------------- sweeps on Ray Tune (issue 8)
 @app.command()
 def sweep(
