@@ -333,7 +333,7 @@ def explain(
         str | None, typer.Option(help="A second agent: compare both on the same states (thesis 4.2.4)")
     ] = None,
     seed: Annotated[int, typer.Option(help="Seed of the states")] = 0,
-    threads: Annotated[int | None, typer.Option(help="torch threads (1 is often fastest on a busy machine)")] = None,
+    threads: Annotated[int, typer.Option(help="torch threads (2 threads on a busy 2-core machine are far slower)")] = 1,
     out: Annotated[str, typer.Option(help="Output directory")] = "explain-out",
 ) -> None:
     """Explain an agent with Shapley values: general contribution of every state to every action, fidelity of the
