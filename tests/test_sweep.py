@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import csv
 import json
 import subprocess
 import sys
@@ -101,6 +102,27 @@ def test_chunk_targets_end_at_the_budget():
     assert chunk_targets(7, 1) == [7]
 
 
+def test_reward_weight_search_rejects_return_metric(tmp_path):
+    text = TINY_SWEEP.replace("seed = {grid = [0, 1]}", "phase_overrides.reward.C_psi = {grid = [1.0, 2.0]}")
+    text = text.replace('metric = "success_rate"', 'metric = "mean_return"')
+    with pytest.raises(ConfigError, match="not comparable across reward weights"):
+        load_sweep_config(write(tmp_path, text))
+
+
+def test_chunks_resume_the_run_with_a_raised_budget(tmp_path):
+    """Each chunk continues the same run directory (the mechanism a trial and a resumed sweep use)."""
+    from asvdock.sweep import train_to, trained_steps
+
+    config = load_sweep_config(write(tmp_path, TINY_SWEEP)).example_config()
+    run = tmp_path / "run"
+    train_to(config, run, 1024)
+    assert trained_steps(run) == 1024
+    agent = train_to(config, run, 2048)
+    assert trained_steps(run) == 2048 and agent.exists()
+    assert json.loads((run / "config.json").read_text())["config"]["steps"] == 2048
+    assert sorted(p.name for p in (run / "monitor").iterdir()) == ["segment-0.monitor.csv", "segment-1.monitor.csv"]
+
+
 def test_core_package_does_not_import_ray():
     code = (
         "import sys, asvdock, asvdock.sweep, asvdock.training, asvdock.evaluation\n"
@@ -148,3 +170,36 @@ def test_tiny_sweep_on_local_ray(tmp_path):
     assert best.phase == "LP1-eta" and best.steps == 2048 and best.n_envs == 4
     assert (best.seed, best.hyperparameters["learning_rate"]) in pairs
     assert best.hyperparameters["n_steps"] == 64
+
+
+@pytest.mark.slow
+def test_interrupted_sweep_resumes(tmp_path):
+    """SIGINT the CLI after the first report, then `--resume`: every trial completes, in its first run directory."""
+    pytest.importorskip("ray.tune")
+    pytest.importorskip("tomli_w")
+    import signal
+    import time
+
+    text = (
+        TINY_SWEEP.replace("hyperparameters.learning_rate = {grid = [1e-4, 1e-3]}\n", "")
+        .replace("chunks = 2", "chunks = 4")
+        .replace("steps = 2048", "steps = 4096")
+    )
+    path = write(tmp_path, text)
+    out = tmp_path / "out"
+    command = [sys.executable, "-m", "asvdock.cli", "sweep", str(path), "--out", str(out), "--num-cpus", "2"]
+    first = subprocess.Popen(command, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    deadline = time.monotonic() + 240
+    while not list((out / "ray").glob("*/run_trial_*/checkpoint_*")) and time.monotonic() < deadline:
+        time.sleep(0.5)
+    first.send_signal(signal.SIGINT)
+    first.wait(timeout=120)
+    reported_before = {p.parent.name for p in (out / "ray").glob("*/run_trial_*/checkpoint_*")}
+    assert reported_before, "no trial reported before the interrupt"
+    second = subprocess.run([*command, "--resume"], capture_output=True, text=True, timeout=300)
+    assert second.returncode == 0, second.stdout + second.stderr
+    rows = list(csv.DictReader((out / "results.csv").open()))
+    assert len(rows) == 2
+    assert all(row["status"] == "complete" and int(row["steps"]) >= 4096 for row in rows), rows
+    assert sorted(p.name for p in (out / "trials").iterdir()) == sorted(row["trial_id"] for row in rows)
+    assert (out / "best.toml").exists()

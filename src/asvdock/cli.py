@@ -421,6 +421,9 @@ def sweep(
     typer.echo(sweeps.format_table(sweep_config, result.rows))
     for name, path in result.files.items():
         typer.echo(f"{name}: {path}")
+    unfinished = sum(row["status"] in ("interrupted", "error", "no report") for row in result.rows)
+    if unfinished:
+        typer.echo(f"{unfinished} trial(s) unfinished: continue with `asvdock sweep {config} --out {out} --resume`")
 
 
 def main() -> None:

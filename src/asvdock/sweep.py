@@ -265,6 +265,8 @@ def validate_sweep(config: SweepConfig) -> None:
     except TypeError as error:
         raise ConfigError(f"train: {error}") from error
     config.tune.validate(train_config.steps)
+    if config.tune.metric == "mean_return" and any(p.path[:2] == ("phase_overrides", "reward") for p in config.search):
+        raise ConfigError("tune.metric: mean_return is not comparable across reward weights; use success_rate")
 
 
 def _absolute_paths(train: dict[str, Any], base: Path) -> dict[str, Any]:
@@ -353,14 +355,13 @@ def evaluate_run(config_table: dict[str, Any], agent_file: Path, settings: TuneS
     }
 
 
-def run_trial(config: dict[str, Any], out: str, settings: dict[str, Any], cpus: float = 1) -> None:
+def run_trial(config: dict[str, Any], out: str, settings: dict[str, Any]) -> None:
     """The Ray Tune function trainable: train ``config`` (a TrainConfig dict) in chunks into
     ``out/trials/<trial_id>``, reporting evaluation metrics (and a small Ray checkpoint holding the
-    chunk number and agent file) after each chunk. A restarted trial continues from its run directory."""
-    import torch
+    chunk number) after each chunk. A restarted trial continues from its run directory. Training uses
+    ``config["torch_threads"]`` threads (TrainConfig's default: 1) whatever Ray reserves."""
     from ray import tune
 
-    torch.set_num_threads(max(1, int(cpus)))
     tune_settings = TuneSettings(**settings)
     trial_id = tune.get_context().get_trial_id()
     run_dir = Path(out) / TRIALS_DIR / trial_id
@@ -410,7 +411,7 @@ def build_tuner(config: SweepConfig, out: Path, cpus_per_trial: float = 1, resum
     from ray import tune
 
     trainable = tune.with_resources(
-        tune.with_parameters(run_trial, out=str(out), settings=asdict(config.tune), cpus=cpus_per_trial),
+        tune.with_parameters(run_trial, out=str(out), settings=asdict(config.tune)),
         {"cpu": cpus_per_trial},
     )
     path = experiment_path(config, out)
@@ -490,6 +491,7 @@ def run_sweep(
     """Run (or resume) the sweep on Ray and write its results into ``out`` (see :func:`write_results`)."""
     out = Path(out).resolve()
     out.mkdir(parents=True, exist_ok=True)
+    os.environ.setdefault("TUNE_WARN_EXCESSIVE_EXPERIMENT_CHECKPOINT_SYNC_THRESHOLD_S", "0")
     init_ray(address, num_cpus)
     tuner = build_tuner(config, out, cpus_per_trial, resume)
     grid = tuner.fit()
@@ -503,8 +505,9 @@ def write_results(config: SweepConfig, out: Path, grid: Any) -> SweepResult:
     trial and final metric vs every searched value), ``best.toml`` (a training config for
     ``asvdock train --config``) and ``best.json``."""
     rows, history = [], []
+    statuses = ray_statuses(grid)
     for result in grid:
-        rows.append(trial_row(config, out, result))
+        rows.append(trial_row(config, out, result, statuses))
         frame = result.metrics_dataframe
         if frame is not None:
             for record in frame.to_dict("records"):
@@ -522,13 +525,23 @@ def write_results(config: SweepConfig, out: Path, grid: Any) -> SweepResult:
     return SweepResult(rows, history, best, files)
 
 
-def trial_row(config: SweepConfig, out: Path, result: Any) -> dict[str, Any]:
-    """One results-table row of a Ray ``Result``."""
+def ray_statuses(grid: Any) -> dict[str, str]:
+    """Ray's status (TERMINATED, ERROR, PENDING, RUNNING, PAUSED) of every trial id, where the
+    ResultGrid exposes it (its experiment analysis; empty otherwise)."""
+    trials = getattr(getattr(grid, "_experiment_analysis", None), "trials", None) or []
+    return {trial.trial_id: str(trial.status) for trial in trials}
+
+
+def trial_row(config: SweepConfig, out: Path, result: Any, statuses: dict[str, str] | None = None) -> dict[str, Any]:
+    """One results-table row of a Ray ``Result``; status is complete, stopped early (by the
+    scheduler), interrupted (continue with ``resume``) or error."""
     metrics = result.metrics or {}
-    trial_id = metrics.get("trial_id") or Path(result.path).name
+    trial_id = metrics.get("trial_id") or _trial_id_from_path(result.path, statuses or {})
     chunk = metrics.get("chunk")
     if result.error is not None:
         status = "error"
+    elif (statuses or {}).get(trial_id) in ("PENDING", "RUNNING", "PAUSED"):
+        status = "interrupted"
     elif chunk is None:
         status = "no report"
     else:
@@ -542,6 +555,11 @@ def trial_row(config: SweepConfig, out: Path, result: Any) -> dict[str, Any]:
     row["run_dir"] = str(out / TRIALS_DIR / trial_id)
     row["config"] = result.config
     return row
+
+
+def _trial_id_from_path(path: str, statuses: dict[str, str]) -> str:
+    name = Path(path).name
+    return next((trial_id for trial_id in statuses if f"_{trial_id}_" in f"{name}_"), name)
 
 
 def best_row(config: SweepConfig, rows: list[dict[str, Any]]) -> dict[str, Any] | None:
@@ -572,41 +590,45 @@ def write_best_config(train_table: dict[str, Any], path: Path, best: dict[str, A
 def plot_sweep(
     config: SweepConfig, rows: list[dict[str, Any]], history: list[dict[str, Any]], path: Path
 ) -> Path | None:
-    """Metric vs interactions for every trial, and the final metric against every searched value."""
+    """Two rows: the sweep's metric and a second one (mean return, or the final position error when
+    the metric is the return), each against interactions for every trial and, finally, against every
+    searched value (blue: complete trials, red: stopped early)."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    metric = config.tune.metric
+    second = "mean_return" if config.tune.metric != "mean_return" else "median_final_position_error_m"
     params = [p for p in config.search if p.kind not in ("choice", "grid") or _numeric(p.values)]
-    fig, axes = plt.subplots(1, 1 + len(params), figsize=(4.5 * (1 + len(params)), 3.6), squeeze=False)
-    curves = axes[0, 0]
-    for row in rows:
-        points = sorted((h["steps"], h[metric]) for h in history if h["trial_id"] == row["trial_id"] and h["steps"])
-        if points:
-            curves.plot(*zip(*points, strict=True), marker="o", label=row["trial_id"][-5:])
-    curves.set_xlabel("interactions")
-    curves.set_ylabel(metric)
-    curves.set_title("every trial")
-    if len(rows) <= 12:
-        curves.legend(fontsize=7)
-    for axis, param in zip(axes[0, 1:], params, strict=True):
-        done = [r for r in rows if _finite(r.get(metric)) and r.get(param.name) is not None]
-        axis.scatter(
-            [r[param.name] for r in done],
-            [r[metric] for r in done],
-            c=["C0" if r["status"] == "complete" else "C3" for r in done],
-        )
-        if param.kind == "loguniform":
-            axis.set_xscale("log")
-        axis.set_xlabel(param.name)
-        axis.set_ylabel(f"final {metric}")
-        axis.set_title("blue: complete, red: stopped early", fontsize=8)
+    width = 1 + len(params)
+    fig, axes = plt.subplots(2, width, figsize=(4.5 * width, 6.6), squeeze=False)
+    for axes_row, metric in zip(axes, (config.tune.metric, second), strict=True):
+        _plot_curves(axes_row[0], rows, history, metric)
+        for axis, param in zip(axes_row[1:], params, strict=True):
+            done = [r for r in rows if _finite(r.get(metric)) and r.get(param.name) is not None]
+            colours = ["C0" if r["status"] == "complete" else "C3" for r in done]
+            axis.scatter([r[param.name] for r in done], [r[metric] for r in done], c=colours)
+            if param.kind == "loguniform":
+                axis.set_xscale("log")
+            axis.set_xlabel(param.name)
+            axis.set_ylabel(f"final {metric}")
+    axes[0, 0].set_title("every trial")
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)
     return path
+
+
+def _plot_curves(axis: Any, rows: list[dict[str, Any]], history: list[dict[str, Any]], metric: str) -> None:
+    for row in rows:
+        points = [(h["steps"], h[metric]) for h in history if h["trial_id"] == row["trial_id"]]
+        points = sorted(p for p in points if _finite(p[0]) and _finite(p[1]))
+        if points:
+            axis.plot(*zip(*points, strict=True), marker="o", label=row["trial_id"][-5:])
+    axis.set_xlabel("interactions")
+    axis.set_ylabel(metric)
+    if 0 < len(rows) <= 12:
+        axis.legend(fontsize=7)
 
 
 def format_table(config: SweepConfig, rows: list[dict[str, Any]]) -> str:
@@ -637,7 +659,7 @@ def _write_csv(path: Path, rows: list[dict[str, Any]]) -> None:
 
 def _without_none(value: Any) -> Any:
     if isinstance(value, dict):
-        return {k: _without_none(v) for k, v in value.items() if v is not None}
+        return {k: _without_none(v) for k, v in value.items() if v is not None and v != {}}
     if isinstance(value, list | tuple):
         return [_without_none(v) for v in value]
     return value
