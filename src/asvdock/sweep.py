@@ -28,6 +28,7 @@ import csv
 import json
 import math
 import os
+import shutil
 import tempfile
 import time
 from dataclasses import asdict, dataclass, field, fields
@@ -357,9 +358,10 @@ def evaluate_run(config_table: dict[str, Any], agent_file: Path, settings: TuneS
 
 def run_trial(config: dict[str, Any], out: str, settings: dict[str, Any]) -> None:
     """The Ray Tune function trainable: train ``config`` (a TrainConfig dict) in chunks into
-    ``out/trials/<trial_id>``, reporting evaluation metrics (and a small Ray checkpoint holding the
-    chunk number) after each chunk. A restarted trial continues from its run directory. Training uses
-    ``config["torch_threads"]`` threads (TrainConfig's default: 1) whatever Ray reserves."""
+    ``out/trials/<trial_id>``, reporting evaluation metrics and a small Ray checkpoint (chunk number,
+    metrics, agent file and the run's config.json; Ray copies it to ``storage_path``) after each chunk.
+    A restarted trial continues from its run directory. Training uses ``config["torch_threads"]``
+    threads (TrainConfig's default: 1) whatever Ray reserves."""
     from ray import tune
 
     tune_settings = TuneSettings(**settings)
@@ -383,6 +385,8 @@ def run_trial(config: dict[str, Any], out: str, settings: dict[str, Any]) -> Non
         metrics.update(chunk=chunk, steps=trained_steps(run_dir), chunk_wall_s=train_seconds)
         with tempfile.TemporaryDirectory() as folder:
             (Path(folder) / "chunk.json").write_text(json.dumps({"chunk": chunk, "run_dir": str(run_dir), **metrics}))
+            shutil.copy2(agent_file, Path(folder) / "agent.safetensors")
+            shutil.copy2(run_dir / "config.json", Path(folder) / "config.json")
             tune.report(metrics, checkpoint=tune.Checkpoint.from_directory(folder))
 
 
