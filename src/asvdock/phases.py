@@ -39,6 +39,10 @@ REWARD_TERMS = ("obs", "dd", "psi", "fa", "ddot", "u", "rate")
 """Reward components of spec section 6, by the suffix of their name (``r_obs`` ...)."""
 
 BUNDLED_PHASES = ("LP1-a", "LP1-eta", "LP2-a", "LP2-eta", "LP3", "LP4", "LP4-penalty", "LP4-extended", "LP5")
+"""The thesis's phases, unchanged."""
+VARIANT_PHASES = ("LP2-eta-precise", "LP4-precise", "LP5-precise")
+"""Bundled variants that are not in the thesis (each file says what it changes and why)."""
+KNOWN_PHASES = BUNDLED_PHASES + VARIANT_PHASES
 
 
 @dataclass(frozen=True)
@@ -162,11 +166,11 @@ def phase_table(name_or_path: str | Path) -> dict[str, Any]:
 
 
 def _phase_path(name_or_path: str | Path) -> Path:
-    if isinstance(name_or_path, str) and name_or_path in BUNDLED_PHASES:
+    if isinstance(name_or_path, str) and name_or_path in KNOWN_PHASES:
         return data_path("phases", f"{name_or_path}.toml")
     path = Path(name_or_path)
     if not path.exists() and isinstance(name_or_path, str) and not name_or_path.endswith(".toml"):
-        raise ConfigError(f"unknown phase '{name_or_path}': use one of {', '.join(BUNDLED_PHASES)} or a .toml file")
+        raise ConfigError(f"unknown phase '{name_or_path}': use one of {', '.join(KNOWN_PHASES)} or a .toml file")
     return path
 
 
@@ -178,7 +182,7 @@ def _resolved_table(path: Path, seen: tuple[Path, ...]) -> dict[str, Any]:
     base = table.pop("extends", None)
     if base is None:
         return table
-    base_path = _phase_path(base) if base in BUNDLED_PHASES else (path.parent / base)
+    base_path = _phase_path(base) if base in KNOWN_PHASES else (path.parent / base)
     return deep_merge(_resolved_table(base_path, (*seen, path.resolve())), table)
 
 
