@@ -1,0 +1,57 @@
+"""Training throughput of the presets: environment interactions per second of wall-clock.
+
+    python benchmarks/training_throughput.py                      # both presets, PPO, LP2-eta
+    python benchmarks/training_throughput.py --algos ppo td3 --steps-fast 200000
+
+Each run trains from scratch into a temporary run directory (checkpoints, monitor
+and TensorBoard included, as a real run) and reports interactions per second and
+the wall-clock per million interactions. The thesis preset's PPO does 20,000
+interactions per update with up to 80 full-batch epochs on 400-400 networks, so its
+measurement needs at least one full update (``--steps-thesis``, default 40,000).
+"""
+
+from __future__ import annotations
+
+import argparse
+import tempfile
+import time
+from pathlib import Path
+
+from asvdock.training import TrainConfig, train
+
+
+def measure(phase: str, algo: str, preset: str, steps: int, seed: int) -> tuple[int, float]:
+    """Interactions trained and wall seconds of one run."""
+    with tempfile.TemporaryDirectory() as folder:
+        config = TrainConfig(phase=phase, algo=algo, preset=preset, steps=steps, seed=seed, checkpoint_every=steps)
+        start = time.perf_counter()
+        agent = train(config, Path(folder) / "run", progress=False)
+        seconds = time.perf_counter() - start
+        from asvdock.agents import load_agent
+
+        trained = load_agent(agent).metadata["trained_steps"]
+    return trained, seconds
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--phase", default="LP2-eta")
+    parser.add_argument("--algos", nargs="+", default=["ppo"])
+    parser.add_argument("--presets", nargs="+", default=["fast", "thesis"])
+    parser.add_argument("--steps-fast", type=int, default=200_000)
+    parser.add_argument("--steps-thesis", type=int, default=40_000)
+    parser.add_argument("--seed", type=int, default=0)
+    args = parser.parse_args()
+    print("| preset | algorithm | interactions | wall [s] | interactions/s | wall per 1M [min] |")
+    print("|---|---|---:|---:|---:|---:|")
+    for preset in args.presets:
+        for algo in args.algos:
+            steps = args.steps_fast if preset == "fast" else args.steps_thesis
+            trained, seconds = measure(args.phase, algo, preset, steps, args.seed)
+            rate = trained / seconds
+            row = f"| {preset} | {algo} | {trained:,} | {seconds:.1f} | {rate:,.0f} | {1e6 / rate / 60:.1f} |"
+            print(row, flush=True)
+
+
+if __name__ == "__main__":
+    main()
