@@ -7,9 +7,10 @@ players). Networks: the fast preset's 64-64 tanh actor and the thesis's 400-400 
 The 400-400 runs use ``--large-tests`` states and the time is scaled to ``--tests``
 (the cost is linear in the test states); scaled rows are marked.
 
-Then, on the LP4 valid-set states of table 3.7 with a 64-64 network, the kernel and deep
-methods are timed and compared with the exact values (max |phi - phi_exact|, RMSE of the
-explanation model against the policy).
+Then, on the LP4 valid-set states of table 3.7 (a random background of ``--background``
+states, equal weights, so DeepExplainer gets the same 100 rows) with a 64-64 network, the
+kernel and deep methods are timed and compared with the exact values (max |phi - phi_exact|,
+RMSE of the explanation model against the policy).
 
     python benchmarks/explain_speed.py                 # everything (a few minutes on 2 busy cores)
     python benchmarks/explain_speed.py --sizes 64 --dims 11 --skip-methods
@@ -21,6 +22,7 @@ import argparse
 import json
 import os
 import platform
+import time
 
 import numpy as np
 import torch
@@ -43,7 +45,9 @@ def time_exact(d: int, width: int, tests: int, background: int, rng: np.random.G
     module = nn.Sequential(*actor(d, width, activation), *physical_head(phase)).float().eval()
     policy = from_module(module, [f"s{j}" for j in range(d)], phase.actions, ["kN"] * 3 + ["rad"] * 2)
     x, bg = rng.normal(size=(tests, d)), rng.normal(size=(background, d))
+    cpu = time.process_time()
     explanation = exact_shap(policy, x, bg)
+    cpu = time.process_time() - cpu
     return {
         "d": d,
         "network": f"{width}-{width} {activation.__name__.lower()}",
@@ -51,26 +55,29 @@ def time_exact(d: int, width: int, tests: int, background: int, rng: np.random.G
         "background": background,
         "policy_evaluations": explanation.info["policy_evaluations"],
         "seconds": explanation.seconds,
+        "cpu_seconds": cpu,
         "max_efficiency_error": float(np.abs(explanation.reconstruction - policy(x)).max()),
     }
 
 
-def compare_methods(tests: int, kernel_tests: int, background: int, rng: np.random.Generator) -> list[dict]:
+def compare_methods(
+    tests: int, kernel_tests: int, deep_tests: int, background: int, rng: np.random.Generator
+) -> list[dict]:
     phase = load_phase("LP4")
-    sets = states.background_and_test(phase, rng, total=2000, test_size=tests, background_size=background)
+    sets = states.background_and_test(
+        phase, rng, total=2000, test_size=tests, background_size=background, summary="sample"
+    )
     pool = sets.pool.observations
     policy = policy_from_actor(
         actor(9, 64, nn.Tanh, seed=1), phase, pool.mean(axis=0), pool.std(axis=0) + 1e-8, clip_obs=10.0
     )
     x = sets.test.observations
     exact = exact_shap(policy, x, sets.background)
-    runs = [("exact", exact, None)]
-    runs.append(("deep", deep_shap(policy, x, sets.background), None))
+    runs = [("exact", exact), ("deep", deep_shap(policy, x[:deep_tests], sets.background))]
     for nsamples in ("auto", 100):
-        k = kernel_shap(policy, x[:kernel_tests], sets.background, nsamples=nsamples)
-        runs.append((f"kernel nsamples={nsamples}", k, kernel_tests))
+        runs.append((f"kernel nsamples={nsamples}", kernel_shap(policy, x[:kernel_tests], sets.background, nsamples)))
     rows = []
-    for name, explanation, _subset in runs:
+    for name, explanation in runs:
         n = len(explanation.values)
         truth = exact.values[:n]
         rows.append(
@@ -100,6 +107,7 @@ def main() -> None:
     parser.add_argument("--sizes", type=int, nargs="+", default=[64, 400])
     parser.add_argument("--large-tests", type=int, default=8, help="test states timed for 400-400 (then scaled)")
     parser.add_argument("--kernel-tests", type=int, default=20)
+    parser.add_argument("--deep-tests", type=int, default=100)
     parser.add_argument("--threads", type=int, default=None, help="torch threads (default: torch's choice)")
     parser.add_argument("--skip-methods", action="store_true")
     parser.add_argument("--out", default=None, help="write the JSON here too")
@@ -123,11 +131,12 @@ def main() -> None:
             row = time_exact(d, width, tests, args.background, rng)
             if tests != args.tests:
                 row["seconds_scaled_to_tests"] = row["seconds"] * args.tests / tests
+                row["cpu_seconds_scaled_to_tests"] = row["cpu_seconds"] * args.tests / tests
                 row["scaled_from"] = tests
             result["exact"].append(row)
             print(json.dumps(row), flush=True)
     if not args.skip_methods:
-        result["methods"] = compare_methods(args.tests, args.kernel_tests, args.background, rng)
+        result["methods"] = compare_methods(args.tests, args.kernel_tests, args.deep_tests, args.background, rng)
         for row in result["methods"]:
             print(json.dumps(row), flush=True)
     result["machine"]["load_average_at_end"] = os.getloadavg()
