@@ -1,0 +1,260 @@
+"""Write docs/results.md: the bundled agents and the classical controller against the thesis.
+
+    python benchmarks/results_report.py --episodes 500 --out docs/results.md
+
+Every number in the report is computed here, from the bundled agent files
+(``src/asvdock/data/agents``), ``asvdock.evaluation`` with its default success
+definition, the thesis's test tables (``thesis_tables.csv``) and, if present,
+``runs/algorithms/comparison.json`` of ``benchmarks/algorithm_comparison.py``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import json
+import math
+import os
+import time
+from pathlib import Path
+
+import numpy as np
+
+from asvdock.agents import bundled_agents, load_agent
+from asvdock.config import data_path
+from asvdock.evaluation import THESIS_CURRENT, Evaluation, evaluate, evaluate_thesis_starts
+from asvdock.figures import save_figure, trajectory_figure
+from asvdock.phases import load_phase
+
+EVALUATION_PHASE = {
+    "LP1-a": "LP1-a",
+    "LP1-eta": "LP1-eta",
+    "LP2-a": "LP2-a",
+    "LP2-eta": "LP2-eta",
+    "LP2-eta-precise": "LP2-eta",
+    "LP3": "LP3",
+    "LP4": "LP4",
+    "LP4-penalty": "LP4-penalty",
+    "LP4-precise": "LP4",
+    "LP5": "LP5",
+    "LP5-precise": "LP5",
+}
+"""Bundled agent -> the thesis phase it is evaluated on (variants on the phase they vary)."""
+CRASH_STARTS = ((881.0, 611.0, -2.340, -0.33, 0.0, 0.0), (585.0, 566.0, -2.86, 0.23, 0.0, 0.0))
+"""LP4 starts where the thesis's agent hit the quay under the 0.25 m/s current (table 4.6, fig. 4.32)."""
+CLASSICAL_PHASES = ("LP2-eta", "LP4", "LP5")
+
+
+def pct(value: float) -> str:
+    return "n/a" if value is None or math.isnan(value) else f"{100 * value:.1f} %"
+
+
+def num(value: float, digits: int = 3) -> str:
+    return "n/a" if value is None or (isinstance(value, float) and math.isnan(value)) else f"{value:.{digits}f}"
+
+
+def thesis_rows(phase: str) -> list[dict[str, str]]:
+    with data_path("thesis_tables.csv").open() as handle:
+        rows = list(csv.DictReader(line for line in handle if not line.startswith("#")))
+    return [r for r in rows if r["phase"] == phase and r["algorithm"] == "PPO"]
+
+
+def _start_key(x: float, y: float, psi: float, u: float, current: float) -> tuple:
+    return (round(x, 3), round(y, 3), round(psi, 3), round(u, 3), current > 0)
+
+
+def thesis_comparison(agent: str, phase: str) -> tuple[list[str], Evaluation]:
+    """Markdown rows: each thesis test start with the thesis's PPO numbers and ours."""
+    plain = evaluate_thesis_starts(agent, phase, keep=50)
+    compensated = evaluate_thesis_starts(agent, phase, sse=True)  # the thesis used it under current
+    ours = {}
+    for record in plain.records:
+        if record["current_speed_m_s"] == 0:
+            ours[_start_key(record["start_x"], record["start_y"], record["start_psi"], record["start_u"], 0)] = record
+    for record in compensated.records:
+        if record["current_speed_m_s"] > 0:
+            ours[_start_key(record["start_x"], record["start_y"], record["start_psi"], record["start_u"], 1)] = record
+    lines = []
+    for row in thesis_rows(phase):
+        key = _start_key(*(float(row[k]) for k in ("x", "y", "psi", "u")), float(row["current"] or 0))
+        mine = ours.get(key)
+        if mine is None:
+            continue
+        start = f"({row['x']}, {row['y']}, {row['psi']}, {row['u']})" + (" + current" if key[-1] else "")
+        thesis = " / ".join(row[k] or "-" for k in ("min_dd_m", "mean_dd_m", "min_psi_rad", "mean_psi_rad"))
+        our = " / ".join(
+            num(mine[k]) for k in ("min_d_d_m", "mean_d_d_m", "min_abs_psi_tilde_rad", "mean_abs_psi_tilde_rad")
+        )
+        contact = "yes" if mine["contact"] else "no"
+        lines.append(
+            f"| {row['table']} | {start} | {thesis} | {row['return'] or '-'} | {row['note'] or ''} | "
+            f"{our} | {mine['return']:.0f} | {contact} | {'yes' if mine['success'] else 'no'} |"
+        )
+    return lines, plain
+
+
+def summary_row(name: str, evaluation: Evaluation, seconds: float) -> str:
+    s = evaluation.summary
+    low, high = s["success_ci95"]
+    steps = sum(r["steps"] for r in evaluation.records)
+    return (
+        f"| {name} | {pct(s['success_rate'])} ({100 * low:.1f}-{100 * high:.1f}) | {pct(s['contact_rate'])} | "
+        f"{pct(s['violation_rate'])} | {num(s['final_position_error_m']['median'])} | "
+        f"{num(s['final_heading_error_rad']['median'], 4)} | {num(s['time_to_berth_s']['median'], 0)} | "
+        f"{num(s['thrust_energy_kNs']['median'], 0)} | {num(s['mean_f_rate']['median'])} | "
+        f"{num(s['mean_alpha_rate']['median'])} | {num(s['return']['median'], 0)} | "
+        f"{1e6 * seconds / max(steps, 1):.1f} |"
+    )
+
+
+SUMMARY_HEADER = [
+    "| controller | success (95 % CI) | contact | speed violation | final position error median [m] | "
+    "final heading error median [rad] | time to berth median [s] | thrust energy median [kN s] | "
+    "mean abs. f rate | mean abs. alpha rate | return median | wall per vessel-step [us] |",
+    "|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|",
+]
+
+
+def timed_evaluation(controller: str, phase: str, **options) -> tuple[Evaluation, float]:
+    start = time.perf_counter()
+    result = evaluate(controller, phase, **options)
+    return result, time.perf_counter() - start
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--episodes", type=int, default=500)
+    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--out", type=Path, default=Path("docs/results.md"))
+    parser.add_argument("--figures", type=Path, default=Path("docs/figures/results"))
+    parser.add_argument("--comparison", type=Path, default=Path("runs/algorithms/comparison.json"))
+    args = parser.parse_args()
+    agents = {name: path for name, path in bundled_agents().items() if name in EVALUATION_PHASE}
+    out: list[str] = [
+        "# Results",
+        "",
+        f"Generated by `python benchmarks/results_report.py --episodes {args.episodes} --seed {args.seed}` "
+        "from the bundled agents; every table below comes from that command. Success is asvdock's default "
+        "(`asvdock evaluate`): no contact, no speed-limit violation, final position error <= 1 m and heading "
+        "error <= 0.05 rad (means over the last 100 s; LP3 position only).",
+        "",
+        "## The bundled agents",
+        "",
+        "| agent | trained on | algorithm | interactions | training wall-clock [min] | evaluated on |",
+        "|---|---|---|---:|---:|---|",
+    ]
+    for name, path in agents.items():
+        meta = load_agent(path).metadata
+        wall = meta.get("wall_seconds") or math.nan
+        out.append(
+            f"| `{name}` | {meta['config']['phase']} | {meta['algorithm'].upper()} | {meta['trained_steps']:,} | "
+            f"{wall / 60:.1f} | {EVALUATION_PHASE[name]} |"
+        )
+    out += [
+        "",
+        "The thesis needed 2-7.5 million interactions per phase and 'several hours to several days' per run "
+        "(thesis section 4). Wall-clock here is on the 2-core development machine, shared with other work "
+        "while training (see docs/performance.md for throughput on its own).",
+        "",
+        f"## {args.episodes} seeded random starts per phase",
+        "",
+        "Starts from each phase's own distribution (`asvdock evaluate AGENT --phase P "
+        f"--episodes {args.episodes} --seed {args.seed}`); the classical controller of `asvdock.control` on the "
+        "same starts.",
+        "",
+    ]
+    for phase in dict.fromkeys(EVALUATION_PHASE.values()):
+        names = [n for n in agents if EVALUATION_PHASE[n] == phase]
+        controllers = names + (["classical"] if phase in CLASSICAL_PHASES else [])
+        if not controllers:
+            continue
+        out += [f"### {phase}", "", *SUMMARY_HEADER]
+        for controller in controllers:
+            source = agents.get(controller, controller)
+            result, seconds = timed_evaluation(str(source), phase, episodes=args.episodes, seed=args.seed)
+            out.append(summary_row(controller, result, seconds))
+        if phase in ("LP4", "LP5"):
+            out += ["", f"With the 0.25 m/s current at 45 degrees ({phase}, same starts):", "", *SUMMARY_HEADER]
+            for controller in controllers:
+                source = agents.get(controller, controller)
+                result, seconds = timed_evaluation(
+                    str(source), phase, episodes=args.episodes, seed=args.seed, current=THESIS_CURRENT
+                )
+                out.append(summary_row(controller, result, seconds))
+        out.append("")
+    out += crash_starts_section(agents)
+    out += thesis_sections(agents, args.figures, args.out.parent)
+    out += comparison_section(args.comparison)
+    args.out.write_text("\n".join(out) + "\n")
+    print(f"wrote {args.out}")
+
+
+def crash_starts_section(agents: dict[str, Path]) -> list[str]:
+    lines = [
+        "## The thesis's crash starts under current (LP4, 0.25 m/s at 45 degrees, 1500 s)",
+        "",
+        "| controller | start | contact | final position error [m] | success |",
+        "|---|---|---|---:|---|",
+    ]
+    for controller in [n for n in agents if EVALUATION_PHASE[n] == "LP4"] + ["classical"]:
+        source = str(agents.get(controller, controller))
+        result = evaluate(source, "LP4", starts=np.array(CRASH_STARTS), current=THESIS_CURRENT, max_steps=1500)
+        for start, record in zip(CRASH_STARTS, result.records, strict=True):
+            lines.append(
+                f"| {controller} | {start[:4]} | {'yes' if record['contact'] else 'no'} | "
+                f"{num(record['final_position_error_m'])} | {'yes' if record['success'] else 'no'} |"
+            )
+    return [*lines, ""]
+
+
+def thesis_sections(agents: dict[str, Path], figures: Path, report_dir: Path) -> list[str]:
+    lines = [
+        "## The thesis's test starts, side by side",
+        "",
+        "Each thesis test episode (PPO rows of `thesis_tables.csv`; 1500 s, LP5 2000 s; rows under current "
+        "with steady-state compensation, as the thesis) against the bundled agent from the same start. "
+        "Columns: min / mean |d_d| [m], min / mean |psi~| [rad].",
+        "",
+    ]
+    figures.mkdir(parents=True, exist_ok=True)
+    for name, path in agents.items():
+        phase = EVALUATION_PHASE[name]
+        rows, plain = thesis_comparison(str(path), phase)
+        if not rows:
+            continue
+        lines += [
+            f"### `{name}` on the {phase} test starts",
+            "",
+            "| table | start (x, y, psi, u) | thesis d_d / psi~ | thesis return | thesis note | ours d_d / psi~ | "
+            "our return | our contact | our success |",
+            "|---|---|---|---:|---|---|---:|---|---|",
+            *rows,
+            "",
+        ]
+        if plain.trajectories:
+            harbour = load_phase(phase).harbour
+            figure = trajectory_figure(plain.trajectories[0], harbour, title=f"{name}: first thesis start")
+            saved = save_figure(figure, figures / f"{name}-thesis-start")
+            lines += [f"![{name} trajectory]({os.path.relpath(saved[0], report_dir)})", ""]
+    return lines
+
+
+def comparison_section(path: Path) -> list[str]:
+    if not path.exists():
+        return ["## PPO, DDPG, TD3 and SAC", "", f"Not run: {path} does not exist.", ""]
+    from algorithm_comparison import markdown_table
+
+    rows = json.loads(path.read_text())
+    return [
+        "## PPO, DDPG, TD3 and SAC with the same budget (thesis section 4.4)",
+        "",
+        "From `python benchmarks/algorithm_comparison.py` (fast preset of each algorithm, same interactions, "
+        "evaluated on 200 seeded starts):",
+        "",
+        markdown_table(rows),
+        "",
+    ]
+
+
+if __name__ == "__main__":
+    main()
