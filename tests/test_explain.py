@@ -296,8 +296,10 @@ def test_run_writes_every_output_and_exact_reproduces_the_policy(tmp_path):
         episode_steps=20,
         total=100,
         background_size=10,
+        animate_every=10,
     )
     for name in (
+        "episode_contributions.gif",
         "general_contribution.csv",
         "general_contribution.png",
         "general_contribution.svg",

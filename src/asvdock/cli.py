@@ -316,6 +316,9 @@ def explain(
         typer.Option(help="Also explain the episode from this start: x y psi u v r [m, m, rad, m/s, m/s, rad/s]"),
     ] = None,
     steps: Annotated[int | None, typer.Option(help="Episode length [s] (default: the phase's)")] = None,
+    animate: Annotated[
+        int, typer.Option(help="With --episode: GIF of the contributions beside the ship, a frame every N s (0: none)")
+    ] = 0,
     background: Annotated[int, typer.Option(help="Background rows after summarising (0: all)")] = 100,
     summary: Annotated[str, typer.Option(help="Background summary: kmeans, sample or none")] = "kmeans",
     source: Annotated[str, typer.Option(help="States: valid (thesis table 3.7) or rollout (the agent's episodes)")] = (
@@ -364,6 +367,7 @@ def explain(
             source=source,
             nsamples=samples,
             seed=seed,
+            animate_every=animate or None,
         )
         if compare:
             other = agent_subject(compare, subject.phase, output)

@@ -7,6 +7,7 @@ Files written to ``out`` (all optional parts named in the returned summary):
 * ``fidelity_test.{png,svg}`` - explanation model vs policy (appendix D);
 * ``episode_shap.csv``, ``episode_shap.*``, ``episode_relative.*``, ``fidelity_episode.*`` - the same
   along one docking episode (figs 4.34, 4.35, D.7; eq. 3.39);
+* ``episode_contributions.gif`` - (optional) the relative contributions beside the moving vessel;
 * ``comparison.{csv,png,svg}`` - two agents' per-action shares side by side (4.2.4);
 * ``summary.json`` - settings, timings, RMSE per action, efficiency error.
 """
@@ -73,10 +74,13 @@ def run(
     source: str = "valid",
     nsamples="auto",
     seed: int = 0,
+    animate_every: int | None = None,
 ) -> dict:
     """Analyses (a)-(c): general contribution on the test states and, with ``episode_start``, one episode.
 
-    Returns the summary (also written to ``out/summary.json`` when ``out`` is given).
+    Returns the summary (also written to ``out/summary.json`` when ``out`` is given). With
+    ``animate_every`` the episode's relative contributions are also drawn beside the vessel,
+    one frame every so many steps (``episode_contributions.gif``).
     """
     _check_method(method)
     rng = np.random.default_rng(seed)
@@ -129,6 +133,11 @@ def run(
             save(plot_episode(along), out / "episode_shap")
             save(plot_episode(along, relative=True), out / "episode_relative")
             save(plot_fidelity(along, subject.policy(episode.observations), over_time=True), out / "fidelity_episode")
+            if animate_every:
+                from asvdock.explain.overlay import write_contribution_gif
+
+                gif = out / "episode_contributions.gif"
+                write_contribution_gif(episode, along, subject.phase.harbour, gif, animate_every)
         (out / "summary.json").write_text(json.dumps(result, indent=2))
     return result
 
