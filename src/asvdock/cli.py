@@ -313,9 +313,9 @@ def explain(
     method: Annotated[str, typer.Option(help="exact, kernel (shap KernelExplainer) or deep (DeepExplainer)")] = "exact",
     episode: Annotated[
         tuple[float, float, float, float, float, float] | None,
-        typer.Option(help="Also explain the episode from this start: x y psi u v r [m, m, rad, m/s, m/s, rad/s]"),
+        typer.Option(help="Also explain the episode from this start: x y psi u v r (m, m, rad, m/s, m/s, rad/s)"),
     ] = None,
-    steps: Annotated[int | None, typer.Option(help="Episode length [s] (default: the phase's)")] = None,
+    steps: Annotated[int | None, typer.Option(help="Episode length in seconds (default: the phase's)")] = None,
     animate: Annotated[
         int, typer.Option(help="With --episode: GIF of the contributions beside the ship, a frame every N s (0: none)")
     ] = 0,
