@@ -187,13 +187,14 @@ def _clipped_boundary_sum(polygon: np.ndarray, clipper: np.ndarray, shared_edges
     edge_normals = np.stack([delta[..., 1], -delta[..., 0]], axis=-1)
     same_side = np.einsum("nkd,nmd->nkm", edge_normals, normals) > 0
     tolerance = np.where(same_side & (not shared_edges_count), -_EDGE_TOLERANCE, _EDGE_TOLERANCE)
-    num = num + tolerance
     parallel = np.abs(den) <= 1e-12 * np.linalg.norm(delta, axis=-1)[..., None]
     with np.errstate(divide="ignore", invalid="ignore"):
         limit = num / den
     upper = np.where(~parallel & (den > 0), limit, np.inf).min(axis=-1)
     lower = np.where(~parallel & (den < 0), limit, -np.inf).max(axis=-1)
-    outside_parallel = np.any(parallel & (num < 0), axis=-1)
+    # Only an edge parallel to a clip line needs the tolerance: it decides whether a collinear
+    # edge counts (once, from ``first``); a crossing edge is clipped exactly.
+    outside_parallel = np.any(parallel & (num + tolerance < 0), axis=-1)
     t0, t1 = np.maximum(lower, 0.0), np.minimum(upper, 1.0)
     valid = (t1 > t0) & ~outside_parallel
     p0 = start + t0[..., None] * delta
