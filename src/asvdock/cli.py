@@ -128,6 +128,7 @@ def evaluate(
         tuple[float, float] | None, typer.Option(help="Ocean current: SPEED [m/s] DIRECTION [deg, towards]")
     ] = None,
     sse: Annotated[bool, typer.Option(help="Steady-state error compensation (thesis 3.3.6)")] = False,
+    sse_mode: Annotated[str, typer.Option(help="Compensation settings: thesis (table 3.6) or gated")] = "thesis",
     thesis_states: Annotated[bool, typer.Option(help="Run the thesis's test starts of the phase instead")] = False,
     max_steps: Annotated[int | None, typer.Option(help="Episode length [steps of 1 s]")] = None,
     position_tolerance: Annotated[float, typer.Option(help="Success: final position error [m]")] = 1.0,
@@ -145,11 +146,12 @@ def evaluate(
 
     criteria = SuccessCriteria(position_tolerance=position_tolerance, heading_tolerance=heading_tolerance)
     current_rad = None if current is None else (current[0], float(np.deg2rad(current[1])))
+    compensation = sse_mode if sse else False
     try:
         ctrl, phase_obj = _controller_and_phase(controller, phase)
         if thesis_states:
             result = evaluate_thesis_starts(
-                ctrl, phase_obj, current=current_rad, max_steps=max_steps, sse=sse, criteria=criteria, keep=1
+                ctrl, phase_obj, current=current_rad, max_steps=max_steps, sse=compensation, criteria=criteria, keep=1
             )
         else:
             result = run_evaluation(
@@ -159,7 +161,7 @@ def evaluate(
                 seed=seed,
                 current=current_rad,
                 max_steps=max_steps,
-                sse=sse,
+                sse=compensation,
                 criteria=criteria,
                 keep=1,
             )

@@ -43,7 +43,7 @@ from scipy.stats import binomtest
 from asvdock.config import ConfigError, data_path
 from asvdock.controllers import BatchedController, check_compatible, resolve_controller
 from asvdock.envs.common import build_simulator
-from asvdock.envs.wrappers import SteadyStateCompensator
+from asvdock.envs.wrappers import SteadyStateCompensator, compensator
 from asvdock.geometry import wrap_angle
 from asvdock.harbour import Harbour
 from asvdock.phases import Phase, load_phase
@@ -440,7 +440,7 @@ def evaluate(
     starts: np.ndarray | None = None,
     targets: np.ndarray | None = None,
     max_steps: int | None = None,
-    sse: bool = False,
+    sse: bool | str = False,
     criteria: SuccessCriteria | None = None,
     keep: int = 0,
     chunk_size: int = DEFAULT_CHUNK,
@@ -453,7 +453,8 @@ def evaluate(
     (the same seed and chunk size give the same starts), or given as ``starts`` ``(E, 6)``
     [x, y, psi, u, v, r] (then ``targets`` default to :func:`closest_targets`). ``current`` is
     (speed [m/s], direction [rad]); ``max_steps`` defaults to the phase's episode length; ``sse``
-    applies steady-state compensation to the observations; ``keep`` trajectories are returned.
+    applies steady-state compensation to the observations (``True`` or ``"thesis"``: table 3.6;
+    ``"gated"``: see :data:`asvdock.envs.wrappers.SSE_MODES`); ``keep`` trajectories are returned.
     """
     phase_obj = phase if isinstance(phase, Phase) else load_phase(phase, harbour=harbour)
     ctrl = resolve_controller(controller, phase_obj)
@@ -476,7 +477,7 @@ def evaluate(
         rows = slice(first, min(first + chunk_size, episodes))
         n = rows.stop - rows.start
         sim = build_simulator(phase_obj, n, harbour, current, vessel)
-        compensator = SteadyStateCompensator(n, time_step=sim.vessel.time_step) if sse else None
+        integrator = compensator(sse if isinstance(sse, str) else "thesis", n, sim.vessel.time_step) if sse else None
         trajectories = rollout(
             ctrl,
             sim,
@@ -484,7 +485,7 @@ def evaluate(
             steps,
             states=None if starts is None else starts[rows],
             targets=None if targets is None else targets[rows],
-            compensator=compensator,
+            compensator=integrator,
         )
         for index, trajectory in enumerate(trajectories, start=first):
             records.append({"episode": index, **episode_metrics(trajectory, criteria)})
@@ -545,7 +546,7 @@ def evaluate_thesis_starts(
     *,
     current: tuple[float, float] | None = None,
     max_steps: int | None = None,
-    sse: bool = False,
+    sse: bool | str = False,
     criteria: SuccessCriteria | None = None,
     keep: int = 0,
     harbour: str | Path | Harbour | None = None,

@@ -3,6 +3,11 @@
 An integrator on the position error shifts the target the agent sees, so that a
 constant disturbance (a current) that leaves a steady offset is compensated:
 ``e_ss <- clip(e_ss + k_i h e, -lim, lim)``, then ``x~ += e_ss_x`` and ``y~ += e_ss_y``.
+
+Two settings are named in :data:`SSE_MODES`: ``thesis`` (table 3.6: tiny gains, the
+integrator always runs) and ``gated`` (an asvdock variant: the integrator runs only
+while the vessel is within ``active_radius`` of the target, so it does not wind up
+during a long approach, and it can then afford gains 50 times larger; see docs/results.md).
 """
 
 from __future__ import annotations
@@ -15,6 +20,12 @@ THESIS_GAINS = (1e-4, 1e-5)
 THESIS_LIMITS = (10.0, 50.0)
 """Saturation of e_ss for (x~, y~) [m] (table 3.6)."""
 
+SSE_MODES: dict[str, dict] = {
+    "thesis": {"gains": THESIS_GAINS, "limits": THESIS_LIMITS, "active_radius": None},
+    "gated": {"gains": (5e-3, 5e-3), "limits": (5.0, 5.0), "active_radius": 5.0},
+}
+"""Named settings of :class:`SteadyStateCompensator` (gains [1/s], limits [m], active radius [m])."""
+
 
 class SteadyStateCompensator:
     """Batched integrator over N observation rows; columns 0 and 1 are x~ and y~ [m]."""
@@ -25,7 +36,10 @@ class SteadyStateCompensator:
         gains: tuple[float, float] = THESIS_GAINS,
         limits: tuple[float, float] = THESIS_LIMITS,
         time_step: float = 1.0,
+        active_radius: float | None = None,
     ) -> None:
+        self.active_radius = active_radius
+        """Integrate only while sqrt(x~^2 + y~^2) is below this [m]; None: always (the thesis)."""
         self.gains = np.asarray(gains, dtype=float)
         self.limits = np.asarray(limits, dtype=float)
         self.time_step = time_step
@@ -40,10 +54,22 @@ class SteadyStateCompensator:
 
     def __call__(self, obs: np.ndarray) -> np.ndarray:
         """Integrate the raw errors of ``obs`` ``(N, d)`` and return the compensated copy."""
-        self.error = np.clip(self.error + self.gains * self.time_step * obs[:, :2], -self.limits, self.limits)
+        integrated = np.clip(self.error + self.gains * self.time_step * obs[:, :2], -self.limits, self.limits)
+        if self.active_radius is None:
+            self.error = integrated
+        else:
+            near = np.hypot(obs[:, 0], obs[:, 1]) < self.active_radius
+            self.error = np.where(near[:, None], integrated, self.error)
         compensated = np.array(obs, copy=True)
         compensated[:, :2] += self.error
         return compensated
+
+
+def compensator(mode: str, num_envs: int, time_step: float = 1.0) -> SteadyStateCompensator:
+    """A compensator with one of the :data:`SSE_MODES` settings."""
+    if mode not in SSE_MODES:
+        raise ValueError(f"unknown steady-state compensation '{mode}': use one of {', '.join(SSE_MODES)}")
+    return SteadyStateCompensator(num_envs, time_step=time_step, **SSE_MODES[mode])
 
 
 class SteadyStateCompensation(gym.ObservationWrapper):
