@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+from itertools import pairwise
 
 import numpy as np
 import pytest
@@ -15,7 +16,7 @@ from asvdock.phases import load_phase
 def _agent_file(path, phase="LP4", output="linear", sizes=(9, 16, 16, 5)):
     generator = torch.Generator().manual_seed(0)
     tensors = {}
-    for index, (n_in, n_out) in enumerate(zip(sizes[:-1], sizes[1:], strict=True)):
+    for index, (n_in, n_out) in enumerate(pairwise(sizes)):
         tensors[f"actor.{2 * index}.weight"] = torch.randn(n_out, n_in, generator=generator)
         tensors[f"actor.{2 * index}.bias"] = torch.randn(n_out, generator=generator)
     tensors["obs_mean"] = torch.randn(sizes[0], dtype=torch.float64, generator=generator)
