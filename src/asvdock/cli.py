@@ -59,7 +59,9 @@ def train(
     config: Annotated[str | None, typer.Option(help="TOML file overriding any TrainConfig field")] = None,
     n_envs: Annotated[int | None, typer.Option(help="Parallel vessels (default: the preset's)")] = None,
     checkpoint_every: Annotated[int | None, typer.Option(help="Interactions between checkpoints")] = None,
-    resume: Annotated[str | None, typer.Option(help="Continue the run in this directory")] = None,
+    resume: Annotated[
+        str | None, typer.Option(help="Continue the run in this directory (with --steps: up to a new total)")
+    ] = None,
     progress: Annotated[bool, typer.Option(help="Show a progress bar")] = True,
 ) -> None:
     """Train an agent on a phase with Stable-Baselines3; writes a run directory and agent.safetensors."""
@@ -68,7 +70,7 @@ def train(
 
     try:
         if resume:
-            agent = training.resume(resume, progress=progress)
+            agent = training.resume(resume, progress=progress, steps=steps)
         else:
             fields = {
                 "phase": phase,

@@ -362,13 +362,23 @@ def train(config: TrainConfig, out: str | Path, progress: bool = True) -> Path:
     return _run_segment(config, settings, run_dir, checkpoint=None, progress=progress)
 
 
-def resume(run_dir: str | Path, progress: bool = True) -> Path:
-    """Continue an interrupted run from its last checkpoint; returns the agent file."""
+def resume(run_dir: str | Path, progress: bool = True, steps: int | None = None) -> Path:
+    """Continue an interrupted run from its last checkpoint; returns the agent file.
+
+    ``steps`` raises the run's total (recorded in ``config.json`` with the earlier totals),
+    to train a finished run further.
+    """
     run_dir = Path(run_dir)
     if not (run_dir / "config.json").exists():
         raise FileNotFoundError(f"{run_dir} is not a run directory (no config.json)")
     record = json.loads((run_dir / "config.json").read_text())
     config = TrainConfig(**record["config"])
+    if steps is not None and steps != config.steps:
+        if steps < config.steps:
+            raise ConfigError(f"steps: {steps} is below the run's total of {config.steps}")
+        record.setdefault("extended_from_steps", []).append(config.steps)
+        config.steps = record["config"]["steps"] = steps
+        _write_atomically(run_dir / "config.json", json.dumps(record, indent=2, default=str))
     return _run_segment(config, record["settings"], run_dir, checkpoint=latest_checkpoint(run_dir), progress=progress)
 
 
