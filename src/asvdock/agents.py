@@ -175,6 +175,7 @@ def write_agent_file(path: str | Path, tensors: dict[str, torch.Tensor], metadat
     os.close(handle)
     try:
         save_file(tensors, temporary, metadata={"asvdock": json.dumps(metadata)})
+        os.chmod(temporary, 0o644)  # mkstemp makes it private; an agent file is meant to be shared
         os.replace(temporary, path)
     finally:
         if os.path.exists(temporary):
