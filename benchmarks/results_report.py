@@ -31,13 +31,12 @@ EVALUATION_PHASE = {
     "LP1-eta": "LP1-eta",
     "LP2-a": "LP2-a",
     "LP2-eta": "LP2-eta",
-    "LP2-eta-precise": "LP2-eta",
     "LP3": "LP3",
     "LP4": "LP4",
+    "LP4-thesis": "LP4",
     "LP4-penalty": "LP4-penalty",
-    "LP4-precise": "LP4",
     "LP5": "LP5",
-    "LP5-precise": "LP5",
+    "LP5-thesis": "LP5",
 }
 """Bundled agent -> the thesis phase it is evaluated on (variants on the phase they vary)."""
 CRASH_STARTS = ((881.0, 611.0, -2.340, -0.33, 0.0, 0.0), (585.0, 566.0, -2.86, 0.23, 0.0, 0.0))

@@ -97,6 +97,12 @@ class Agent:
         self._rng = np.random.default_rng()
 
     @property
+    def evaluation_phase(self) -> str:
+        """The phase to evaluate on by default: ``evaluate_on`` of the metadata (an agent trained on a
+        variant such as LP5-precise is judged on the thesis phase it varies), else its own phase."""
+        return str(self.metadata.get("evaluate_on", self.phase))
+
+    @property
     def observation_dim(self) -> int:
         return len(self.observation_names)
 

@@ -133,7 +133,7 @@ def wrap_controller(obj: Any, name: str, phase: Phase | None = None) -> BatchedC
 
 
 def _phase_name(obj: Any) -> str | None:
-    phase = getattr(obj, "phase", None)
+    phase = getattr(obj, "evaluation_phase", None) or getattr(obj, "phase", None)
     if phase is None:
         return None
     return phase if isinstance(phase, str) else getattr(phase, "name", None)

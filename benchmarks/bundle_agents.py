@@ -1,0 +1,48 @@
+"""Copy trained agents into the package (``src/asvdock/data/agents``) under their bundled names.
+
+    python benchmarks/bundle_agents.py --runs runs
+
+Which run becomes which bundled agent is the table below; docs/results.md says the
+same. Agents trained on a variant phase get ``evaluate_on`` (the thesis phase they
+vary) in their metadata, so that ``asvdock evaluate LP5`` judges them on LP5.
+"""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+from asvdock.agents import load_agent
+from asvdock.config import data_path
+
+BUNDLE = {
+    "LP1-a": ("bundle/LP1-a", None),
+    "LP1-eta": ("bundle/LP1-eta", None),
+    "LP2-a": ("bundle/LP2-a", None),
+    "LP2-eta": ("bundle/LP2-eta", None),
+    "LP3": ("bundle/LP3", None),
+    "LP4-thesis": ("bundle/LP4", None),
+    "LP4-penalty": ("bundle/LP4-penalty", None),
+    "LP5-thesis": ("bundle/LP5", None),
+    "LP4": ("lp4-precise", "LP4"),
+    "LP5": ("lp5-precise", "LP5"),
+}
+"""Bundled name -> (run directory under --runs, thesis phase to evaluate on if trained on a variant)."""
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--runs", type=Path, default=Path("runs"))
+    args = parser.parse_args()
+    folder = data_path("agents")
+    folder.mkdir(parents=True, exist_ok=True)
+    for name, (run, evaluate_on) in BUNDLE.items():
+        agent = load_agent(args.runs / run / "agent.safetensors")
+        if evaluate_on:
+            agent.metadata["evaluate_on"] = evaluate_on
+        path = agent.save(folder / f"{name}.safetensors")
+        print(f"{name}: {args.runs / run} ({agent.metadata['trained_steps']:,} steps) -> {path}")
+
+
+if __name__ == "__main__":
+    main()
