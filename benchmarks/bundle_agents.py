@@ -16,18 +16,25 @@ from asvdock.agents import load_agent
 from asvdock.config import data_path
 
 BUNDLE = {
-    "LP1-a": ("bundle/LP1-a", None),
-    "LP1-eta": ("bundle/LP1-eta", None),
-    "LP2-a": ("bundle/LP2-a", None),
-    "LP2-eta": ("bundle/LP2-eta", None),
-    "LP3": ("bundle/LP3", None),
-    "LP4-thesis": ("bundle/LP4", None),
-    "LP4-penalty": ("bundle/LP4-penalty", None),
-    "LP5-thesis": ("bundle/LP5", None),
-    "LP4": ("lp4-precise", "LP4"),
-    "LP5": ("lp5-precise", "LP5"),
+    "LP1-a": ("bundle/LP1-a/agent.safetensors", None),
+    "LP1-eta": ("bundle/LP1-eta/agent.safetensors", None),
+    "LP2-a": ("bundle/LP2-a/agent.safetensors", None),
+    "LP2-eta": ("bundle/LP2-eta/agent.safetensors", None),
+    "LP3": ("bundle/LP3/agent.safetensors", None),
+    "LP4-thesis": ("bundle/LP4/agent.safetensors", None),
+    "LP4-penalty": ("bundle/LP4-penalty/agent.safetensors", None),
+    "LP5-thesis": ("bundle/LP5/agent.safetensors", None),
+    "LP4": ("lp4-precise/agent.safetensors", "LP4"),
+    "LP5": ("lp5-precise-3M.safetensors", "LP5"),
 }
-"""Bundled name -> (run directory under --runs, thesis phase to evaluate on if trained on a variant)."""
+"""Bundled name -> (agent file under --runs, thesis phase to evaluate on if trained on a variant).
+
+``runs/bundle`` is ``asvdock curriculum --config configs/bundled-agents.toml --out runs/bundle``;
+``runs/lp4-precise`` and ``runs/lp5-precise`` are ``asvdock train --config configs/lp4-precise.toml``
+and ``configs/lp5-precise.toml``. ``lp5-precise-3M.safetensors`` is the agent that LP5-precise run
+wrote at its configured 3 M steps, copied aside before the run was continued to 6 M
+(``--resume --steps 6000000``), which scored lower on 200 seeded LP5 starts (84.0 % against 85.5 %).
+"""
 
 
 def main() -> None:
@@ -37,7 +44,7 @@ def main() -> None:
     folder = data_path("agents")
     folder.mkdir(parents=True, exist_ok=True)
     for name, (run, evaluate_on) in BUNDLE.items():
-        agent = load_agent(args.runs / run / "agent.safetensors")
+        agent = load_agent(args.runs / run)
         if evaluate_on:
             agent.metadata["evaluate_on"] = evaluate_on
         path = agent.save(folder / f"{name}.safetensors")
