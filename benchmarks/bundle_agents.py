@@ -24,16 +24,17 @@ BUNDLE = {
     "LP4-thesis": ("bundle/LP4/agent.safetensors", None),
     "LP4-penalty": ("bundle/LP4-penalty/agent.safetensors", None),
     "LP5-thesis": ("bundle/LP5/agent.safetensors", None),
-    "LP4": ("lp4-precise/agent.safetensors", "LP4"),
+    "LP4": ("lp4-precise-4M.safetensors", "LP4"),
     "LP5": ("lp5-precise-3M.safetensors", "LP5"),
 }
 """Bundled name -> (agent file under --runs, thesis phase to evaluate on if trained on a variant).
 
 ``runs/bundle`` is ``asvdock curriculum --config configs/bundled-agents.toml --out runs/bundle``;
 ``runs/lp4-precise`` and ``runs/lp5-precise`` are ``asvdock train --config configs/lp4-precise.toml``
-and ``configs/lp5-precise.toml``. ``lp5-precise-3M.safetensors`` is the agent that LP5-precise run
-wrote at its configured 3 M steps, copied aside before the run was continued to 6 M
-(``--resume --steps 6000000``), which scored lower on 200 seeded LP5 starts (84.0 % against 85.5 %).
+and ``configs/lp5-precise.toml``. ``lp4-precise-4M.safetensors`` and ``lp5-precise-3M.safetensors``
+are the agents those runs wrote at their configured 4 M and 3 M steps, copied aside before the runs
+were continued (``--resume --steps``) to 7 M and 6 M, which scored lower on 200 seeded starts
+(LP4: 91.5 % against 96.0 %; LP5: 84.0 % against 85.5 %).
 """
 
 
