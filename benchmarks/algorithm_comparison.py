@@ -42,7 +42,12 @@ def main() -> None:
     parser.add_argument("--steps", type=int, default=500_000)
     parser.add_argument("--episodes", type=int, default=200)
     parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--doc", type=Path, help="Also write the table as a markdown page")
+    parser.add_argument("--report-only", action="store_true", help="Only rewrite --doc from comparison.json")
     args = parser.parse_args()
+    if args.report_only:
+        write_doc(args.doc, json.loads((args.out / "comparison.json").read_text()), args)
+        return
     rows = []
     for phase in args.phases:
         for algo in args.algos:
@@ -60,6 +65,21 @@ def main() -> None:
             )
             (args.out / "comparison.json").write_text(json.dumps(rows, indent=2, default=str))
     print(markdown_table(rows))
+    if args.doc:
+        write_doc(args.doc, rows, args)
+
+
+def write_doc(path: Path, rows: list[dict], args: argparse.Namespace) -> None:
+    """A markdown page with the comparison table and the command that made it."""
+    steps = sorted({row["interactions"] for row in rows})
+    path.write_text(
+        "# PPO, DDPG, TD3 and SAC with the same budget (thesis section 4.4)\n\n"
+        f"`python benchmarks/algorithm_comparison.py --out {args.out} --steps {args.steps} "
+        f"--episodes {args.episodes}`: each algorithm trained with its fast preset (docs/training.md) for the "
+        f"same number of interactions (PPO rounds up to whole rollouts: {', '.join(f'{s:,}' for s in steps)}), "
+        f"then evaluated on {args.episodes} seeded starts of the phase with asvdock's default success "
+        "definition. Training wall-clock is on the shared 2-core development machine.\n\n" + markdown_table(rows) + "\n"
+    )
 
 
 def markdown_table(rows: list[dict]) -> str:

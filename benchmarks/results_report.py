@@ -5,14 +5,13 @@
 Every number in the report is computed here, from the bundled agent files
 (``src/asvdock/data/agents``), ``asvdock.evaluation`` with its default success
 definition, the thesis's test tables (``thesis_tables.csv``) and, if present,
-``runs/algorithms/comparison.json`` of ``benchmarks/algorithm_comparison.py``.
+``benchmarks/algorithm_comparison.py`` (its own page, docs/algorithms.md).
 """
 
 from __future__ import annotations
 
 import argparse
 import csv
-import json
 import math
 import os
 import time
@@ -126,7 +125,6 @@ def main() -> None:
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--out", type=Path, default=Path("docs/results.md"))
     parser.add_argument("--figures", type=Path, default=Path("docs/figures/results"))
-    parser.add_argument("--comparison", type=Path, default=Path("runs/algorithms/comparison.json"))
     args = parser.parse_args()
     agents = {name: path for name, path in bundled_agents().items() if name in EVALUATION_PHASE}
     out: list[str] = [
@@ -183,7 +181,7 @@ def main() -> None:
         out.append("")
     out += crash_starts_section(agents)
     out += thesis_sections(agents, args.figures, args.out.parent)
-    out += comparison_section(args.comparison)
+    out += comparison_section()
     args.out.write_text("\n".join(out) + "\n")
     print(f"wrote {args.out}")
 
@@ -238,19 +236,12 @@ def thesis_sections(agents: dict[str, Path], figures: Path, report_dir: Path) ->
     return lines
 
 
-def comparison_section(path: Path) -> list[str]:
-    if not path.exists():
-        return ["## PPO, DDPG, TD3 and SAC", "", f"Not run: {path} does not exist.", ""]
-    from algorithm_comparison import markdown_table
-
-    rows = json.loads(path.read_text())
+def comparison_section() -> list[str]:
     return [
-        "## PPO, DDPG, TD3 and SAC with the same budget (thesis section 4.4)",
+        "## PPO, DDPG, TD3 and SAC",
         "",
-        "From `python benchmarks/algorithm_comparison.py` (fast preset of each algorithm, same interactions, "
-        "evaluated on 200 seeded starts):",
-        "",
-        markdown_table(rows),
+        "The comparison with the same interaction budget (thesis section 4.4) is in "
+        "[algorithms.md](algorithms.md), written by `benchmarks/algorithm_comparison.py`.",
         "",
     ]
 
