@@ -214,6 +214,17 @@ def test_policy_from_agent_matches_its_raw_action():
         policy_from_agent(agent, load_phase("LP5"))
 
 
+def test_agent_subject_explains_a_variant_agent_on_its_evaluation_phase():
+    from asvdock.explain import agent_subject
+
+    agent = StandInAgent(load_phase("LP4"))
+    agent.phase = "LP4-precise"
+    assert agent_subject(agent).phase.name == "LP4-precise"
+    agent.evaluation_phase = "LP4"
+    assert agent_subject(agent).phase.name == "LP4"
+    assert agent_subject(agent, "LP4-precise").phase.name == "LP4-precise"
+
+
 # ------------------------------------------------------------------ states
 def test_valid_states_follow_table_3_7():
     phase = load_phase("LP4")

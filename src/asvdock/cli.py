@@ -8,7 +8,9 @@ from typing import Annotated
 import numpy as np
 import typer
 
-app = typer.Typer(add_completion=False, no_args_is_help=True, help="Automatic docking of an ASV with deep RL.")
+app = typer.Typer(
+    add_completion=False, no_args_is_help=True, rich_markup_mode=None, help="Automatic docking of an ASV with deep RL."
+)
 
 
 @app.callback()
@@ -313,7 +315,7 @@ def dock(
 @app.command()
 def explain(
     agent: Annotated[str, typer.Argument(help="Agent file or bundled agent name")],
-    phase: Annotated[str | None, typer.Option(help="Phase name or file (default: the agent's phase)")] = None,
+    phase: Annotated[str | None, typer.Option(help="Phase name or file (default: agent's evaluation phase)")] = None,
     method: Annotated[str, typer.Option(help="exact, kernel (shap KernelExplainer) or deep (DeepExplainer)")] = "exact",
     episode: Annotated[
         tuple[float, float, float, float, float, float] | None,

@@ -41,7 +41,10 @@ class Subject:
 
 
 def agent_subject(agent_or_path, phase: str | Phase | None = None, output: str = "physical") -> Subject:
-    """A :class:`Subject` from an agent file / bundled name (via ``asvdock.agents.load_agent``) or agent object."""
+    """A :class:`Subject` from an agent file / bundled name (via ``asvdock.agents.load_agent``) or agent object.
+
+    Without ``phase`` the agent's ``evaluation_phase`` is used (its own phase if it has none).
+    """
     agent, label = agent_or_path, type(agent_or_path).__name__
     if isinstance(agent_or_path, str | Path):
         from asvdock.agents import load_agent
@@ -50,7 +53,8 @@ def agent_subject(agent_or_path, phase: str | Phase | None = None, output: str =
         path = Path(agent_or_path)
         label = path.parent.name if path.stem == "agent" and path.parent.name else path.stem
     if not isinstance(phase, Phase):
-        phase = load_phase(phase or agent.phase)
+        # an agent trained on a variant (LP4-precise) is explained on the thesis phase it is evaluated on
+        phase = load_phase(phase or getattr(agent, "evaluation_phase", agent.phase))
     policy = policy_from_agent(agent, phase, output)
     return Subject(policy, lambda obs: agent.act(obs, deterministic=True), phase, label)
 
