@@ -153,6 +153,30 @@ def main() -> None:
         "(thesis section 4). Wall-clock here is on the 2-core development machine, shared with other work "
         "while training (see docs/performance.md for throughput on its own).",
         "",
+        "## What the bundled agents were trained on",
+        "",
+        "The thesis-faithful phases are unchanged and every agent is evaluated on a thesis phase with the same "
+        "metrics. Two kinds of change were needed to approach the targets of issue 5:",
+        "",
+        "- **The reward's optimum is not the berth.** With the thesis's weights, r_obs (C_obs = -2.5, "
+        "s_obs = 1 m) still costs about 1.7 per step at the berth, where the safety hull is 0.9 m from the "
+        "quay, while r_dd (s_dd = 10 m) loses almost nothing 2 m further out; the agents trained on LP2-eta, "
+        "LP4 and LP5 as published therefore hold 2-6 m off the berth (final position errors below) and never "
+        "meet the 1 m tolerance. The variants `LP4-precise` and `LP5-precise` (`src/asvdock/data/phases/`) "
+        "narrow both terms (s_obs = 0.3 m, s_dd = 5 m), which moves the optimum onto the berth, and train "
+        "under a random current (0-0.3 m/s from any direction). The bundled `LP4` and `LP5` are these; "
+        "`LP4-thesis` and `LP5-thesis` are the faithful ones.",
+        "- **A policy without memory cannot cancel a current.** Under the 0.25 m/s current the agents settle "
+        "1-2 m downstream of the berth. The thesis's steady-state compensation (table 3.6) integrates the "
+        "error from the first second of the approach, so its gains must be tiny (k_i = 1e-4) and it barely "
+        "moves in 1200 s; larger gains wind up during the approach and crash the ship. `gated` compensation "
+        "(`asvdock evaluate --sse --sse-mode gated`, `asvdock.envs.wrappers.SSE_MODES`) integrates only within "
+        "5 m of the target, with k_i = 5e-3 and a 5 m limit.",
+        "",
+        "The agents come from committed commands: `asvdock curriculum --config configs/bundled-agents.toml` "
+        "(the thesis phases), `asvdock train --config configs/lp4-precise.toml` and "
+        "`configs/lp5-precise.toml`, copied into the package by `benchmarks/bundle_agents.py`.",
+        "",
         f"## {args.episodes} seeded random starts per phase",
         "",
         "Starts from each phase's own distribution (`asvdock evaluate AGENT --phase P "
@@ -178,6 +202,16 @@ def main() -> None:
                     str(source), phase, episodes=args.episodes, seed=args.seed, current=THESIS_CURRENT
                 )
                 out.append(summary_row(controller, result, seconds))
+            for controller in names:  # agents have no integral action: add the gated compensation
+                result, seconds = timed_evaluation(
+                    str(agents[controller]),
+                    phase,
+                    episodes=args.episodes,
+                    seed=args.seed,
+                    current=THESIS_CURRENT,
+                    sse="gated",
+                )
+                out.append(summary_row(f"{controller} + gated compensation", result, seconds))
         out.append("")
     out += crash_starts_section(agents)
     out += thesis_sections(agents, args.figures, args.out.parent)
