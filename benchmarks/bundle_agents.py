@@ -22,7 +22,8 @@ BUNDLE = {
     "LP2-eta": ("bundle/LP2-eta/agent.safetensors", None),
     "LP3": ("bundle/LP3/agent.safetensors", None),
     "LP4-thesis": ("bundle/LP4/agent.safetensors", None),
-    "LP4-penalty": ("bundle/LP4-penalty/agent.safetensors", None),
+    "LP4-penalty-thesis": ("bundle/LP4-penalty/agent.safetensors", None),
+    "LP4-penalty": ("lp4-penalty-strong/agent.safetensors", "LP4-penalty"),
     "LP5-thesis": ("bundle/LP5/agent.safetensors", None),
     "LP4": ("lp4-precise-4M.safetensors", "LP4"),
     "LP5": ("lp5-precise-3M.safetensors", "LP5"),
@@ -30,6 +31,8 @@ BUNDLE = {
 """Bundled name -> (agent file under --runs, thesis phase to evaluate on if trained on a variant).
 
 ``runs/bundle`` is ``asvdock curriculum --config configs/bundled-agents.toml --out runs/bundle``;
+``runs/lp4-penalty-strong`` is ``asvdock train --config configs/lp4-penalty-strong.toml`` (after the
+LP4-precise run was continued to 7 M steps, which it starts from);
 ``runs/lp4-precise`` and ``runs/lp5-precise`` are ``asvdock train --config configs/lp4-precise.toml``
 and ``configs/lp5-precise.toml``. ``lp4-precise-4M.safetensors`` and ``lp5-precise-3M.safetensors``
 are the agents those runs wrote at their configured 4 M and 3 M steps, copied aside before the runs

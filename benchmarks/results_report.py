@@ -34,6 +34,7 @@ EVALUATION_PHASE = {
     "LP4": "LP4",
     "LP4-thesis": "LP4",
     "LP4-penalty": "LP4-penalty",
+    "LP4-penalty-thesis": "LP4-penalty",
     "LP5": "LP5",
     "LP5-thesis": "LP5",
 }
@@ -165,7 +166,10 @@ def main() -> None:
         "meet the 1 m tolerance. The variants `LP4-precise` and `LP5-precise` (`src/asvdock/data/phases/`) "
         "narrow both terms (s_obs = 0.3 m, s_dd = 5 m), which moves the optimum onto the berth, and train "
         "under a random current (0-0.3 m/s from any direction). The bundled `LP4` and `LP5` are these; "
-        "`LP4-thesis` and `LP5-thesis` are the faithful ones.",
+        "`LP4-thesis` and `LP5-thesis` are the faithful ones. Likewise `LP4-penalty` is the rate penalty "
+        "(thesis 4.7) on `LP4-precise` with C_f = C_a = -0.5 (`configs/lp4-penalty-strong.toml`; the "
+        "thesis's -0.15 on the narrowed reward, `configs/lp4-penalty-precise.toml`, halved the rates less) "
+        "and `LP4-penalty-thesis` the faithful one.",
         "- **A policy without memory cannot cancel a current.** Under the 0.25 m/s current the agents settle "
         "1-2 m downstream of the berth. The thesis's steady-state compensation (table 3.6) integrates the "
         "error from the first second of the approach, so its gains must be tiny (k_i = 1e-4) and it barely "
