@@ -40,7 +40,16 @@ REWARD_TERMS = ("obs", "dd", "psi", "fa", "ddot", "u", "rate")
 
 BUNDLED_PHASES = ("LP1-a", "LP1-eta", "LP2-a", "LP2-eta", "LP3", "LP4", "LP4-penalty", "LP4-extended", "LP5")
 """The thesis's phases, unchanged."""
-VARIANT_PHASES = ("LP2-eta-precise", "LP4-precise", "LP4-penalty-precise", "LP5-precise")
+VARIANT_PHASES = (
+    "LP1-a-precise",
+    "LP1-eta-precise",
+    "LP2-a-precise",
+    "LP2-eta-precise",
+    "LP3-precise",
+    "LP4-precise",
+    "LP4-penalty-precise",
+    "LP5-precise",
+)
 """Bundled variants that are not in the thesis (each file says what it changes and why)."""
 KNOWN_PHASES = BUNDLED_PHASES + VARIANT_PHASES
 
