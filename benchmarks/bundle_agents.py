@@ -16,21 +16,27 @@ from asvdock.agents import load_agent
 from asvdock.config import data_path
 
 BUNDLE = {
-    "LP1-a": ("bundle/LP1-a/agent.safetensors", None),
-    "LP1-eta": ("bundle/LP1-eta/agent.safetensors", None),
-    "LP2-a": ("bundle/LP2-a/agent.safetensors", None),
-    "LP2-eta": ("bundle/LP2-eta/agent.safetensors", None),
+    "LP1-a": ("bundle/LP1-a-precise/agent.safetensors", "LP1-a"),
+    "LP1-a-thesis": ("bundle/LP1-a/agent.safetensors", None),
+    "LP1-eta": ("bundle/LP1-eta-precise/agent.safetensors", "LP1-eta"),
+    "LP1-eta-thesis": ("bundle/LP1-eta/agent.safetensors", None),
+    "LP2-a": ("bundle/LP2-a-precise/agent.safetensors", "LP2-a"),
+    "LP2-a-thesis": ("bundle/LP2-a/agent.safetensors", None),
+    "LP2-eta": ("bundle/LP2-eta-precise/agent.safetensors", "LP2-eta"),
+    "LP2-eta-thesis": ("bundle/LP2-eta/agent.safetensors", None),
     "LP3": ("bundle/LP3/agent.safetensors", None),
-    "LP4-thesis": ("bundle/LP4/agent.safetensors", None),
-    "LP4-penalty-thesis": ("bundle/LP4-penalty/agent.safetensors", None),
-    "LP4-penalty": ("lp4-penalty-strong/agent.safetensors", "LP4-penalty"),
-    "LP5-thesis": ("bundle/LP5/agent.safetensors", None),
+    "LP3-precise": ("bundle/LP3-precise/agent.safetensors", "LP3"),
     "LP4": ("lp4-precise-4M.safetensors", "LP4"),
+    "LP4-thesis": ("bundle/LP4/agent.safetensors", None),
+    "LP4-penalty": ("lp4-penalty-strong/agent.safetensors", "LP4-penalty"),
+    "LP4-penalty-thesis": ("bundle/LP4-penalty/agent.safetensors", None),
     "LP5": ("lp5-precise-3M.safetensors", "LP5"),
+    "LP5-thesis": ("bundle/LP5/agent.safetensors", None),
 }
 """Bundled name -> (agent file under --runs, thesis phase to evaluate on if trained on a variant).
 
-``runs/bundle`` is ``asvdock curriculum --config configs/bundled-agents.toml --out runs/bundle``;
+``runs/bundle`` is ``asvdock curriculum --config configs/bundled-agents.toml --out runs/bundle`` followed by
+``asvdock curriculum --config configs/precise-agents.toml --out runs/bundle`` (the precise variants);
 ``runs/lp4-penalty-strong`` is ``asvdock train --config configs/lp4-penalty-strong.toml`` (after the
 LP4-precise run was continued to 7 M steps, which it starts from);
 ``runs/lp4-precise`` and ``runs/lp5-precise`` are ``asvdock train --config configs/lp4-precise.toml``

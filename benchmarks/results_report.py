@@ -27,10 +27,15 @@ from asvdock.phases import load_phase
 
 EVALUATION_PHASE = {
     "LP1-a": "LP1-a",
+    "LP1-a-thesis": "LP1-a",
     "LP1-eta": "LP1-eta",
+    "LP1-eta-thesis": "LP1-eta",
     "LP2-a": "LP2-a",
+    "LP2-a-thesis": "LP2-a",
     "LP2-eta": "LP2-eta",
+    "LP2-eta-thesis": "LP2-eta",
     "LP3": "LP3",
+    "LP3-precise": "LP3",
     "LP4": "LP4",
     "LP4-thesis": "LP4",
     "LP4-penalty": "LP4-penalty",
@@ -166,7 +171,13 @@ def main() -> None:
         "meet the 1 m tolerance. The variants `LP4-precise` and `LP5-precise` (`src/asvdock/data/phases/`) "
         "narrow both terms (s_obs = 0.3 m, s_dd = 5 m), which moves the optimum onto the berth, and train "
         "under a random current (0-0.3 m/s from any direction). The bundled `LP4` and `LP5` are these; "
-        "`LP4-thesis` and `LP5-thesis` are the faithful ones. Likewise `LP4-penalty` is the rate penalty "
+        "`LP4-thesis` and `LP5-thesis` are the faithful ones. The short-range phases have the same kind of "
+        "variant (`LP1-eta-precise`, `LP2-eta-precise`: s_dd = 5 m, and s_obs = 0.3 m near the quay; "
+        "`LP1-a-precise`, `LP2-a-precise`: s_fa = 0.1), trained for 1-1.5 M more interactions from the "
+        "faithful agents (`configs/precise-agents.toml`); each is bundled under the phase's name where it "
+        "did better on 200 seeded starts (fewer contacts, smaller final error), the faithful one as "
+        "`<phase>-thesis`. For LP3 the variant had more contacts, so `LP3` is the faithful agent and "
+        "`LP3-precise` the variant. Likewise `LP4-penalty` is the rate penalty "
         "(thesis 4.7) on `LP4-precise` with C_f = C_a = -0.5 (`configs/lp4-penalty-strong.toml`; the "
         "thesis's -0.15 on the narrowed reward, `configs/lp4-penalty-precise.toml`, halved the rates less) "
         "and `LP4-penalty-thesis` the faithful one.",
