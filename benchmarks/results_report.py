@@ -143,6 +143,9 @@ def main() -> None:
         "",
         "## The bundled agents",
         "",
+        "Interactions and wall-clock are those of the agent's own run; a variant continues from the weights of "
+        "the agent named in its config (`init_from`), whose run is listed under its own name.",
+        "",
         "| agent | trained on | algorithm | interactions | training wall-clock [min] | evaluated on |",
         "|---|---|---|---:|---:|---|",
     ]
@@ -242,12 +245,15 @@ def crash_starts_section(agents: dict[str, Path]) -> list[str]:
         "| controller | start | contact | final position error [m] | success |",
         "|---|---|---|---:|---|",
     ]
-    for controller in [n for n in agents if EVALUATION_PHASE[n] == "LP4"] + ["classical"]:
+    runs = [(n, False) for n in agents if EVALUATION_PHASE[n] == "LP4"] + [("classical", False)]
+    runs += [(n, "gated") for n in agents if EVALUATION_PHASE[n] == "LP4"]
+    for controller, sse in runs:
         source = str(agents.get(controller, controller))
-        result = evaluate(source, "LP4", starts=np.array(CRASH_STARTS), current=THESIS_CURRENT, max_steps=1500)
+        result = evaluate(source, "LP4", starts=np.array(CRASH_STARTS), current=THESIS_CURRENT, max_steps=1500, sse=sse)
+        name = f"{controller} + gated compensation" if sse else controller
         for start, record in zip(CRASH_STARTS, result.records, strict=True):
             lines.append(
-                f"| {controller} | {start[:4]} | {'yes' if record['contact'] else 'no'} | "
+                f"| {name} | {start[:4]} | {'yes' if record['contact'] else 'no'} | "
                 f"{num(record['final_position_error_m'])} | {'yes' if record['success'] else 'no'} |"
             )
     return [*lines, ""]
