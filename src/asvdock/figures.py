@@ -235,14 +235,7 @@ def reward_map(
     eta = np.stack([grid_x.ravel(), grid_y.ravel(), np.full(n, heading)], axis=1)
     m = Scene(vessel, phase).measure(eta, np.zeros((n, 3)), np.tile(target, (n, 1)))
     quantities = {
-        "l": m.l,
-        "h": m.h,
-        "d_obs": m.d_obs,
-        "d_d": m.d_d,
-        "psi_tilde": m.psi_tilde,
-        "d_d_dot": np.zeros(n),
-        "u": np.zeros(n),
-        "f_a": m.f_a if m.f_a is not None else np.zeros(n),
+        **m.reward_inputs(np.zeros(n)),  # at rest: no approach speed, no surge, no action change
         "action_change": np.zeros((n, 5)),
         "action_range": vessel.action_high - vessel.action_low,
     }

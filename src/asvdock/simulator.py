@@ -48,6 +48,19 @@ class Measurements:
     sin_psi: np.ndarray | None = None
     """sin of the heading."""
 
+    def reward_inputs(self, d_d_dot: np.ndarray) -> dict[str, np.ndarray | None]:
+        """The quantities :func:`asvdock.rewards.reward_components` reads, with the approach speed [m/s]."""
+        return {
+            "l": self.l,
+            "h": self.h,
+            "d_obs": self.d_obs,
+            "d_d": self.d_d,
+            "psi_tilde": self.psi_tilde,
+            "d_d_dot": d_d_dot,
+            "u": self.nu[:, 0],
+            "f_a": self.f_a,
+        }
+
 
 OVERLAP_TOLERANCE = 1e-10  # [m] as geometry._EDGE_TOLERANCE: how collinear edges are counted once
 
@@ -498,16 +511,7 @@ class DockingSimulator:
         if m.f_a is not None:
             self.f_a_dot = (m.f_a - self.previous_f_a) / vessel.time_step
             self.previous_f_a = m.f_a
-        quantities = {
-            "l": m.l,
-            "h": m.h,
-            "d_obs": m.d_obs,
-            "d_d": m.d_d,
-            "psi_tilde": m.psi_tilde,
-            "d_d_dot": d_d_dot,
-            "u": m.nu[:, 0],
-            "f_a": m.f_a,
-        }
+        quantities = m.reward_inputs(d_d_dot)
         if "rate" in self.phase.reward.terms:
             quantities["action_change"] = self.action_change * vessel.action_scale
             quantities["action_range"] = self.action_range
