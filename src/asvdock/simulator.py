@@ -121,10 +121,6 @@ class Scene:
         box_edges = np.array([2 * self.half_length, 2 * self.half_width, 2 * self.half_length, 2 * self.half_width])
         self.box_parallel = (1e-12 * box_edges)[:, None, None]
 
-    def hull_distances(self, eta: np.ndarray) -> np.ndarray:
-        """Signed distances ``(N, m, K)`` [m] of each hull vertex to every area line, then every zone line."""
-        return self._distance_rows(eta, np.cos(eta[:, 2]), np.sin(eta[:, 2])).T.reshape(len(eta), len(self.lines_A), -1)
-
     def _distance_rows(self, eta: np.ndarray, cos: np.ndarray, sin: np.ndarray) -> np.ndarray:
         """Signed distances ``(m K, N)``: row ``j K + k`` is hull vertex k to line j."""
         q = np.empty((5, len(eta)))
@@ -133,12 +129,6 @@ class Scene:
         q[3] = cos
         q[4] = sin
         return self.distance_rows @ q
-
-    def contact_and_zone(self, distances: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """``l`` (any vertex outside S_s) and ``h`` (every vertex inside S_h) from :meth:`hull_distances`."""
-        area = distances[:, : self.area_lines].reshape(len(distances), -1)
-        zone = distances[:, self.area_lines :].reshape(len(distances), -1)
-        return area.min(axis=1) < 0.0, zone.min(axis=1) >= 0.0
 
     def contact(self, eta: np.ndarray) -> np.ndarray:
         """``l`` of vessels at ``eta``: True where a safety-hull vertex lies outside S_s."""

@@ -321,20 +321,8 @@ def kernel_shap(
         warnings.simplefilter("ignore")
         explainer = shap.KernelExplainer(policy, data, keep_index=False)
         raw = explainer.shap_values(x, nsamples=nsamples, l1_reg=False, silent=True)
-    values = _as_nd(raw, len(x), policy.input_dim, policy.output_dim)
-    base = np.broadcast_to(np.asarray(explainer.expected_value, float).reshape(1, -1), (len(x), policy.output_dim))
-    return Explanation(
-        values,
-        base.copy(),
-        policy(x),
-        x,
-        policy.input_names,
-        policy.output_names,
-        policy.output_units,
-        "kernel",
-        time.perf_counter() - started,
-        {"nsamples": nsamples, "background_rows": len(background)},
-    )
+    settings = {"nsamples": nsamples, "background_rows": len(background)}
+    return _shap_explanation(policy, x, raw, explainer.expected_value, "kernel", started, settings)
 
 
 # ------------------------------------------------------------------------------ deep
@@ -354,8 +342,16 @@ def deep_shap(policy: PolicyFunction, x: np.ndarray, background: Background | np
         warnings.simplefilter("ignore")
         explainer = shap.DeepExplainer(module, reference)
         raw = explainer.shap_values(torch.as_tensor(policy.preprocess(x), dtype=dtype), check_additivity=False)
+    settings = {"background_rows": len(reference)}
+    return _shap_explanation(policy, x, raw, explainer.expected_value, "deep", started, settings)
+
+
+def _shap_explanation(
+    policy: PolicyFunction, x: np.ndarray, raw, expected_value, method: str, started: float, settings: dict
+) -> Explanation:
+    """An :class:`Explanation` from a shap explainer's values and expected value."""
     values = _as_nd(raw, len(x), policy.input_dim, policy.output_dim)
-    base = np.broadcast_to(np.asarray(explainer.expected_value, float).reshape(1, -1), (len(x), policy.output_dim))
+    base = np.broadcast_to(np.asarray(expected_value, float).reshape(1, -1), (len(x), policy.output_dim))
     return Explanation(
         values,
         base.copy(),
@@ -364,9 +360,9 @@ def deep_shap(policy: PolicyFunction, x: np.ndarray, background: Background | np
         policy.input_names,
         policy.output_names,
         policy.output_units,
-        "deep",
+        method,
         time.perf_counter() - started,
-        {"background_rows": len(reference)},
+        settings,
     )
 
 
