@@ -20,10 +20,12 @@ from pathlib import Path
 from asvdock.training import TrainConfig, train
 
 
-def measure(phase: str, algo: str, preset: str, steps: int, seed: int) -> tuple[int, float]:
+def measure(phase: str, algo: str, preset: str, steps: int, seed: int, threads: int) -> tuple[int, float]:
     """Interactions trained and wall seconds of one run."""
     with tempfile.TemporaryDirectory() as folder:
-        config = TrainConfig(phase=phase, algo=algo, preset=preset, steps=steps, seed=seed, checkpoint_every=steps)
+        config = TrainConfig(
+            phase=phase, algo=algo, preset=preset, steps=steps, seed=seed, checkpoint_every=steps, torch_threads=threads
+        )
         start = time.perf_counter()
         agent = train(config, Path(folder) / "run", progress=False)
         seconds = time.perf_counter() - start
@@ -41,16 +43,21 @@ def main() -> None:
     parser.add_argument("--steps-fast", type=int, default=200_000)
     parser.add_argument("--steps-thesis", type=int, default=40_000)
     parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--torch-threads", type=int, nargs="+", default=[1], help="torch intra-op threads to try")
     args = parser.parse_args()
-    print("| preset | algorithm | interactions | wall [s] | interactions/s | wall per 1M [min] |")
-    print("|---|---|---:|---:|---:|---:|")
+    print("| preset | algorithm | torch threads | interactions | wall [s] | interactions/s | wall per 1M [min] |")
+    print("|---|---|---:|---:|---:|---:|---:|")
     for preset in args.presets:
         for algo in args.algos:
-            steps = args.steps_fast if preset == "fast" else args.steps_thesis
-            trained, seconds = measure(args.phase, algo, preset, steps, args.seed)
-            rate = trained / seconds
-            row = f"| {preset} | {algo} | {trained:,} | {seconds:.1f} | {rate:,.0f} | {1e6 / rate / 60:.1f} |"
-            print(row, flush=True)
+            for threads in args.torch_threads:
+                steps = args.steps_fast if preset == "fast" else args.steps_thesis
+                trained, seconds = measure(args.phase, algo, preset, steps, args.seed, threads)
+                rate = trained / seconds
+                row = (
+                    f"| {preset} | {algo} | {threads} | {trained:,} | {seconds:.1f} | {rate:,.0f} | "
+                    f"{1e6 / rate / 60:.1f} |"
+                )
+                print(row, flush=True)
 
 
 if __name__ == "__main__":

@@ -83,8 +83,8 @@ class TrainConfig:
     init_from: str | None = None
     """Run directory whose final weights and normalisation start this run (curriculum transfer)."""
     torch_threads: int = 1
-    """torch intra-op threads. The networks are small: more threads mostly add synchronisation,
-    and on a busy machine they slow training down many times over (measured in docs/performance.md)."""
+    """torch intra-op threads. The networks are small: on a shared machine more threads slow training
+    down (2.6x with two runs on two cores; a lone run on an idle machine gains 1.4x from two; docs/performance.md)."""
 
     def validate(self) -> None:
         if self.algo not in ALGORITHMS:
