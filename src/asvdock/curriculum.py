@@ -34,7 +34,7 @@ from stable_baselines3.common.vec_env import VecNormalize
 
 from asvdock.config import ConfigError, read_toml
 from asvdock.phases import Phase
-from asvdock.training import TrainConfig, latest_checkpoint, train
+from asvdock.training import TrainConfig, latest_checkpoint, restore_normalisation, train
 
 DEFAULT_CHAIN: tuple[tuple[str, str | None], ...] = (
     ("LP1-eta", None),
@@ -99,8 +99,7 @@ def transfer_normalisation(state: dict, source_names: list[str], target_names: l
         if name in source_names:
             mean[index] = state["obs_mean"][source_names.index(name)]
             var[index] = state["obs_var"][source_names.index(name)]
-    venv.obs_rms.mean, venv.obs_rms.var, venv.obs_rms.count = mean, var, state["obs_count"]
-    venv.ret_rms.mean, venv.ret_rms.var, venv.ret_rms.count = state["ret_mean"], state["ret_var"], state["ret_count"]
+    restore_normalisation(venv, {**state, "obs_mean": mean, "obs_var": var})
 
 
 def transfer_from_run(model: BaseAlgorithm, venv: VecNormalize, source_run: Path, phase: Phase) -> None:
