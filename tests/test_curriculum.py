@@ -8,7 +8,8 @@ import numpy as np
 import pytest
 import torch
 
-from asvdock.curriculum import run_curriculum, transfer_from_run
+from asvdock.config import ConfigError
+from asvdock.curriculum import load_curriculum_config, run_curriculum, transfer_from_run
 from asvdock.phases import load_phase
 from asvdock.training import build_env, build_model, config_phase, resolved_settings, train
 from training_helpers import tiny_config
@@ -88,3 +89,22 @@ def test_curriculum_chains_phases_and_skips_finished_ones(tmp_path):
     before = agents["LP2-eta"].stat().st_mtime_ns
     again = run_curriculum(tmp_path, tiny_config(steps=256), {}, chain, progress=False)
     assert again["LP2-eta"].stat().st_mtime_ns == before
+
+
+def test_curriculum_config_reads_steps_chain_and_hyperparameters(tmp_path):
+    path = tmp_path / "chain.toml"
+    path.write_text(
+        'chain = [["LP1-eta", ""], ["LP2-eta", "LP1-eta"]]\n[steps]\nLP1-eta = 1000\n'
+        "[hyperparameters]\nent_coef = 0.01\n"
+    )
+    steps, chain, hyperparameters = load_curriculum_config(path)
+    assert steps == {"LP1-eta": 1000}
+    assert chain == (("LP1-eta", None), ("LP2-eta", "LP1-eta"))
+    assert hyperparameters == {"ent_coef": 0.01}
+
+
+def test_curriculum_config_rejects_unknown_keys(tmp_path):
+    path = tmp_path / "chain.toml"
+    path.write_text("[step]\nLP1-eta = 1000\n")
+    with pytest.raises(ConfigError, match="unknown key"):
+        load_curriculum_config(path)

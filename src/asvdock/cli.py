@@ -104,7 +104,7 @@ def curriculum(
     steps: Annotated[int, typer.Option(help="Interactions per phase (unless --config sets [steps])")] = 2_000_000,
     seed: Annotated[int, typer.Option(help="Seed of every phase")] = 0,
     preset: Annotated[str, typer.Option(help="Hyperparameters: thesis or fast")] = "fast",
-    config: Annotated[str | None, typer.Option(help="TOML with [steps] per phase and an optional chain")] = None,
+    config: Annotated[str | None, typer.Option(help="TOML: [steps] per phase, chain, [hyperparameters]")] = None,
     progress: Annotated[bool, typer.Option(help="Show a progress bar")] = True,
 ) -> None:
     """Run the progressive methodology (thesis fig. 3.10), each phase starting from the one before it."""
@@ -112,9 +112,10 @@ def curriculum(
     from asvdock.curriculum import DEFAULT_CHAIN, load_curriculum_config, run_curriculum
     from asvdock.training import TrainConfig
 
-    per_phase, chain = load_curriculum_config(config) if config else ({}, DEFAULT_CHAIN)
     try:
-        agents = run_curriculum(out, TrainConfig(steps=steps, seed=seed, preset=preset), per_phase, chain, progress)
+        per_phase, chain, hyperparameters = load_curriculum_config(config) if config else ({}, DEFAULT_CHAIN, {})
+        base = TrainConfig(steps=steps, seed=seed, preset=preset, hyperparameters=hyperparameters)
+        agents = run_curriculum(out, base, per_phase, chain, progress)
     except (ConfigError, ValueError) as error:
         typer.echo(f"error: {error}", err=True)
         raise typer.Exit(2) from error

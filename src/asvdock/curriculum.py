@@ -24,6 +24,7 @@ from __future__ import annotations
 import json
 from dataclasses import replace
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import torch
@@ -156,9 +157,15 @@ def run_curriculum(
     return agents
 
 
-def load_curriculum_config(path: str | Path) -> tuple[dict[str, int], tuple[tuple[str, str | None], ...]]:
-    """``[steps]`` per phase and an optional ``chain = [["LP1-eta", ""], ["LP2-eta", "LP1-eta"], ...]``."""
+def load_curriculum_config(
+    path: str | Path,
+) -> tuple[dict[str, int], tuple[tuple[str, str | None], ...], dict[str, Any]]:
+    """``[steps]`` per phase, an optional ``chain = [["LP1-eta", ""], ["LP2-eta", "LP1-eta"], ...]`` and
+    an optional ``[hyperparameters]`` table (SB3 keywords over the preset's, for every phase)."""
     table = read_toml(path)
+    unknown = set(table) - {"steps", "chain", "hyperparameters"}
+    if unknown:
+        raise ConfigError(f"{path}: unknown key(s) {sorted(unknown)}; known: chain, hyperparameters, steps")
     steps = {str(k): int(v) for k, v in table.get("steps", {}).items()}
     chain = tuple((str(p), str(s) or None) for p, s in table.get("chain", DEFAULT_CHAIN))
-    return steps, chain
+    return steps, chain, dict(table.get("hyperparameters", {}))
