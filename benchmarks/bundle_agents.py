@@ -16,34 +16,42 @@ from asvdock.agents import load_agent
 from asvdock.config import data_path
 
 BUNDLE = {
-    "LP1-a": ("bundle/LP1-a-precise/agent.safetensors", "LP1-a"),
+    "LP1-a": ("lp1-a-precise/agent.safetensors", "LP1-a"),
+    "LP1-a-smooth": ("lp1-a-precise-smooth/agent.safetensors", "LP1-a"),
     "LP1-a-thesis": ("bundle/LP1-a/agent.safetensors", None),
-    "LP1-eta": ("bundle/LP1-eta-precise/agent.safetensors", "LP1-eta"),
+    "LP1-eta": ("lp1-eta-precise/agent.safetensors", "LP1-eta"),
+    "LP1-eta-smooth": ("lp1-eta-precise-smooth/agent.safetensors", "LP1-eta"),
     "LP1-eta-thesis": ("bundle/LP1-eta/agent.safetensors", None),
-    "LP2-a": ("bundle/LP2-a-precise/agent.safetensors", "LP2-a"),
+    "LP2-a": ("lp2-a-precise/agent.safetensors", "LP2-a"),
     "LP2-a-thesis": ("bundle/LP2-a/agent.safetensors", None),
-    "LP2-eta": ("bundle/LP2-eta-precise/agent.safetensors", "LP2-eta"),
+    "LP2-eta": ("lp4-precise-fine/agent.safetensors", "LP2-eta"),
     "LP2-eta-thesis": ("bundle/LP2-eta/agent.safetensors", None),
     "LP3": ("bundle/LP3/agent.safetensors", None),
     "LP3-precise": ("bundle/LP3-precise/agent.safetensors", "LP3"),
-    "LP4": ("lp4-precise-4M.safetensors", "LP4"),
+    "LP4": ("lp4-precise-fine/agent.safetensors", "LP4"),
+    "LP4-precise": ("lp4-precise/agent.safetensors", "LP4"),
     "LP4-thesis": ("bundle/LP4/agent.safetensors", None),
     "LP4-penalty": ("lp4-penalty-strong/agent.safetensors", "LP4-penalty"),
     "LP4-penalty-thesis": ("bundle/LP4-penalty/agent.safetensors", None),
+    "LP4-extended": ("lp4-extended-precise/agent.safetensors", "LP4-extended"),
     "LP5": ("lp5-precise-3M.safetensors", "LP5"),
     "LP5-thesis": ("bundle/LP5/agent.safetensors", None),
 }
 """Bundled name -> (agent file under --runs, thesis phase to evaluate on if trained on a variant).
 
-``runs/bundle`` is ``asvdock curriculum --config configs/bundled-agents.toml --out runs/bundle`` followed by
-``asvdock curriculum --config configs/precise-agents.toml --out runs/bundle`` (the precise variants);
-``runs/lp4-penalty-strong`` is ``asvdock train --config configs/lp4-penalty-strong.toml`` (after the
-LP4-precise run was continued to 7 M steps, which it starts from);
-``runs/lp4-precise`` and ``runs/lp5-precise`` are ``asvdock train --config configs/lp4-precise.toml``
-and ``configs/lp5-precise.toml``. ``lp4-precise-4M.safetensors`` and ``lp5-precise-3M.safetensors``
-are the agents those runs wrote at their configured 4 M and 3 M steps, copied aside before the runs
-were continued (``--resume --steps``) to 7 M and 6 M, which scored lower on 200 seeded starts
-(LP4: 91.5 % against 96.0 %; LP5: 84.0 % against 85.5 %).
+Every run comes from a committed config (the first line of each names its command):
+
+- ``runs/bundle``: ``asvdock curriculum --config configs/bundled-agents.toml --out runs/bundle`` (the
+  thesis phases), then ``configs/precise-agents.toml`` into the same directory (LP3-precise);
+- ``runs/lp4-precise`` (bundled as LP4-precise, the agent docs/explain.md analyses), ``runs/lp5-precise``: ``asvdock train --config configs/lp4-precise.toml`` and
+  ``configs/lp5-precise.toml``. ``lp5-precise-3M.safetensors`` is the agent the LP5 run wrote at its
+  configured 3 M steps, copied aside before the run was continued (``--resume --steps 6000000``),
+  which scored lower on 200 seeded starts (84.0 % against 85.5 %);
+- ``runs/lp4-precise-fine`` (bundled as LP4 and, since it berths from the LP2 starts better than any
+  agent trained on LP2-eta, as LP2-eta), ``runs/lp4-penalty-strong``, ``runs/lp4-extended-precise``,
+  ``runs/lp1-eta-precise`` (then ``--resume --steps 6000000``), ``runs/lp1-eta-precise-smooth``,
+  ``runs/lp1-a-precise``, ``runs/lp1-a-precise-smooth`` and ``runs/lp2-a-precise``: ``asvdock train
+  --config configs/<run name>.toml --out runs/<run name>``.
 """
 
 

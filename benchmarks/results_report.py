@@ -27,8 +27,10 @@ from asvdock.phases import load_phase
 
 EVALUATION_PHASE = {
     "LP1-a": "LP1-a",
+    "LP1-a-smooth": "LP1-a",
     "LP1-a-thesis": "LP1-a",
     "LP1-eta": "LP1-eta",
+    "LP1-eta-smooth": "LP1-eta",
     "LP1-eta-thesis": "LP1-eta",
     "LP2-a": "LP2-a",
     "LP2-a-thesis": "LP2-a",
@@ -37,9 +39,11 @@ EVALUATION_PHASE = {
     "LP3": "LP3",
     "LP3-precise": "LP3",
     "LP4": "LP4",
+    "LP4-precise": "LP4",
     "LP4-thesis": "LP4",
     "LP4-penalty": "LP4-penalty",
     "LP4-penalty-thesis": "LP4-penalty",
+    "LP4-extended": "LP4-extended",
     "LP5": "LP5",
     "LP5-thesis": "LP5",
 }
@@ -47,6 +51,8 @@ EVALUATION_PHASE = {
 CRASH_STARTS = ((881.0, 611.0, -2.340, -0.33, 0.0, 0.0), (585.0, 566.0, -2.86, 0.23, 0.0, 0.0))
 """LP4 starts where the thesis's agent hit the quay under the 0.25 m/s current (table 4.6, fig. 4.32)."""
 CLASSICAL_PHASES = ("LP2-eta", "LP4", "LP5")
+CURRENT_PHASES = ("LP4", "LP4-extended", "LP5")
+"""Phases also evaluated under the thesis's 0.25 m/s current (LP4-extended has LP4's starts)."""
 
 
 def pct(value: float) -> str:
@@ -165,35 +171,51 @@ def main() -> None:
         "## What the bundled agents were trained on",
         "",
         "The thesis-faithful phases are unchanged and every agent is evaluated on a thesis phase with the same "
-        "metrics. Two kinds of change were needed to approach the targets of issue 5:",
+        "metrics; the faithful agents are bundled as `<phase>-thesis`. The variants (`src/asvdock/data/phases/"
+        "*-precise.toml`, each file says what it changes and why) answer four problems:",
         "",
         "- **The reward's optimum is not the berth.** With the thesis's weights, r_obs (C_obs = -2.5, "
         "s_obs = 1 m) still costs about 1.7 per step at the berth, where the safety hull is 0.9 m from the "
         "quay, while r_dd (s_dd = 10 m) loses almost nothing 2 m further out; the agents trained on LP2-eta, "
         "LP4 and LP5 as published therefore hold 2-6 m off the berth (final position errors below) and never "
-        "meet the 1 m tolerance. The variants `LP4-precise` and `LP5-precise` (`src/asvdock/data/phases/`) "
-        "narrow both terms (s_obs = 0.3 m, s_dd = 5 m), which moves the optimum onto the berth, and train "
-        "under a random current (0-0.3 m/s from any direction). The bundled `LP4` and `LP5` are these; "
-        "`LP4-thesis` and `LP5-thesis` are the faithful ones. The short-range phases have the same kind of "
-        "variant (`LP1-eta-precise`, `LP2-eta-precise`: s_dd = 5 m, and s_obs = 0.3 m near the quay; "
-        "`LP1-a-precise`, `LP2-a-precise`: s_fa = 0.1), trained for 1-1.5 M more interactions from the "
-        "faithful agents (`configs/precise-agents.toml`); each is bundled under the phase's name where it "
-        "did better on 200 seeded starts (fewer contacts, smaller final error), the faithful one as "
-        "`<phase>-thesis`. For LP3 the variant had more contacts, so `LP3` is the faithful agent and "
-        "`LP3-precise` the variant. Likewise `LP4-penalty` is the rate penalty "
-        "(thesis 4.7) on `LP4-precise` with C_f = C_a = -0.5 (`configs/lp4-penalty-strong.toml`; the "
-        "thesis's -0.15 on the narrowed reward, `configs/lp4-penalty-precise.toml`, halved the rates less) "
-        "and `LP4-penalty-thesis` the faithful one.",
+        "meet the 1 m tolerance. `LP4-precise` and `LP5-precise` narrow both terms (s_obs = 0.3 m, "
+        "s_dd = 5 m) and train under a random current (0-0.3 m/s from any direction). LP1 and LP2 need a "
+        "narrower distance term still (s_dd = 2 m for LP1-eta, 1 m for LP2-a) and the approach term r_ddot "
+        "of LP2-LP4 (LP1-eta-precise), and for LP1-a/LP2-a the distance and heading terms besides r_fa, whose "
+        "overlap barely changes when the hull moves 1 m along the rectangle.",
+        "- **Agents near the quay keep a safety margin.** Fine-tuned agents settle about 0.9 m to the side of "
+        "the berth, away from the quay: exploration noise near the quay risks the -600 contact penalty. That "
+        "margin sits right at the 1 m tolerance; a narrower r_dd (LP2-a-precise: s_dd = 1 m) pulls them in.",
+        "- **Fine-tuning needs care.** A new PPO on a changed reward starts with a fresh optimiser: at the "
+        "preset's learning rate (3e-4) it unlearned berthing (LP2-eta-precise from LP4-precise: 44 % against "
+        "the LP4 agent's own 95 % on the LP2-eta starts), at 1e-4 it improved it. On LP1 the opposite "
+        "helped: an entropy bonus (ent_coef = 0.01) moved a quarter of the starts out of a fixed point 3 m "
+        "off the target. The bundled `LP4` is LP4-precise continued at 1e-4 (`configs/lp4-precise-fine.toml`); "
+        "it also berths from the LP2 starts better than any agent trained on LP2-eta, so it is bundled as "
+        "`LP2-eta` too. The LP1 agents switch their azimuths by about half the range every second (the model, "
+        "like the thesis's, has no azimuth rate limit); `LP1-eta-smooth` and `LP1-a-smooth` continue them with "
+        "the rate penalty of thesis 4.7 (C_a = -0.5 and -0.25, configs `lp1-*-precise-smooth.toml`), which "
+        "cuts that six- to twentyfold at some cost in precision (see the tables).",
         "- **A policy without memory cannot cancel a current.** Under the 0.25 m/s current the agents settle "
         "1-2 m downstream of the berth. The thesis's steady-state compensation (table 3.6) integrates the "
         "error from the first second of the approach, so its gains must be tiny (k_i = 1e-4) and it barely "
         "moves in 1200 s; larger gains wind up during the approach and crash the ship. `gated` compensation "
         "(`asvdock evaluate --sse --sse-mode gated`, `asvdock.envs.wrappers.SSE_MODES`) integrates only within "
-        "5 m of the target, with k_i = 5e-3 and a 5 m limit.",
+        "5 m of the target, with k_i = 5e-3 and a 5 m limit. `LP4-extended` (the thesis's extended state: the "
+        "last action and its change are observed, so a policy could act as an integrator) was trained under "
+        "the random current too but did not learn to cancel it.",
+        "",
+        "`LP4-penalty` is the rate penalty (thesis 4.7) on `LP4-precise` with C_f = -0.7, C_a = -1.5 and "
+        "s_dd = 3 m (`configs/lp4-penalty-strong.toml`); weaker penalties halved the rates too little, and "
+        "stronger ones with s_dd = 5 m left the ship just over 1 m off the berth. `LP3` is the faithful "
+        "agent: no LP3 variant tried did clearly better (0-13 % success, 7-13 % contact on 300 starts). `LP5` is `LP5-precise` at 3 M steps; continuing "
+        "or fine-tuning it (longer, entropy bonus, gamma = 0.995, learning rate 1e-4, from the fine-tuned "
+        "LP4) gave 38-84 % against its 81-86 %.",
         "",
         "The agents come from committed commands: `asvdock curriculum --config configs/bundled-agents.toml` "
-        "(the thesis phases), `asvdock train --config configs/lp4-precise.toml` and "
-        "`configs/lp5-precise.toml`, copied into the package by `benchmarks/bundle_agents.py`.",
+        "(the thesis phases), then `asvdock train --config configs/<run>.toml` for each variant (each config's "
+        "first lines give its command and the run it starts from), copied into the package by "
+        "`benchmarks/bundle_agents.py` (whose docstring maps every bundled name to its run).",
         "",
         f"## {args.episodes} seeded random starts per phase",
         "",
@@ -212,7 +234,7 @@ def main() -> None:
             source = agents.get(controller, controller)
             result, seconds = timed_evaluation(str(source), phase, episodes=args.episodes, seed=args.seed)
             out.append(summary_row(controller, result, seconds))
-        if phase in ("LP4", "LP5"):
+        if phase in CURRENT_PHASES:
             out += ["", f"With the 0.25 m/s current at 45 degrees ({phase}, same starts):", "", *SUMMARY_HEADER]
             for controller in controllers:
                 source = agents.get(controller, controller)
@@ -245,11 +267,12 @@ def crash_starts_section(agents: dict[str, Path]) -> list[str]:
         "| controller | start | contact | final position error [m] | success |",
         "|---|---|---|---:|---|",
     ]
-    runs = [(n, False) for n in agents if EVALUATION_PHASE[n] == "LP4"] + [("classical", False)]
-    runs += [(n, "gated") for n in agents if EVALUATION_PHASE[n] == "LP4"]
+    berthing = [n for n in agents if EVALUATION_PHASE[n] in ("LP4", "LP4-extended")]
+    runs = [(n, False) for n in berthing] + [("classical", False)] + [(n, "gated") for n in berthing]
     for controller, sse in runs:
         source = str(agents.get(controller, controller))
-        result = evaluate(source, "LP4", starts=np.array(CRASH_STARTS), current=THESIS_CURRENT, max_steps=1500, sse=sse)
+        phase = EVALUATION_PHASE.get(controller, "LP4")
+        result = evaluate(source, phase, starts=np.array(CRASH_STARTS), current=THESIS_CURRENT, max_steps=1500, sse=sse)
         name = f"{controller} + gated compensation" if sse else controller
         for start, record in zip(CRASH_STARTS, result.records, strict=True):
             lines.append(

@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 import torch
 
-from asvdock.agents import Agent, AgentFileError, load_agent, write_agent_file
+from asvdock.agents import Agent, AgentFileError, bundled_agents, load_agent, write_agent_file
 from asvdock.phases import load_phase
 
 
@@ -121,3 +121,11 @@ def test_agent_class_is_rebuilt_without_executing_file_content(tmp_path):
     agent = load_agent(path)
     assert isinstance(agent, Agent)
     assert all(isinstance(m, torch.nn.Linear | torch.nn.Tanh) for m in agent.actor)
+
+
+@pytest.mark.parametrize("name", sorted(bundled_agents()))
+def test_bundled_agent_fits_the_phase_it_is_evaluated_on(name):
+    agent = load_agent(name)
+    phase = load_phase(agent.evaluation_phase)
+    agent.check_phase(phase.observation_names, len(phase.actions))
+    assert agent.action_names == tuple(phase.actions)

@@ -48,6 +48,7 @@ VARIANT_PHASES = (
     "LP3-precise",
     "LP4-precise",
     "LP4-penalty-precise",
+    "LP4-extended-precise",
     "LP5-precise",
 )
 """Bundled variants that are not in the thesis (each file says what it changes and why)."""

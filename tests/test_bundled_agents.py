@@ -1,0 +1,27 @@
+"""The bundled agents do what docs/results.md reports, on a few seeded starts.
+
+The full figures (500 starts per phase) come from ``benchmarks/results_report.py``; these
+checks are small enough for the default run and fail if a re-bundled agent regresses.
+"""
+
+from __future__ import annotations
+
+import pytest
+
+from asvdock.agents import load_agent
+from asvdock.evaluation import evaluate, evaluate_thesis_starts
+
+
+@pytest.mark.parametrize("name", ["LP1-eta", "LP1-a", "LP4"])
+def test_bundled_agent_succeeds_on_seeded_starts(name):
+    agent = load_agent(name)
+    result = evaluate(agent, agent.evaluation_phase, episodes=20, seed=0)
+    successes = sum(record["success"] for record in result.records)
+    assert successes >= 18, f"{name}: {successes} of 20 seeded starts succeeded"
+
+
+def test_bundled_lp5_docks_from_every_thesis_start():
+    result = evaluate_thesis_starts("LP5", "LP5")
+    assert len(result.records) == 6
+    assert all(record["success"] for record in result.records)
+    assert not any(record["contact"] for record in result.records)
