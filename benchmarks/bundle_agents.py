@@ -43,10 +43,11 @@ Every run comes from a committed config (the first line of each names its comman
 
 - ``runs/bundle``: ``asvdock curriculum --config configs/bundled-agents.toml --out runs/bundle`` (the
   thesis phases), then ``configs/precise-agents.toml`` into the same directory (LP3-precise);
-- ``runs/lp4-precise`` (bundled as LP4-precise, the agent docs/explain.md analyses), ``runs/lp5-precise``: ``asvdock train --config configs/lp4-precise.toml`` and
-  ``configs/lp5-precise.toml``. ``lp5-precise-3M.safetensors`` is the agent the LP5 run wrote at its
-  configured 3 M steps, copied aside before the run was continued (``--resume --steps 6000000``),
-  which scored lower on 200 seeded starts (84.0 % against 85.5 %);
+- ``runs/lp4-precise`` (bundled as LP4-precise, the agent docs/explain.md analyses) and
+  ``runs/lp5-precise``: ``asvdock train --config configs/lp4-precise.toml`` and ``configs/lp5-precise.toml``.
+  ``lp5-precise-3M.safetensors`` is the agent the LP5 run wrote at its configured 3 M steps, copied
+  aside before the run was continued (``--resume --steps 6000000``), which scored lower on 200
+  seeded starts (84.0 % against 85.5 %);
 - ``runs/lp4-precise-fine`` (bundled as LP4 and, since it berths from the LP2 starts better than any
   agent trained on LP2-eta, as LP2-eta), ``runs/lp4-penalty-strong``, ``runs/lp4-extended-precise``,
   ``runs/lp1-eta-precise`` (then ``--resume --steps 6000000``), ``runs/lp1-eta-precise-smooth``,
