@@ -52,6 +52,8 @@ CRASH_STARTS = ((881.0, 611.0, -2.340, -0.33, 0.0, 0.0), (585.0, 566.0, -2.86, 0
 """LP4 starts where the thesis's agent hit the quay under the 0.25 m/s current (table 4.6, fig. 4.32)."""
 CLASSICAL_PHASES = ("LP2-eta", "LP4", "LP5")
 CURRENT_PHASES = ("LP4", "LP4-extended", "LP5")
+COMPENSATED_PHASES = ("LP2-eta", "LP4", "LP4-extended", "LP5")
+"""Phases whose agents are also evaluated with the gated steady-state compensation without current."""
 """Phases also evaluated under the thesis's 0.25 m/s current (LP4-extended has LP4's starts)."""
 
 
@@ -185,7 +187,9 @@ def main() -> None:
         "overlap barely changes when the hull moves 1 m along the rectangle.",
         "- **Agents near the quay keep a safety margin.** Fine-tuned agents settle about 0.9 m to the side of "
         "the berth, away from the quay: exploration noise near the quay risks the -600 contact penalty. That "
-        "margin sits right at the 1 m tolerance; a narrower r_dd (LP2-a-precise: s_dd = 1 m) pulls them in.",
+        "margin sits right at the 1 m tolerance; a narrower r_dd (LP2-a-precise: s_dd = 1 m) pulls them in, "
+        "and so does the gated steady-state compensation (next item) without any current: the "
+        "'+ gated compensation' rows.",
         "- **Fine-tuning needs care.** A new PPO on a changed reward starts with a fresh optimiser: at the "
         "preset's learning rate (3e-4) it unlearned berthing (LP2-eta-precise from LP4-precise: 44 % against "
         "the LP4 agent's own 95 % on the LP2-eta starts), at 1e-4 it improved it. On LP1 the opposite "
@@ -235,6 +239,12 @@ def main() -> None:
             source = agents.get(controller, controller)
             result, seconds = timed_evaluation(str(source), phase, episodes=args.episodes, seed=args.seed)
             out.append(summary_row(controller, result, seconds))
+        if phase in COMPENSATED_PHASES:  # the gated compensation also removes the agents' holding offset
+            for controller in names:
+                result, seconds = timed_evaluation(
+                    str(agents[controller]), phase, episodes=args.episodes, seed=args.seed, sse="gated"
+                )
+                out.append(summary_row(f"{controller} + gated compensation", result, seconds))
         if phase in CURRENT_PHASES:
             out += ["", f"With the 0.25 m/s current at 45 degrees ({phase}, same starts):", "", *SUMMARY_HEADER]
             for controller in controllers:
