@@ -5,7 +5,9 @@
 Every number in the report is computed here, from the bundled agent files
 (``src/asvdock/data/agents``), ``asvdock.evaluation`` with its default success
 definition, the thesis's test tables (``thesis_tables.csv``) and, if present,
-``benchmarks/algorithm_comparison.py`` (its own page, docs/algorithms.md).
+``benchmarks/algorithm_comparison.py`` (its own page, docs/algorithms.md). The hand-written
+comparison with the issue's targets at the end of an existing report (from
+:data:`HAND_WRITTEN` on) is kept, to be revised against the new tables.
 """
 
 from __future__ import annotations
@@ -52,6 +54,8 @@ CRASH_STARTS = ((881.0, 611.0, -2.340, -0.33, 0.0, 0.0), (585.0, 566.0, -2.86, 0
 """LP4 starts where the thesis's agent hit the quay under the 0.25 m/s current (table 4.6, fig. 4.32)."""
 CLASSICAL_PHASES = ("LP2-eta", "LP4", "LP5")
 CURRENT_PHASES = ("LP4", "LP4-extended", "LP5")
+HAND_WRITTEN = "## Against the targets of issue 5"
+"""Heading of the report's hand-written last section, which regeneration keeps."""
 COMPENSATED_PHASES = ("LP2-eta", "LP4", "LP4-extended", "LP5")
 """Phases whose agents are also evaluated with the gated steady-state compensation without current."""
 """Phases also evaluated under the thesis's 0.25 m/s current (LP4-extended has LP4's starts)."""
@@ -267,8 +271,15 @@ def main() -> None:
     out += crash_starts_section(agents)
     out += thesis_sections(agents, args.figures, args.out.parent)
     out += comparison_section()
-    args.out.write_text("\n".join(out) + "\n")
+    args.out.write_text("\n".join(out) + "\n" + hand_written_part(args.out))
     print(f"wrote {args.out}")
+
+
+def hand_written_part(report: Path) -> str:
+    """The part of an existing report from :data:`HAND_WRITTEN` on (empty if there is none)."""
+    text = report.read_text() if report.exists() else ""
+    start = text.find(HAND_WRITTEN)
+    return "" if start < 0 else text[start:]
 
 
 def crash_starts_section(agents: dict[str, Path]) -> list[str]:
