@@ -49,7 +49,8 @@ Every run comes from a committed config (the first line of each names its comman
   aside before the run was continued (``--resume --steps 6000000``), which scored lower on 200
   seeded starts (84.0 % against 85.5 %);
 - ``runs/lp4-precise-fine`` (bundled as LP4 and, since it berths from the LP2 starts better than any
-  agent trained on LP2-eta, as LP2-eta), ``runs/lp4-penalty-strong``, ``runs/lp4-extended-precise``,
+  agent trained on LP2-eta, as LP2-eta), ``runs/lp4-penalty-strong``, ``runs/lp4-extended-precise``
+  (then ``--resume --steps 6000000``),
   ``runs/lp1-eta-precise`` (then ``--resume --steps 6000000``), ``runs/lp1-eta-precise-smooth``,
   ``runs/lp1-a-precise``, ``runs/lp1-a-precise-smooth`` and ``runs/lp2-a-precise``: ``asvdock train
   --config configs/<run name>.toml --out runs/<run name>``.

@@ -56,8 +56,6 @@ CLASSICAL_PHASES = ("LP2-eta", "LP4", "LP5")
 CURRENT_PHASES = ("LP4", "LP4-extended", "LP5")
 HAND_WRITTEN = "## Against the targets of issue 5"
 """Heading of the report's hand-written last section, which regeneration keeps."""
-COMPENSATED_PHASES = ("LP2-eta", "LP4", "LP4-extended", "LP5")
-"""Phases whose agents are also evaluated with the gated steady-state compensation without current."""
 """Phases also evaluated under the thesis's 0.25 m/s current (LP4-extended has LP4's starts)."""
 
 
@@ -211,7 +209,8 @@ def main() -> None:
         "(`asvdock evaluate --sse --sse-mode gated`, `asvdock.envs.wrappers.SSE_MODES`) integrates only within "
         "5 m of the target, with k_i = 5e-3 and a 5 m limit. `LP4-extended` (the thesis's extended state: the "
         "last action and its change are observed, so a policy could act as an integrator) was trained under "
-        "the random current too but did not learn to cancel it.",
+        "the random current too: after 3 M interactions it still sat 1.2 m downstream, after 6 M (the bundled "
+        "agent) it holds about 0.5 m off under the 0.25 m/s current without any compensation.",
         "",
         "`LP4-penalty` is the rate penalty (thesis 4.7) on `LP4-precise` with C_f = -0.7, C_a = -1.5 and "
         "s_dd = 3 m (`configs/lp4-penalty-strong.toml`); weaker penalties halved the rates too little, and "
@@ -243,12 +242,11 @@ def main() -> None:
             source = agents.get(controller, controller)
             result, seconds = timed_evaluation(str(source), phase, episodes=args.episodes, seed=args.seed)
             out.append(summary_row(controller, result, seconds))
-        if phase in COMPENSATED_PHASES:  # the gated compensation also removes the agents' holding offset
-            for controller in names:
-                result, seconds = timed_evaluation(
-                    str(agents[controller]), phase, episodes=args.episodes, seed=args.seed, sse="gated"
-                )
-                out.append(summary_row(f"{controller} + gated compensation", result, seconds))
+        for controller in names:  # the gated compensation also removes the agents' holding offset
+            result, seconds = timed_evaluation(
+                str(agents[controller]), phase, episodes=args.episodes, seed=args.seed, sse="gated"
+            )
+            out.append(summary_row(f"{controller} + gated compensation", result, seconds))
         if phase in CURRENT_PHASES:
             out += ["", f"With the 0.25 m/s current at 45 degrees ({phase}, same starts):", "", *SUMMARY_HEADER]
             for controller in controllers:
