@@ -3,12 +3,14 @@
 from __future__ import annotations
 
 import math
+from dataclasses import replace
 
 import numpy as np
 import pytest
 
-from asvdock.phases import BUNDLED_PHASES
-from asvdock.rewards import reward_components
+from asvdock.config import ConfigError
+from asvdock.phases import BUNDLED_PHASES, load_phase
+from asvdock.rewards import r_u, reward_components
 from asvdock.simulator import DockingSimulator
 from conftest import cached_phase
 
@@ -63,6 +65,7 @@ def test_reward_matches_the_spec_by_hand(phase_name, state):
             ("l", "d_obs", "d_d", "psi_tilde", "d_d_dot", "u", "h", "f_a"), STATES[state], strict=True
         )
     }
+    q["zone_gap"] = np.array([0.0 if h == 1.0 else 50.0])
     q["action_change"] = np.zeros((1, 5))
     q["action_range"] = np.array([170.0, 170.0, 100.0, np.pi, np.pi])
     parts = reward_components(phase.reward, q, 2.5)
@@ -74,7 +77,8 @@ def test_a_few_values_written_out():
     # LP4, 4 m from the berth, 0.05 rad off, 0.8 m from the quay, approaching at 0.2 m/s:
     # r_dd = 2.5 e^{-16/200} = 2.30779, r_psi = 2.5 e^{-0.0025/0.0578} = 2.39417,
     # r_obs = -2.5 e^{-0.32} = -1.81537, r_ddot = 0.2.
-    q = {"l": [0.0], "d_obs": [0.8], "d_d": [4.0], "psi_tilde": [0.05], "d_d_dot": [-0.2], "u": [0.3], "h": [1.0]}
+    q = {"l": [0.0], "d_obs": [0.8], "d_d": [4.0], "psi_tilde": [0.05], "d_d_dot": [-0.2], "u": [0.3]}
+    q["zone_gap"] = [0.0]  # inside the harbour
     parts = reward_components(cached_phase("LP4").reward, {k: np.array(v) for k, v in q.items()}, 2.5)
     assert parts["r_dd"][0] == pytest.approx(2.30779, abs=1e-5)
     assert parts["r_psi"][0] == pytest.approx(2.39417, abs=1e-5)
@@ -95,7 +99,7 @@ def test_rate_penalty_thesis_4_7():
         "psi_tilde": np.zeros(1),
         "d_d_dot": np.zeros(1),
         "u": np.zeros(1),
-        "h": np.zeros(1),
+        "zone_gap": np.zeros(1),
         "action_change": change,
         "action_range": np.array([170.0, 170.0, 100.0, np.pi, np.pi]),
     }
@@ -129,3 +133,17 @@ def test_simulator_reward_equals_the_hand_formula_from_its_info(phase_name):
             f_a,
         )
         assert reward[i] == pytest.approx(expected, abs=1e-9)
+
+
+def test_speed_margin_extends_the_speed_term_outside_the_harbour():
+    """Thesis 5.3's proposal: with speed_margin = 100 m, speeding 60 m outside S_h is penalised too."""
+    thesis = cached_phase("LP5").reward
+    early = replace(thesis, speed_margin=100.0)
+    gap, surge = np.array([0.0, 60.0, 150.0, 60.0]), np.array([3.0, 3.0, 3.0, 2.0])
+    np.testing.assert_array_equal(r_u(thesis, gap, surge, 2.5), [-5.0, 0.0, 0.0, 0.0])
+    np.testing.assert_array_equal(r_u(early, gap, surge, 2.5), [-5.0, -5.0, 0.0, 0.0])
+
+
+def test_negative_speed_margin_is_rejected():
+    with pytest.raises(ConfigError, match="speed_margin"):
+        load_phase("LP5", overrides={"reward": {"speed_margin": -1.0}})

@@ -195,3 +195,14 @@ def test_velocity_observation_is_over_ground_with_current():
     np.testing.assert_allclose(obs[0, 3:5], [0.25 / np.sqrt(2), 0.25 / np.sqrt(2)])
     other = DockingSimulator(replace(phase, harbour=load_harbour()), 1)
     assert other.reset(np.random.default_rng(0), states=np.array([[600.0, 650, 0, 0, 0, 0]]))[0, 3] == 0.0
+
+
+def test_zone_gap_is_zero_exactly_inside_the_harbour():
+    phase = cached_phase("LP5")
+    sim = DockingSimulator(phase, 512)
+    sim.reset(np.random.default_rng(3))
+    m = sim.measurements
+    inside = m.h > 0.5
+    assert inside.any() and (~inside).any()
+    np.testing.assert_array_equal(m.zone_gap[inside], 0.0)
+    assert np.all(m.zone_gap[~inside] > 0.0)

@@ -85,6 +85,9 @@ class RewardConfig:
     """Approach speed [m/s] above which r_ddot stays at C_ddot."""
     C_u: float = -5.0
     """Reward per step for surge above the limit inside the harbour."""
+    speed_margin: float = 0.0
+    """r_u also applies this far [m] outside the harbour (0: inside only, the thesis). Thesis 5.3
+    proposes penalising speed already while the vessel gets closer to the harbour."""
     C_f: float = -0.15
     """Rate penalty per unit of |f_dot| / f_range (thesis 4.7)."""
     C_a: float = -0.15
@@ -253,6 +256,8 @@ def _reward(table: dict[str, Any], where: str) -> RewardConfig:
     for width in ("s_obs", "s_dd", "s_psi", "s_fa", "ddot_saturation"):
         if weights.get(width, 1.0) <= 0:
             raise ConfigError(f"{where}.{width}: must be positive")
+    if weights.get("speed_margin", 0.0) < 0:
+        raise ConfigError(f"{where}.speed_margin: must be zero or positive")
     return RewardConfig(terms=terms, **weights)
 
 

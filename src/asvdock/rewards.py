@@ -45,9 +45,13 @@ def r_ddot(w: RewardConfig, d_d_dot: np.ndarray, psi_tilde: np.ndarray) -> np.nd
     return np.where(d_d_dot < -w.ddot_saturation, w.C_ddot * w.ddot_saturation, linear)
 
 
-def r_u(w: RewardConfig, in_zone: np.ndarray, surge: np.ndarray, speed_limit: float) -> np.ndarray:
-    """Speed-limit term (eq. 3.26): C_u each step the surge [m/s] exceeds the limit inside S_h."""
-    return np.where(in_zone & (surge > speed_limit), w.C_u, 0.0)
+def r_u(w: RewardConfig, zone_gap: np.ndarray, surge: np.ndarray, speed_limit: float) -> np.ndarray:
+    """Speed-limit term (eq. 3.26): C_u each step the surge [m/s] exceeds the limit inside S_h.
+
+    ``zone_gap`` [m] is how far the hull is outside S_h (0 inside); with ``w.speed_margin > 0``
+    the term also applies within that distance of the harbour (thesis 5.3).
+    """
+    return np.where((zone_gap <= w.speed_margin) & (surge > speed_limit), w.C_u, 0.0)
 
 
 def r_rate(w: RewardConfig, action_change: np.ndarray, action_range: np.ndarray) -> np.ndarray:
@@ -59,8 +63,9 @@ def r_rate(w: RewardConfig, action_change: np.ndarray, action_range: np.ndarray)
 def reward_components(w: RewardConfig, q: dict[str, np.ndarray], speed_limit: float) -> dict[str, np.ndarray]:
     """The phase's reward components by name (``r_<term>``), from observed quantities ``q``.
 
-    ``q`` holds ``l``, ``d_obs``, ``d_d``, ``psi_tilde``, ``d_d_dot``, ``u``, ``h`` and, if the
-    phase needs them, ``f_a``, ``action_change`` and ``action_range``.
+    ``q`` holds ``l``, ``d_obs``, ``d_d``, ``psi_tilde``, ``d_d_dot``, ``u``, ``zone_gap`` (how far
+    the hull is outside the harbour [m], 0 inside) and, if the phase needs them, ``f_a``,
+    ``action_change`` and ``action_range``.
     """
     contact = q["l"] > 0.5
     parts: dict[str, np.ndarray] = {}
@@ -76,7 +81,7 @@ def reward_components(w: RewardConfig, q: dict[str, np.ndarray], speed_limit: fl
     if "ddot" in w.terms:
         parts["r_ddot"] = r_ddot(w, q["d_d_dot"], q["psi_tilde"])
     if "u" in w.terms:
-        parts["r_u"] = r_u(w, q["h"] > 0.5, q["u"], speed_limit)
+        parts["r_u"] = r_u(w, q["zone_gap"], q["u"], speed_limit)
     if "rate" in w.terms:
         parts["r_rate"] = r_rate(w, q["action_change"], q["action_range"])
     return parts

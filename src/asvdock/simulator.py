@@ -43,6 +43,9 @@ class Measurements:
     d_obs: np.ndarray
     psi_tilde_obs: np.ndarray
     f_a: np.ndarray | None
+    zone_gap: np.ndarray | None = None
+    """How far [m] the safety hull is outside the harbour S_h (0 when h = 1): the largest
+    distance of a hull vertex beyond a harbour line (at most that vertex's distance to S_h)."""
     cos_psi: np.ndarray | None = None
     """cos of the heading (kept for the next Euler step)."""
     sin_psi: np.ndarray | None = None
@@ -58,6 +61,7 @@ class Measurements:
             "psi_tilde": self.psi_tilde,
             "d_d_dot": d_d_dot,
             "u": self.nu[:, 0],
+            "zone_gap": self.zone_gap,
             "f_a": self.f_a,
         }
 
@@ -155,7 +159,8 @@ class Scene:
         rows = self._distance_rows(eta, cos, sin)
         area = rows[: self.area_rows]
         contact = np.minimum.reduce(area, axis=0) < 0.0
-        in_zone = np.minimum.reduce(rows[self.area_rows :], axis=0) >= 0.0
+        zone = np.minimum.reduce(rows[self.area_rows :], axis=0)
+        in_zone = zone >= 0.0
         # Closest obstacle, thesis eqs. 3.14-3.15: the first vertex/area-line pair (line-major) of
         # least distance, a vertex outside counting as 0; the obstacle is its projection on that line.
         by_line = area.reshape(self.area_lines, self.vertices, n)
@@ -192,6 +197,7 @@ class Scene:
             d_obs=d_obs,
             psi_tilde_obs=psi_tilde_obs,
             f_a=f_a,
+            zone_gap=np.maximum(-zone, 0.0),
             cos_psi=cos,
             sin_psi=sin,
         )
