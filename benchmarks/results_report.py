@@ -215,7 +215,8 @@ def main() -> None:
         "`LP4-penalty` is the rate penalty (thesis 4.7) on `LP4-precise` with C_f = -0.7, C_a = -1.5 and "
         "s_dd = 3 m (`configs/lp4-penalty-strong.toml`); weaker penalties halved the rates too little, and "
         "stronger ones with s_dd = 5 m left the ship just over 1 m off the berth. `LP3` is the faithful "
-        "agent: no LP3 variant tried did clearly better (0-13 % success, 7-13 % contact on 300 starts). "
+        "agent: no LP3 variant tried did clearly better plain (0-13 % success, 7-13 % contact on 300 starts; "
+        "with the gated compensation `LP3-precise` does, see the table). "
         "`LP5` is `LP5-precise` at 3 M steps; continuing "
         "or fine-tuning it (longer, entropy bonus, gamma = 0.995, learning rate 1e-4, from the fine-tuned "
         "LP4) gave 38-84 % against its 81-86 %.",
