@@ -194,7 +194,8 @@ def main() -> None:
         "'+ gated compensation' rows.",
         "- **Fine-tuning needs care.** A new PPO on a changed reward starts with a fresh optimiser: at the "
         "preset's learning rate (3e-4) it unlearned berthing (LP2-eta-precise from LP4-precise: 44 % against "
-        "the LP4 agent's own 95 % on the LP2-eta starts), at 1e-4 it improved it. On LP1 the opposite "
+        "the LP4 agent's own 95 % on the LP2-eta starts), at 1e-4 it improved it (LP2-a-precise: 3e-5). On "
+        "LP1 the opposite "
         "helped: an entropy bonus (ent_coef = 0.01) moved a quarter of the starts out of a fixed point 3 m "
         "off the target. The bundled `LP4` is LP4-precise continued at 1e-4 (`configs/lp4-precise-fine.toml`); "
         "it also berths from the LP2 starts better than any agent trained on LP2-eta, so it is bundled as "
