@@ -155,6 +155,11 @@ class Phase:
         """True if f_a must be computed (SV2 or the r_fa term)."""
         return self.state_vector == "SV2" or "fa" in self.reward.terms
 
+    @property
+    def needs_zone_gap(self) -> bool:
+        """True if the distance outside the harbour must be computed (the r_u term)."""
+        return "u" in self.reward.terms
+
 
 def load_phase(
     name_or_path: str | Path,

@@ -45,7 +45,8 @@ class Measurements:
     f_a: np.ndarray | None
     zone_gap: np.ndarray | None = None
     """How far [m] the safety hull is outside the harbour S_h (0 when h = 1): the largest
-    distance of a hull vertex beyond a harbour line (at most that vertex's distance to S_h)."""
+    distance of a hull vertex beyond a harbour line (at most that vertex's distance to S_h).
+    Computed only for phases with the r_u term."""
     cos_psi: np.ndarray | None = None
     """cos of the heading (kept for the next Euler step)."""
     sin_psi: np.ndarray | None = None
@@ -197,7 +198,7 @@ class Scene:
             d_obs=d_obs,
             psi_tilde_obs=psi_tilde_obs,
             f_a=f_a,
-            zone_gap=np.maximum(-zone, 0.0),
+            zone_gap=np.maximum(-zone, 0.0) if self.phase.needs_zone_gap else None,
             cos_psi=cos,
             sin_psi=sin,
         )
