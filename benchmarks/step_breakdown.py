@@ -1,0 +1,68 @@
+"""Where the time of one single-vessel step goes (issue 2: single ``DockingEnv.step``).
+
+Times ``DockingEnv.step`` and the parts of the core's step on one vessel (N = 1) with
+``timeit`` (best of the repeats, zero action, no reset), numpy pinned to one thread::
+
+    python benchmarks/step_breakdown.py
+    python benchmarks/step_breakdown.py --phase LP5 --number 20000
+
+The parts are timed on their own, so they do not add up exactly to the whole step;
+the remainder is the step's bookkeeping (action change, approach speed, info dict).
+"""
+
+from __future__ import annotations
+
+import os
+
+for _variable in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS", "NUMEXPR_NUM_THREADS"):
+    os.environ[_variable] = "1"
+
+import argparse  # noqa: E402
+import timeit  # noqa: E402
+
+import numpy as np  # noqa: E402
+
+from asvdock.envs import DockingEnv  # noqa: E402
+from asvdock.rewards import reward_components  # noqa: E402
+from asvdock.vessel import euler_step, thrust  # noqa: E402
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--phase", default="LP4")
+    parser.add_argument("--number", type=int, default=5000, help="calls per measurement")
+    parser.add_argument("--repeats", type=int, default=5)
+    args = parser.parse_args()
+
+    env = DockingEnv(args.phase)
+    env.reset(seed=0)
+    sim = env.simulator
+    action = np.zeros(env.action_space.shape, dtype=np.float32)
+    batch = action[None].astype(float)
+    physical = sim.physical_action(batch)
+    tau = thrust(sim.vessel, physical)
+    m = sim.measurements
+    quantities = m.reward_inputs(np.zeros(1))
+    if "rate" in sim.phase.reward.terms:
+        quantities.update(action_change=np.zeros((1, 5)), action_range=sim.action_range)
+    parts = {
+        "DockingEnv.step": lambda: env.step(action),
+        "DockingSimulator.step": lambda: sim.step(batch),
+        "action mapping (physical_action)": lambda: sim.physical_action(batch),
+        "thrust allocation (thrust)": lambda: thrust(sim.vessel, physical),
+        "Euler step (euler_step)": lambda: euler_step(sim.vessel, sim.eta, sim.nu_r, tau, (0.0, 0.0)),
+        "measurements (Scene.measure)": lambda: sim.scene.measure(sim.eta, sim.nu_r, sim.target),
+        "rewards (reward_components)": lambda: reward_components(
+            sim.phase.reward, quantities, sim.phase.harbour.speed_limit
+        ),
+        "observation vector (observations)": sim.observations,
+    }
+    print(f"{args.phase}, one vessel, best of {args.repeats} x {args.number:,} calls\n")
+    print("| part | us per call |\n|---|---:|")
+    for name, call in parts.items():
+        best = min(timeit.repeat(call, number=args.number, repeat=args.repeats)) / args.number
+        print(f"| {name} | {best * 1e6:.1f} |")
+
+
+if __name__ == "__main__":
+    main()
