@@ -19,6 +19,7 @@ from asvdock.geometry import (
 from asvdock.harbour import load_harbour
 from asvdock.phases import load_phase
 from asvdock.simulator import DockingSimulator, Scene, berth_rectangles
+from asvdock.vessel import load_vessel
 from conftest import cached_phase, thesis_rows, thesis_state
 from test_harbour import transformed_layout
 
@@ -206,3 +207,17 @@ def test_zone_gap_is_zero_exactly_inside_the_harbour():
     assert inside.any() and (~inside).any()
     np.testing.assert_array_equal(m.zone_gap[inside], 0.0)
     assert np.all(m.zone_gap[~inside] > 0.0)
+
+
+@pytest.mark.parametrize(
+    ("along", "across", "loss"),
+    [(1.0, 0.0, 0.0003), (-1.0, 0.0, 0.0136), (0.0, 1.0, 0.0569), (0.0, -1.0, 0.0569)],
+)
+def test_overlap_loss_of_a_one_metre_shift(along, across, loss):
+    """The figures LP1-a-precise.toml quotes: f_a barely changes when the hull moves 1 m along the rectangle."""
+    phase = cached_phase("LP1-a")
+    target = np.array([phase.target_pose])
+    c, s = np.cos(target[0, 2]), np.sin(target[0, 2])
+    eta = target + np.array([[c * along - s * across, s * along + c * across, 0.0]])
+    f_a = Scene(load_vessel(), phase).measure(eta, np.zeros((1, 3)), target).f_a[0]
+    assert 1.0 - f_a == pytest.approx(loss, abs=5e-5)
