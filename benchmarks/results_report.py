@@ -129,10 +129,14 @@ SUMMARY_HEADER = [
 ]
 
 
-def timed_evaluation(controller: str, phase: str, **options) -> tuple[Evaluation, float]:
-    start = time.perf_counter()
-    result = evaluate(controller, phase, **options)
-    return result, time.perf_counter() - start
+def summary_rows(runs: list[tuple[str, str, bool | str]], phase: str, **options) -> list[str]:
+    """One table row per ``(label, controller, sse)``, each evaluated on ``phase`` with ``options``."""
+    rows = []
+    for label, controller, sse in runs:
+        start = time.perf_counter()
+        result = evaluate(controller, phase, sse=sse, **options)
+        rows.append(summary_row(label, result, time.perf_counter() - start))
+    return rows
 
 
 def main() -> None:
@@ -239,34 +243,13 @@ def main() -> None:
         controllers = names + (["classical"] if phase in CLASSICAL_PHASES else [])
         if not controllers:
             continue
+        runs = [(name, str(agents.get(name, name)), False) for name in controllers]
+        runs += [(f"{name} + gated compensation", str(agents[name]), "gated") for name in names]
         out += [f"### {phase}", "", *SUMMARY_HEADER]
-        for controller in controllers:
-            source = agents.get(controller, controller)
-            result, seconds = timed_evaluation(str(source), phase, episodes=args.episodes, seed=args.seed)
-            out.append(summary_row(controller, result, seconds))
-        for controller in names:  # the gated compensation also removes the agents' holding offset
-            result, seconds = timed_evaluation(
-                str(agents[controller]), phase, episodes=args.episodes, seed=args.seed, sse="gated"
-            )
-            out.append(summary_row(f"{controller} + gated compensation", result, seconds))
+        out += summary_rows(runs, phase, episodes=args.episodes, seed=args.seed)
         if phase in CURRENT_PHASES:
             out += ["", f"With the 0.25 m/s current at 45 degrees ({phase}, same starts):", "", *SUMMARY_HEADER]
-            for controller in controllers:
-                source = agents.get(controller, controller)
-                result, seconds = timed_evaluation(
-                    str(source), phase, episodes=args.episodes, seed=args.seed, current=THESIS_CURRENT
-                )
-                out.append(summary_row(controller, result, seconds))
-            for controller in names:  # agents have no integral action: add the gated compensation
-                result, seconds = timed_evaluation(
-                    str(agents[controller]),
-                    phase,
-                    episodes=args.episodes,
-                    seed=args.seed,
-                    current=THESIS_CURRENT,
-                    sse="gated",
-                )
-                out.append(summary_row(f"{controller} + gated compensation", result, seconds))
+            out += summary_rows(runs, phase, episodes=args.episodes, seed=args.seed, current=THESIS_CURRENT)
         out.append("")
     out += crash_starts_section(agents)
     out += thesis_sections(agents, args.figures, args.out.parent)
