@@ -21,6 +21,13 @@ from typing import Any
 
 ALGORITHMS = ("ppo", "ddpg", "td3", "sac")
 
+
+def _add_td3_and_sac(table: dict[str, dict[str, Any]]) -> None:
+    """TD3 and SAC take DDPG's settings; SAC explores by its own entropy, without action noise."""
+    table["td3"] = deepcopy(table["ddpg"])
+    table["sac"] = {key: deepcopy(value) for key, value in table["ddpg"].items() if key != "action_noise"}
+
+
 _THESIS: dict[str, dict[str, Any]] = {
     "ppo": {
         "n_envs": 16,
@@ -57,9 +64,7 @@ _THESIS: dict[str, dict[str, Any]] = {
         },
     },
 }
-_THESIS["td3"] = deepcopy(_THESIS["ddpg"])
-_THESIS["sac"] = deepcopy(_THESIS["ddpg"])
-del _THESIS["sac"]["action_noise"]
+_add_td3_and_sac(_THESIS)
 
 _FAST: dict[str, dict[str, Any]] = {
     "ppo": {
@@ -96,9 +101,7 @@ _FAST: dict[str, dict[str, Any]] = {
         },
     },
 }
-_FAST["td3"] = deepcopy(_FAST["ddpg"])
-_FAST["sac"] = deepcopy(_FAST["ddpg"])
-del _FAST["sac"]["action_noise"]
+_add_td3_and_sac(_FAST)
 
 PRESETS = {"thesis": _THESIS, "fast": _FAST}
 
