@@ -6,8 +6,9 @@ Times ``DockingEnv.step`` and the parts of the core's step on one vessel (N = 1)
     python benchmarks/step_breakdown.py
     python benchmarks/step_breakdown.py --phase LP5 --number 20000
 
-The parts are timed on their own, so they do not add up exactly to the whole step;
-the remainder is the step's bookkeeping (action change, approach speed, info dict).
+The parts are timed on their own, so they do not add up exactly to the whole step: the
+step maps the actions, allocates the thrust and takes the Euler step in one compiled call
+(``simulator._advance``), and the remainder is its bookkeeping (approach speed, info dict).
 """
 
 from __future__ import annotations
@@ -23,7 +24,6 @@ import timeit  # noqa: E402
 import numpy as np  # noqa: E402
 
 from asvdock.envs import DockingEnv  # noqa: E402
-from asvdock.rewards import reward_components  # noqa: E402
 from asvdock.vessel import euler_step, thrust  # noqa: E402
 
 
@@ -41,8 +41,8 @@ def main() -> None:
     batch = action[None].astype(float)
     physical = sim.physical_action(batch)
     tau = thrust(sim.vessel, physical)
-    m = sim.measurements
-    quantities = m.reward_inputs(np.zeros(1))
+    current = (sim.current_speed, sim.current_direction)
+    quantities = sim.measurements.reward_inputs(np.zeros(1))
     if "rate" in sim.phase.reward.terms:
         quantities.update(action_change=np.zeros((1, 5)), action_range=sim.action_range)
     parts = {
@@ -50,11 +50,9 @@ def main() -> None:
         "DockingSimulator.step": lambda: sim.step(batch),
         "action mapping (physical_action)": lambda: sim.physical_action(batch),
         "thrust allocation (thrust)": lambda: thrust(sim.vessel, physical),
-        "Euler step (euler_step)": lambda: euler_step(sim.vessel, sim.eta, sim.nu_r, tau, (0.0, 0.0)),
+        "Euler step (euler_step)": lambda: euler_step(sim.vessel, sim.eta, sim.nu_r, tau, current),
         "measurements (Scene.measure)": lambda: sim.scene.measure(sim.eta, sim.nu_r, sim.target),
-        "rewards (reward_components)": lambda: reward_components(
-            sim.phase.reward, quantities, sim.phase.harbour.speed_limit
-        ),
+        "rewards (PhaseReward)": lambda: sim.reward(quantities),
         "observation vector (observations)": sim.observations,
     }
     print(f"{args.phase}, one vessel, best of {args.repeats} x {args.number:,} calls\n")

@@ -10,7 +10,7 @@ import pytest
 
 from asvdock.config import ConfigError
 from asvdock.phases import BUNDLED_PHASES, load_phase
-from asvdock.rewards import r_u, reward_components
+from asvdock.rewards import reward_components
 from asvdock.simulator import DockingSimulator
 from conftest import cached_phase
 
@@ -140,8 +140,10 @@ def test_speed_margin_extends_the_speed_term_outside_the_harbour():
     thesis = cached_phase("LP5").reward
     early = replace(thesis, speed_margin=100.0)
     gap, surge = np.array([0.0, 60.0, 150.0, 60.0]), np.array([3.0, 3.0, 3.0, 2.0])
-    np.testing.assert_array_equal(r_u(thesis, gap, surge, 2.5), [-5.0, 0.0, 0.0, 0.0])
-    np.testing.assert_array_equal(r_u(early, gap, surge, 2.5), [-5.0, -5.0, 0.0, 0.0])
+    q = {name: np.zeros(4) for name in ("l", "d_obs", "d_d", "psi_tilde", "d_d_dot")}
+    q.update(zone_gap=gap, u=surge)
+    np.testing.assert_array_equal(reward_components(thesis, q, 2.5)["r_u"], [-5.0, 0.0, 0.0, 0.0])
+    np.testing.assert_array_equal(reward_components(early, q, 2.5)["r_u"], [-5.0, -5.0, 0.0, 0.0])
 
 
 def test_negative_speed_margin_is_rejected():

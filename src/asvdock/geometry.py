@@ -10,6 +10,7 @@ batch axes: ``points`` of shape ``(N, K, 2)`` are N vessels of K vertices.
 from __future__ import annotations
 
 import numpy as np
+from numba import njit
 
 _EDGE_TOLERANCE = 1e-10  # [m] points this close to an edge line count as on it
 
@@ -213,3 +214,12 @@ def wrap_angle(angle: np.ndarray) -> np.ndarray:
         return np.float64(np.pi) if wrapped <= -np.pi else np.float64(min(wrapped, np.pi))
     wrapped[wrapped <= -np.pi] = np.pi
     return np.minimum(wrapped, np.pi, out=wrapped)
+
+
+@njit(cache=True)
+def wrap_scalar(angle: float) -> float:
+    """:func:`wrap_angle` of one angle [rad], for compiled kernels (the same operations, the same result)."""
+    wrapped = angle - (2 * np.pi) * np.floor((angle + np.pi) * (1.0 / (2 * np.pi)))
+    if wrapped <= -np.pi:
+        return np.pi
+    return min(wrapped, np.pi)

@@ -1,87 +1,154 @@
 """Reward components of the learning phases (docking-model.md section 6, thesis eqs. 3.22-3.27).
 
-Each component is a function of batched quantities ``(N,)``; :func:`reward_components`
-evaluates those a phase uses and returns them by name (``r_obs``, ``r_dd`` ...).
+Each component is written as the thesis's scalar formula for one vessel (``r_obs`` ...);
+:func:`rewards` evaluates those a phase uses for N vessels in one compiled pass (numba) and
+returns the total and the components by name (``r_obs``, ``r_dd`` ...).
 """
 
 from __future__ import annotations
 
 import numpy as np
+from numba import njit
 
-from asvdock.phases import RewardConfig
+from asvdock.phases import REWARD_TERMS, RewardConfig
+
+_OPTIONAL_INPUTS = {"zone_gap": "u", "f_a": "fa", "action_change": "rate", "action_range": "rate"}
+"""Inputs read only by one term: input name -> term."""
+_PLACEHOLDERS = {
+    "zone_gap": np.zeros(0),
+    "f_a": np.zeros(0),
+    "action_change": np.zeros((0, 5)),
+    "action_range": np.zeros(0),
+}
+"""Empty arrays passed for the inputs no term of the phase reads."""
 
 
-def gaussian(value: np.ndarray, scale: float, width: float) -> np.ndarray:
+@njit(cache=True)
+def gaussian(value: float, scale: float, width: float) -> float:
     """``scale * exp(-value^2 / (2 width^2))``."""
-    return scale * np.exp(-np.square(value) / (2.0 * width * width))
+    return scale * np.exp(-(value * value) / (2.0 * width * width))
 
 
-def r_obs(w: RewardConfig, contact: np.ndarray, d_obs: np.ndarray) -> np.ndarray:
+@njit(cache=True)
+def r_obs(contact: bool, d_obs: float, C_obsT: float, C_obs: float, s_obs: float) -> float:
     """Obstacle term (eq. 3.22): C_obsT on contact, else a Gaussian in d_obs [m]."""
-    return np.where(contact, w.C_obsT, gaussian(d_obs, w.C_obs, w.s_obs))
+    return C_obsT if contact else gaussian(d_obs, C_obs, s_obs)
 
 
-def r_dd(w: RewardConfig, contact: np.ndarray, d_d: np.ndarray, psi_tilde: np.ndarray) -> np.ndarray:
+@njit(cache=True)
+def r_dd(contact: bool, d_d: float, psi_tilde: float, C_dd: float, s_dd: float) -> float:
     """Distance term (eq. 3.23b): Gaussian in d_d [m] while facing the target heading (|psi~| < pi/2)."""
-    return np.where(~contact & (np.abs(psi_tilde) < np.pi / 2), gaussian(d_d, w.C_dd, w.s_dd), 0.0)
+    return gaussian(d_d, C_dd, s_dd) if not contact and abs(psi_tilde) < np.pi / 2 else 0.0
 
 
-def r_psi(w: RewardConfig, contact: np.ndarray, psi_tilde: np.ndarray, distance_term: np.ndarray) -> np.ndarray:
+@njit(cache=True)
+def r_psi(contact: bool, psi_tilde: float, distance_term: float, C_psi: float, s_psi: float, C_dd: float) -> float:
     """Heading term (eq. 3.23c): Gaussian in psi~ [rad], paid only close to the target (r_dd > C_dd/2)."""
-    return np.where(~contact & (distance_term > w.C_dd / 2), gaussian(psi_tilde, w.C_psi, w.s_psi), 0.0)
+    return gaussian(psi_tilde, C_psi, s_psi) if not contact and distance_term > C_dd / 2 else 0.0
 
 
-def r_fa(w: RewardConfig, contact: np.ndarray, f_a: np.ndarray, psi_tilde: np.ndarray) -> np.ndarray:
+@njit(cache=True)
+def r_fa(contact: bool, f_a: float, psi_tilde: float, C_fa: float, s_fa: float) -> float:
     """Overlap term (eq. 3.24): Gaussian in 1 - f_a while facing the target heading."""
-    return np.where(~contact & (np.abs(psi_tilde) < np.pi / 2), gaussian(1.0 - f_a, w.C_fa, w.s_fa), 0.0)
+    return gaussian(1.0 - f_a, C_fa, s_fa) if not contact and abs(psi_tilde) < np.pi / 2 else 0.0
 
 
-def r_ddot(w: RewardConfig, d_d_dot: np.ndarray, psi_tilde: np.ndarray) -> np.ndarray:
+@njit(cache=True)
+def r_ddot(d_d_dot: float, psi_tilde: float, C_ddot: float, saturation: float) -> float:
     """Approach term (eq. 3.25): ``-C_ddot d_d_dot`` [d_d_dot in m/s], saturated at C_ddot for fast approach.
 
     Zero when moving away while facing away from the target heading.
     """
-    linear = np.where((d_d_dot > 0) & (np.abs(psi_tilde) > np.pi / 2), 0.0, -w.C_ddot * d_d_dot)
-    return np.where(d_d_dot < -w.ddot_saturation, w.C_ddot * w.ddot_saturation, linear)
+    if d_d_dot < -saturation:
+        return C_ddot * saturation
+    if d_d_dot > 0 and abs(psi_tilde) > np.pi / 2:
+        return 0.0
+    return -C_ddot * d_d_dot
 
 
-def r_u(w: RewardConfig, zone_gap: np.ndarray, surge: np.ndarray, speed_limit: float) -> np.ndarray:
+@njit(cache=True)
+def r_u(zone_gap: float, surge: float, speed_limit: float, C_u: float, speed_margin: float) -> float:
     """Speed-limit term (eq. 3.26): C_u each step the surge [m/s] exceeds the limit inside S_h.
 
-    ``zone_gap`` [m] is how far the hull is outside S_h (0 inside); with ``w.speed_margin > 0``
+    ``zone_gap`` [m] is how far the hull is outside S_h (0 inside); with ``speed_margin > 0``
     the term also applies within that distance of the harbour (thesis 5.3).
     """
-    return np.where((zone_gap <= w.speed_margin) & (surge > speed_limit), w.C_u, 0.0)
+    return C_u if zone_gap <= speed_margin and surge > speed_limit else 0.0
 
 
-def r_rate(w: RewardConfig, action_change: np.ndarray, action_range: np.ndarray) -> np.ndarray:
-    """Rate penalty (thesis 4.7): sum of C |x_dot| / range over [f1, f2, f3, a1, a2] changes ``(N, 5)``."""
-    relative = np.abs(action_change) / action_range
-    return w.C_f * relative[:, :3].sum(axis=1) + w.C_a * relative[:, 3:].sum(axis=1)
+@njit(cache=True)
+def r_rate(change: np.ndarray, action_range: np.ndarray, C_f: float, C_a: float) -> float:
+    """Rate penalty (thesis 4.7): sum of C |x_dot| / range over the [f1, f2, f3, a1, a2] changes ``(5,)``."""
+    forces = abs(change[0]) / action_range[0] + abs(change[1]) / action_range[1] + abs(change[2]) / action_range[2]
+    angles = abs(change[3]) / action_range[3] + abs(change[4]) / action_range[4]
+    return C_f * forces + C_a * angles
+
+
+@njit(cache=True)
+def _components(on, k, land, d_obs, d_d, psi_tilde, d_d_dot, u, zone_gap, f_a, change, action_range, out):
+    """Fill ``out`` (1 + 7, N): the total, then each term of REWARD_TERMS in that order (0 where off), per vessel."""
+    for i in range(land.shape[0]):
+        contact = land[i] > 0.5
+        distance = r_dd(contact, d_d[i], psi_tilde[i], k[3], k[4])
+        terms = (
+            r_obs(contact, d_obs[i], k[0], k[1], k[2]) if on[0] else 0.0,
+            distance if on[1] else 0.0,
+            r_psi(contact, psi_tilde[i], distance, k[5], k[6], k[3]) if on[2] else 0.0,
+            r_fa(contact, f_a[i], psi_tilde[i], k[7], k[8]) if on[3] else 0.0,
+            r_ddot(d_d_dot[i], psi_tilde[i], k[9], k[10]) if on[4] else 0.0,
+            r_u(zone_gap[i], u[i], k[11], k[12], k[13]) if on[5] else 0.0,
+            r_rate(change[i], action_range, k[14], k[15]) if on[6] else 0.0,
+        )
+        total = 0.0
+        for term in range(7):
+            out[1 + term, i] = terms[term]
+            total += terms[term]
+        out[0, i] = total
+
+
+class PhaseReward:
+    """The reward of one phase: ``PhaseReward(w, speed_limit)(q)`` gives the total and the components.
+
+    ``q`` holds float arrays ``l``, ``d_obs``, ``d_d``, ``psi_tilde``, ``d_d_dot``, ``u`` ``(N,)`` and,
+    if the phase needs them, ``zone_gap`` (how far the hull is outside the harbour [m], 0 inside),
+    ``f_a``, ``action_change`` (of the physical actions, ``(N, 5)``) and ``action_range`` ``(5,)``.
+    One compiled pass over the vessels evaluates every term; ``speed_limit`` is in m/s.
+    """
+
+    def __init__(self, w: RewardConfig, speed_limit: float) -> None:
+        self.on = np.array([term in w.terms for term in REWARD_TERMS])
+        self.rows = tuple((f"r_{term}", 1 + i) for i, term in enumerate(REWARD_TERMS) if term in w.terms)
+        """(name, row of the kernel's output) of each component of the phase."""
+        self.weights = np.array(
+            [
+                *(w.C_obsT, w.C_obs, w.s_obs, w.C_dd, w.s_dd, w.C_psi, w.s_psi, w.C_fa, w.s_fa, w.C_ddot),
+                *(w.ddot_saturation, float(speed_limit), w.C_u, w.speed_margin, w.C_f, w.C_a),
+            ]
+        )
+        """The weights in the order :func:`_components` reads them."""
+        self.optional = tuple(
+            (name, None if _OPTIONAL_INPUTS[name] in w.terms else _PLACEHOLDERS[name]) for name in _OPTIONAL_INPUTS
+        )
+        """(name, None if a term of the phase reads it, else the placeholder passed instead)."""
+
+    def __call__(self, q: dict[str, np.ndarray]) -> tuple[np.ndarray, dict[str, np.ndarray]]:
+        """The total reward ``(N,)`` and the components by name (``r_obs`` ...) for quantities ``q``."""
+        values = np.empty((8, len(q["l"])))
+        _components(
+            self.on,
+            self.weights,
+            q["l"],
+            q["d_obs"],
+            q["d_d"],
+            q["psi_tilde"],
+            q["d_d_dot"],
+            q["u"],
+            *[q[name] if placeholder is None else placeholder for name, placeholder in self.optional],
+            values,
+        )
+        return values[0], {name: values[row] for name, row in self.rows}
 
 
 def reward_components(w: RewardConfig, q: dict[str, np.ndarray], speed_limit: float) -> dict[str, np.ndarray]:
-    """The phase's reward components by name (``r_<term>``), from observed quantities ``q``.
-
-    ``q`` holds ``l``, ``d_obs``, ``d_d``, ``psi_tilde``, ``d_d_dot``, ``u``, ``zone_gap`` (how far
-    the hull is outside the harbour [m], 0 inside) and, if the phase needs them, ``f_a``,
-    ``action_change`` and ``action_range``.
-    """
-    contact = q["l"] > 0.5
-    parts: dict[str, np.ndarray] = {}
-    if "obs" in w.terms:
-        parts["r_obs"] = r_obs(w, contact, q["d_obs"])
-    distance = r_dd(w, contact, q["d_d"], q["psi_tilde"])
-    if "dd" in w.terms:
-        parts["r_dd"] = distance
-    if "psi" in w.terms:
-        parts["r_psi"] = r_psi(w, contact, q["psi_tilde"], distance)
-    if "fa" in w.terms:
-        parts["r_fa"] = r_fa(w, contact, q["f_a"], q["psi_tilde"])
-    if "ddot" in w.terms:
-        parts["r_ddot"] = r_ddot(w, q["d_d_dot"], q["psi_tilde"])
-    if "u" in w.terms:
-        parts["r_u"] = r_u(w, q["zone_gap"], q["u"], speed_limit)
-    if "rate" in w.terms:
-        parts["r_rate"] = r_rate(w, q["action_change"], q["action_range"])
-    return parts
+    """The phase's reward components by name (``r_<term>``); see :class:`PhaseReward`."""
+    return PhaseReward(w, speed_limit)(q)[1]

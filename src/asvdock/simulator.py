@@ -13,15 +13,12 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+from numba import njit
 
-from asvdock.geometry import (
-    body_to_world,
-    polygon_area,
-    wrap_angle,
-)
+from asvdock.geometry import body_to_world, polygon_area, wrap_angle, wrap_scalar
 from asvdock.phases import Phase
-from asvdock.rewards import reward_components
-from asvdock.vessel import VesselParams, euler_step, load_vessel, thrust, velocity_over_ground
+from asvdock.rewards import PhaseReward
+from asvdock.vessel import VesselParams, euler_step, euler_step_of, load_vessel, thrust, thrust_of, velocity_over_ground
 
 BRAKING_STOP_SPEED = 0.05  # [m/s] surge at which a braking sea start counts as stopped (spec 7)
 BRAKING_HORIZON = 600  # [steps] longest braking simulated for the admissibility test
@@ -47,10 +44,8 @@ class Measurements:
     """How far [m] the safety hull is outside the harbour S_h (0 when h = 1): the largest
     distance of a hull vertex beyond a harbour line (at most that vertex's distance to S_h).
     Computed only for phases with the r_u term."""
-    cos_psi: np.ndarray | None = None
-    """cos of the heading (kept for the next Euler step)."""
-    sin_psi: np.ndarray | None = None
-    """sin of the heading."""
+    table: np.ndarray | None = None
+    """(rows of ``_MEASURED``, N): the array the fields other than ``nu`` and ``f_a`` are rows of."""
 
     def reward_inputs(self, d_d_dot: np.ndarray) -> dict[str, np.ndarray | None]:
         """The quantities :func:`asvdock.rewards.reward_components` reads, with the approach speed [m/s]."""
@@ -120,7 +115,7 @@ class Scene:
         self.edge_x, self.edge_y = edges[:, 0].copy(), edges[:, 1].copy()
         normals, offsets = vessel.safety_hull_A, vessel.safety_hull_b
         self.normal_x, self.normal_y = normals[:, 0].copy(), normals[:, 1].copy()
-        self.normal_b = offsets[:, None].copy()
+        self.normal_b = offsets.copy()
         self.half_length = harbour.berth_length / 2
         self.half_width = harbour.berth_width / 2
         box_edges = np.array([2 * self.half_length, 2 * self.half_width, 2 * self.half_length, 2 * self.half_width])
@@ -148,59 +143,36 @@ class Scene:
         return area < 0.0, zone >= 0.0
 
     def measure(self, eta: np.ndarray, nu: np.ndarray, target: np.ndarray) -> Measurements:
-        """Observed quantities of vessels at ``eta`` with velocity ``nu`` heading for ``target`` ``(N, 3)``."""
-        n = len(eta)
-        x, y, psi = eta[:, 0], eta[:, 1], eta[:, 2]
-        cos, sin = np.cos(psi), np.sin(psi)
-        dx, dy = target[:, 0] - x, target[:, 1] - y
-        x_tilde = cos * dx
-        x_tilde += sin * dy
-        y_tilde = cos * dy
-        y_tilde -= sin * dx
-        rows = self._distance_rows(eta, cos, sin)
-        area = rows[: self.area_rows]
-        contact = np.minimum.reduce(area, axis=0) < 0.0
-        zone = np.minimum.reduce(rows[self.area_rows :], axis=0)
-        in_zone = zone >= 0.0
-        # Closest obstacle, thesis eqs. 3.14-3.15: the first vertex/area-line pair (line-major) of
-        # least distance, a vertex outside counting as 0; the obstacle is its projection on that line.
-        by_line = area.reshape(self.area_lines, self.vertices, n)
-        nearest = np.minimum.reduce(by_line, axis=1)
-        np.maximum(nearest, 0.0, out=nearest)
-        line = nearest.argmin(axis=0)
-        vessels = np.arange(n)
-        candidates = by_line[line, :, vessels]  # (N, K): that line's distance to every vertex
-        vertex = np.maximum(candidates, 0.0).argmin(axis=1)
-        gap = candidates[vessels, vertex]
-        # Body-frame vector to the obstacle: v_b = h_k + gap R(psi)^T a_j.
-        normal = self.lines_A[line]
-        nx, ny = normal[:, 0], normal[:, 1]
-        body = np.empty((2, n))
-        body[0] = self.hull_x[vertex] + gap * (cos * nx + sin * ny)
-        body[1] = self.hull_y[vertex] + gap * (cos * ny - sin * nx)
-        # d_obs (eq. 3.17): |v| minus the hull's extent along v, |v| / max_j (v_b . a_j / b_j).
-        reach = np.hypot(body[0], body[1])
-        extent = np.maximum.reduce(self.hull_scaled_normals @ body, axis=0)
-        np.maximum(extent, 1e-12, out=extent)
-        d_obs = reach - reach / extent
-        np.maximum(d_obs, 0.0, out=d_obs)
-        # psi~_obs = psi - atan2 of the obstacle direction in NED = -(its bearing in the body frame).
-        psi_tilde_obs = wrap_angle(-np.arctan2(body[1], body[0]))
-        f_a = self.overlap(eta, cos, sin, target) if self.phase.needs_overlap else None
+        """Observed quantities of vessels at ``eta`` with velocity ``nu`` heading for ``target`` ``(N, 3)``.
+
+        One compiled pass over the vessels (:func:`_measure_vessels`) computes them all.
+        """
+        table = np.empty((len(_MEASURED), len(eta)))
+        _measure_vessels(
+            eta,
+            target,
+            self.distance_map,
+            self.area_lines,
+            self.vertices,
+            self.lines_A,
+            self.hull_x,
+            self.hull_y,
+            self.hull_scaled_normals,
+            table,
+        )
         return Measurements(
-            x_tilde=x_tilde,
-            y_tilde=y_tilde,
-            psi_tilde=wrap_angle(psi - target[:, 2]),
-            d_d=np.hypot(x_tilde, y_tilde),
+            x_tilde=table[0],
+            y_tilde=table[1],
+            psi_tilde=table[2],
+            d_d=table[6],
             nu=nu,
-            l=contact.astype(float),
-            h=in_zone.astype(float),
-            d_obs=d_obs,
-            psi_tilde_obs=psi_tilde_obs,
-            f_a=f_a,
-            zone_gap=np.maximum(-zone, 0.0) if self.phase.needs_zone_gap else None,
-            cos_psi=cos,
-            sin_psi=sin,
+            l=table[3],
+            h=table[7],
+            d_obs=table[4],
+            psi_tilde_obs=table[5],
+            f_a=self.overlap(eta, table[9], table[10], target) if self.phase.needs_overlap else None,
+            zone_gap=table[8] if self.phase.needs_zone_gap else None,
+            table=table,
         )
 
     def overlap(self, eta: np.ndarray, cos: np.ndarray, sin: np.ndarray, target: np.ndarray) -> np.ndarray:
@@ -209,70 +181,236 @@ class Scene:
         ``cos``, ``sin`` are those of ``eta``'s heading. Equal to
         :func:`geometry.convex_intersection_area` divided by the hull area.
         """
-        eps = OVERLAP_TOLERANCE
-        a, c = self.half_length, self.half_width
-        target_cos, target_sin = np.cos(target[:, 2]), np.sin(target[:, 2])
-        dx, dy = eta[:, 0] - target[:, 0], eta[:, 1] - target[:, 1]
+        f_a = np.empty(len(eta))
+        _overlap_vessels(
+            eta,
+            target,
+            cos,
+            sin,
+            self.half_length,
+            self.half_width,
+            self.hull_x,
+            self.hull_y,
+            self.edge_x,
+            self.edge_y,
+            self.normal_x,
+            self.normal_y,
+            self.normal_b,
+            self.hull_area,
+            f_a,
+        )
+        return f_a
+
+
+_MEASURED = ("x_tilde", "y_tilde", "psi_tilde", "l", "d_obs", "psi_tilde_obs", "d_d", "h", "zone_gap", "cos", "sin")
+"""Rows of the array :func:`_measure_vessels` fills, named as in :class:`Measurements` (the first six in
+the order of the observations of spec table 4, without the velocity)."""
+
+
+# Compiled kernels. They loop over vessels in machine code (numba), so that one vessel costs a few
+# microseconds instead of the ~60 numpy calls a batched pass needs, and N vessels stay one call.
+@njit(cache=True, error_model="numpy")
+def _measure_vessels(eta, target, distance_map, area_lines, vertices, lines_A, hull_x, hull_y, scaled_normals, out):
+    """Fill ``out`` (rows as ``_MEASURED``, N) for vessels at ``eta`` ``(N, 3)`` heading for ``target``.
+
+    ``distance_map`` (5, m K) maps ``[1, x, y, cos psi, sin psi]`` to the signed distance of hull
+    vertex k to line j (column ``j K + k``, the docking area's lines first, then the speed zone's).
+    The distances run with the vessels innermost, which the compiler vectorises.
+    """
+    n, rows, area_rows = eta.shape[0], distance_map.shape[1], area_lines * vertices
+    x, y, cos, sin = eta[:, 0], eta[:, 1], out[9], out[10]
+    for i in range(n):
+        cos[i], sin[i] = np.cos(eta[i, 2]), np.sin(eta[i, 2])
+    area, zone, least = np.full(n, np.inf), np.full(n, np.inf), np.full(n, np.inf)
+    nearest = np.zeros(n, dtype=np.int64)
+    for row in range(rows):
+        t0, t1, t2, t3, t4 = (
+            distance_map[0, row],
+            distance_map[1, row],
+            distance_map[2, row],
+            distance_map[3, row],
+            distance_map[4, row],
+        )
+        if row < area_rows:
+            for i in range(n):
+                distance = t0 + t1 * x[i] + t2 * y[i] + t3 * cos[i] + t4 * sin[i]
+                area[i] = min(area[i], distance)
+                # Closest obstacle, thesis eqs. 3.14-3.15: the first vertex/area-line pair (line-major)
+                # of least distance, a vertex outside counting as 0.
+                clamped = max(distance, 0.0)
+                closer = clamped < least[i]
+                least[i] = clamped if closer else least[i]
+                nearest[i] = row if closer else nearest[i]
+        else:
+            for i in range(n):
+                zone[i] = min(zone[i], t0 + t1 * x[i] + t2 * y[i] + t3 * cos[i] + t4 * sin[i])
+    for i in range(n):
+        c, s, row = cos[i], sin[i], nearest[i]
+        line, vertex = row // vertices, row % vertices
+        gap = (
+            distance_map[0, row]
+            + distance_map[1, row] * x[i]
+            + distance_map[2, row] * y[i]
+            + distance_map[3, row] * c
+            + distance_map[4, row] * s
+        )
+        # The obstacle is the vertex's projection on the line; body-frame vector to it v_b = h_k + gap R(psi)^T a_j.
+        nx, ny = lines_A[line, 0], lines_A[line, 1]
+        body_x = hull_x[vertex] + gap * (c * nx + s * ny)
+        body_y = hull_y[vertex] + gap * (c * ny - s * nx)
+        # d_obs (eq. 3.17): |v| minus the hull's extent along v, |v| / max_j (v_b . a_j / b_j).
+        reach = np.hypot(body_x, body_y)
+        extent = 1e-12
+        for j in range(scaled_normals.shape[0]):
+            extent = max(extent, scaled_normals[j, 0] * body_x + scaled_normals[j, 1] * body_y)
+        dx, dy = target[i, 0] - x[i], target[i, 1] - y[i]
+        x_tilde, y_tilde = c * dx + s * dy, c * dy - s * dx
+        out[0, i] = x_tilde
+        out[1, i] = y_tilde
+        out[2, i] = wrap_scalar(eta[i, 2] - target[i, 2])
+        out[3, i] = 1.0 if area[i] < 0.0 else 0.0
+        out[4, i] = max(reach - reach / extent, 0.0)
+        # psi~_obs = psi - atan2 of the obstacle direction in NED = -(its bearing in the body frame).
+        out[5, i] = wrap_scalar(-np.arctan2(body_y, body_x))
+        out[6, i] = np.hypot(x_tilde, y_tilde)
+        out[7, i] = 1.0 if zone[i] >= 0.0 else 0.0
+        out[8, i] = max(-zone[i], 0.0)
+
+
+@njit(cache=True)
+def _slab(start: float, delta: float, half: float) -> tuple[float, float]:
+    """Parameter interval ``(t_enter, t_exit)`` of ``start + t delta`` inside ``|.| <= half`` (empty: enter > exit)."""
+    if delta == 0.0:
+        return (-np.inf, np.inf) if abs(start) <= half else (np.inf, -np.inf)
+    first = (-half - start) / delta
+    second = (half - start) / delta
+    return min(first, second), max(first, second)
+
+
+@njit(cache=True, error_model="numpy")
+def _overlap_vessels(
+    eta, target, cos, sin, a, c, hull_x, hull_y, edge_x, edge_y, normal_x, normal_y, normal_b, hull_area, out
+):
+    """Fill ``out`` (N,) with ``f_a`` (see :meth:`Scene.overlap` and the :class:`Scene` docstring).
+
+    The box is ``|x| <= a, |y| <= c`` in the berth frame; the hull has vertices ``hull_*``,
+    edges ``edge_*`` and lines ``normal . p <= normal_b`` in the body frame.
+    """
+    eps = OVERLAP_TOLERANCE
+    corner_x = (a, -a, -a, a)  # box edges from these corners along (-2a, 0), (0, -2c), (2a, 0), (0, 2c)
+    corner_y = (c, c, -c, -c)
+    along_x = (-2 * a, 0.0, 2 * a, 0.0)
+    along_y = (0.0, -2 * c, 0.0, 2 * c)
+    for i in range(eta.shape[0]):
+        target_cos, target_sin = np.cos(target[i, 2]), np.sin(target[i, 2])
+        dx, dy = eta[i, 0] - target[i, 0], eta[i, 1] - target[i, 1]
         # Vessel origin and heading in the box frame.
         ox = target_cos * dx + target_sin * dy
         oy = target_cos * dy - target_sin * dx
-        cd = cos * target_cos + sin * target_sin
-        sd = sin * target_cos - cos * target_sin
-        outer = np.multiply.outer
+        cd = cos[i] * target_cos + sin[i] * target_sin
+        sd = sin[i] * target_cos - cos[i] * target_sin
+        twice_area = 0.0
         # Hull edges Q + t D, t in [0, 1], clipped to the box enlarged by eps (Liang-Barsky).
-        qx = outer(self.hull_x, cd) - outer(self.hull_y, sd) + ox
-        qy = outer(self.hull_x, sd) + outer(self.hull_y, cd) + oy
-        ex = outer(self.edge_x, cd) - outer(self.edge_y, sd)
-        ey = outer(self.edge_x, sd) + outer(self.edge_y, cd)
-        with np.errstate(divide="ignore", invalid="ignore"):
-            t_x = self._slab(qx, ex, a + eps)
-            t_y = self._slab(qy, ey, c + eps)
-        inside = np.minimum(np.minimum(t_x[1], t_y[1]), 1.0)
-        inside -= np.maximum(np.maximum(t_x[0], t_y[0]), 0.0)
-        np.maximum(inside, 0.0, out=inside)
-        hull_part = np.add.reduce(inside * (qx * ey - qy * ex), axis=0)
+        for k in range(hull_x.shape[0]):
+            qx = hull_x[k] * cd - hull_y[k] * sd + ox
+            qy = hull_x[k] * sd + hull_y[k] * cd + oy
+            ex = edge_x[k] * cd - edge_y[k] * sd
+            ey = edge_x[k] * sd + edge_y[k] * cd
+            enter_x, exit_x = _slab(qx, ex, a + eps)
+            enter_y, exit_y = _slab(qy, ey, c + eps)
+            inside = min(exit_x, exit_y, 1.0) - max(enter_x, enter_y, 0.0)
+            if inside > 0.0:
+                twice_area += inside * (qx * ey - qy * ex)
         # Box edges clipped to the hull's lines n'.p <= b' (in the box frame).
-        nx = outer(self.normal_x, cd) - outer(self.normal_y, sd)
-        ny = outer(self.normal_x, sd) + outer(self.normal_y, cd)
-        offset = self.normal_b + nx * ox + ny * oy
-        an, cn = a * nx, c * ny
-        # Edges from corners (a, c), (-a, c), (-a, -c), (a, -c) along (-2a, 0), (0, -2c), (2a, 0), (0, 2c).
-        num = np.empty((4, *nx.shape))
-        np.subtract(offset, an + cn, out=num[0])
-        np.add(offset, an - cn, out=num[1])
-        np.add(offset, an + cn, out=num[2])
-        np.subtract(offset, an - cn, out=num[3])
-        den = np.empty_like(num)
-        np.multiply(an, -2.0, out=den[0])
-        np.multiply(cn, -2.0, out=den[1])
-        np.multiply(an, 2.0, out=den[2])
-        np.multiply(cn, 2.0, out=den[3])
-        # An edge on a hull line with the same outward normal is left to the hull (counted once):
-        # the outward normal of box edge i is along den of edge i - 1.
-        num += np.where(den[[3, 0, 1, 2]] > 0.0, -eps, eps)
-        parallel = np.abs(den) <= self.box_parallel
-        den[parallel] = 0.0
-        with np.errstate(divide="ignore", invalid="ignore"):
-            limit = num / den
-        high = np.minimum.reduce(np.where(den > 0.0, limit, np.inf), axis=1)
-        low = np.maximum.reduce(np.where(den < 0.0, limit, -np.inf), axis=1)
-        np.minimum(high, 1.0, out=high)
-        np.maximum(low, 0.0, out=low)
-        high -= low
-        np.maximum(high, 0.0, out=high)
-        high[np.logical_or.reduce(parallel & (num < 0.0), axis=1)] = 0.0
-        box_part = (2.0 * a * c) * np.add.reduce(high, axis=0)
-        f_a = hull_part + box_part
-        f_a *= 0.5 / self.hull_area
-        return np.maximum(f_a, 0.0, out=f_a)
+        for edge in range(4):
+            low, high, outside = 0.0, 1.0, False
+            for j in range(normal_x.shape[0]):
+                nx = normal_x[j] * cd - normal_y[j] * sd
+                ny = normal_x[j] * sd + normal_y[j] * cd
+                num = normal_b[j] + nx * ox + ny * oy - (nx * corner_x[edge] + ny * corner_y[edge])
+                den = nx * along_x[edge] + ny * along_y[edge]
+                # An edge on a hull line with the same outward normal is left to the hull (counted once):
+                # the outward normal of box edge i is along the direction of edge i - 1.
+                previous = (edge + 3) % 4
+                num += -eps if nx * along_x[previous] + ny * along_y[previous] > 0.0 else eps
+                if abs(den) <= 1e-12 * (2 * a if edge % 2 == 0 else 2 * c):
+                    outside |= num < 0.0
+                elif den > 0.0:
+                    high = min(high, num / den)
+                else:
+                    low = max(low, num / den)
+            if not outside and high > low:
+                twice_area += (high - low) * (2.0 * a * c)
+        out[i] = max(0.5 * twice_area / hull_area, 0.0)
 
-    @staticmethod
-    def _slab(start: np.ndarray, delta: np.ndarray, half: float) -> tuple[np.ndarray, np.ndarray]:
-        """Parameter interval ``(t_enter, t_exit)`` of ``start + t delta`` inside ``|.| <= half``."""
-        inverse = 1.0 / delta
-        first = (-half - start) * inverse
-        second = (half - start) * inverse
-        return np.minimum(first, second), np.maximum(first, second)
+
+@njit(cache=True)
+def _first_non_finite(action) -> int:
+    """Flat index of the first NaN or infinite entry of ``action`` (N, k), or -1."""
+    for i in range(action.shape[0]):
+        for c in range(action.shape[1]):
+            if not np.isfinite(action[i, c]):
+                return i * action.shape[1] + c
+    return -1
+
+
+@njit(cache=True)
+def _map_action_of(action, i, columns, mean, scale, physical) -> None:
+    """Saturate vessel i's ``action[i]`` (k,) to [-1, 1] and map entry c affinely to actuator ``columns[c]``
+    of ``physical[i]`` (5,) (spec section 5); actuators the phase does not use are 0."""
+    for actuator in range(5):
+        physical[i, actuator] = 0.0
+    for c in range(action.shape[1]):
+        actuator = columns[c]
+        physical[i, actuator] = mean[actuator] + scale[actuator] * min(max(action[i, c], -1.0), 1.0)
+
+
+@njit(cache=True)
+def _map_actions(action, columns, mean, scale, physical) -> int:
+    """:func:`_map_action_of` for every vessel; returns :func:`_first_non_finite` (nothing mapped if >= 0)."""
+    bad = _first_non_finite(action)
+    if bad < 0:
+        for i in range(action.shape[0]):
+            _map_action_of(action, i, columns, mean, scale, physical)
+    return bad
+
+
+@njit(cache=True)
+def _advance(action, columns, vessel, current, state, last_action, action_change, physical) -> int:
+    """One step of every vessel in place: map the actions, record their change, thrust, Euler step.
+
+    ``vessel`` = (mean, scale, thrust_matrix, velocity_matrix, force_matrix, h); ``current`` =
+    (speed, direction) ``(N,)``; ``state`` = (eta, nu_r, elapsed). ``last_action`` and ``action_change``
+    (N, 5) are normalised to [-1, 1] per actuator; the change is 0 on an episode's first step.
+    Returns :func:`_first_non_finite` of ``action``; nothing is changed if it is >= 0.
+    """
+    bad = _first_non_finite(action)
+    if bad >= 0:
+        return bad
+    mean, scale, thrust_matrix, velocity_matrix, force_matrix, h = vessel
+    eta, nu_r, elapsed = state
+    for i in range(action.shape[0]):
+        _map_action_of(action, i, columns, mean, scale, physical)
+        for a in range(5):
+            normalised = (physical[i, a] - mean[a]) / scale[a]
+            action_change[i, a] = normalised - last_action[i, a] if elapsed[i] > 0 else 0.0
+            last_action[i, a] = normalised
+        f1, f2, f3, a1, a2 = physical[i, 0], physical[i, 1], physical[i, 2], physical[i, 3], physical[i, 4]
+        tau = thrust_of(f1, f2, f3, a1, a2, thrust_matrix)
+        pose, velocity = euler_step_of(
+            (eta[i, 0], eta[i, 1], eta[i, 2]),
+            (nu_r[i, 0], nu_r[i, 1], nu_r[i, 2]),
+            tau,
+            current[0][i],
+            current[1][i],
+            velocity_matrix,
+            force_matrix,
+            h,
+        )
+        eta[i, 0], eta[i, 1], eta[i, 2] = pose
+        nu_r[i, 0], nu_r[i, 1], nu_r[i, 2] = velocity
+        elapsed[i] += 1
+    return -1
 
 
 def berth_rectangles(phase: Phase, target: np.ndarray) -> np.ndarray:
@@ -330,10 +468,20 @@ class DockingSimulator:
         self.previous_f_a = np.zeros(n)
         self.f_a_dot = np.zeros(n)
         self.scene = Scene(self.vessel, phase)
+        self.reward = PhaseReward(phase.reward, phase.harbour.speed_limit)
         self.measurements: Measurements | None = None
         self._action_shape = (n, len(self.action_indices))
-        self._all_actions = len(self.action_indices) == 5
-        self._needs_action_change = phase.state_vector == "SV4" or "rate" in phase.reward.terms
+        self._rate_penalty = "rate" in phase.reward.terms
+        self._time_step = np.array(self.vessel.time_step)
+        v = self.vessel
+        self._vessel_arrays = (
+            v.action_mean,
+            v.action_scale,
+            v.thrust_matrix,
+            v.velocity_matrix,
+            v.force_matrix,
+            float(v.time_step),
+        )
         self._has_current = False
 
     # ------------------------------------------------------------------ resets
@@ -365,6 +513,7 @@ class DockingSimulator:
         self.action_change[indices] = 0.0
         self.elapsed[indices] = 0
         self.f_a_dot[indices] = 0.0
+        self._has_current = bool(np.any(self.current_speed))
         self._update_measurements(indices if n < self.num_vessels else None)
         m = self.measurements
         self.previous_d_d[indices] = m.d_d[indices]
@@ -456,30 +605,25 @@ class DockingSimulator:
     # ------------------------------------------------------------------- steps
     def physical_action(self, action: np.ndarray) -> np.ndarray:
         """Map policy actions ``(N, k)`` in [-1, 1] (saturated) to physical ``[f1, f2, f3, a1, a2]`` ``(N, 5)``."""
+        action = self._checked(action)
+        physical = np.empty((self.num_vessels, 5))
+        mean, scale = self.vessel.action_mean, self.vessel.action_scale
+        self._raise_if_bad(action, _map_actions(action, self.action_indices, mean, scale, physical))
+        return physical
+
+    def _checked(self, action: np.ndarray) -> np.ndarray:
         action = np.asarray(action, dtype=float)
         if action.shape != self._action_shape:
             raise ValueError(f"action must have shape {self._action_shape}, got {action.shape}")
-        with np.errstate(over="ignore", invalid="ignore"):
-            total = np.add.reduce(action, axis=None)
-        if not np.isfinite(total):
-            bad = ~np.isfinite(action)
-            if np.any(bad):
-                vessel, column = np.argwhere(bad)[0]
-                raise ValueError(
-                    f"action contains {action[vessel, column]} at vessel {vessel}, "
-                    f"entry {column} ({self.phase.actions[column]})"
-                )
-        saturated = np.maximum(action, -1.0)
-        np.minimum(saturated, 1.0, out=saturated)
-        columns = self.action_indices
-        mean, scale = self.vessel.action_mean, self.vessel.action_scale
-        if self._all_actions:
-            saturated *= scale
-            saturated += mean
-            return saturated
-        physical = np.zeros((self.num_vessels, 5))
-        physical[:, columns] = mean[columns] + scale[columns] * saturated
-        return physical
+        return action
+
+    def _raise_if_bad(self, action: np.ndarray, bad: int) -> None:
+        """Raise ``ValueError`` naming the entry if ``bad`` (a flat index into ``action``) is >= 0."""
+        if bad >= 0:
+            row, column = divmod(bad, action.shape[1])
+            raise ValueError(
+                f"action contains {action[row, column]} at vessel {row}, entry {column} ({self.phase.actions[column]})"
+            )
 
     def step(self, action: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, dict]:
         """Advance every vessel one step of h seconds.
@@ -487,36 +631,34 @@ class DockingSimulator:
         Returns ``observations (N, d), reward (N,), terminated (N,), elapsed (N,), info`` where
         ``info`` holds every reward component and the quantities named in the env docs.
         """
-        physical = self.physical_action(action)
-        vessel = self.vessel
-        normalised = physical - vessel.action_mean
-        normalised /= vessel.action_scale
-        if self._needs_action_change:
-            self.action_change = normalised - self.last_action
-            self.action_change[self.elapsed == 0] = 0.0
-        self.last_action = normalised
-        tau = thrust(vessel, physical)
-        m = self.measurements
-        current = (self.current_speed, self.current_direction) if self._has_current else (0.0, 0.0)
-        self.eta, self.nu_r = euler_step(vessel, self.eta, self.nu_r, tau, current, (m.cos_psi, m.sin_psi))
-        self.elapsed += 1
+        action = self._checked(action)
+        physical = np.empty((self.num_vessels, 5))
+        state = (self.eta, self.nu_r, self.elapsed)
+        current = (self.current_speed, self.current_direction)  # zero speed: no current
+        bad = _advance(
+            action,
+            self.action_indices,
+            self._vessel_arrays,
+            current,
+            state,
+            self.last_action,
+            self.action_change,
+            physical,
+        )
+        self._raise_if_bad(action, bad)
         self._update_measurements()
         m = self.measurements
-        d_d_dot = m.d_d - self.previous_d_d
-        d_d_dot /= vessel.time_step
+        d_d_dot = np.subtract(m.d_d, self.previous_d_d)
+        np.divide(d_d_dot, self._time_step, out=d_d_dot)
         self.previous_d_d = m.d_d
         if m.f_a is not None:
-            self.f_a_dot = (m.f_a - self.previous_f_a) / vessel.time_step
+            self.f_a_dot = (m.f_a - self.previous_f_a) / self.vessel.time_step
             self.previous_f_a = m.f_a
         quantities = m.reward_inputs(d_d_dot)
-        if "rate" in self.phase.reward.terms:
-            quantities["action_change"] = self.action_change * vessel.action_scale
+        if self._rate_penalty:
+            quantities["action_change"] = self.action_change * self.vessel.action_scale
             quantities["action_range"] = self.action_range
-        parts = reward_components(self.phase.reward, quantities, self.phase.harbour.speed_limit)
-        values = iter(parts.values())
-        reward = next(values).copy()
-        for value in values:
-            reward += value
+        reward, parts = self.reward(quantities)
         info = {
             **parts,
             "d_d": m.d_d,
@@ -536,30 +678,29 @@ class DockingSimulator:
     def _update_measurements(self, indices: np.ndarray | None = None) -> None:
         """Measure every vessel, or only ``indices`` (after a partial reset)."""
         if indices is None or self.measurements is None:
-            self._has_current = bool(np.any(self.current_speed))
             current = (self.current_speed, self.current_direction) if self._has_current else (0.0, 0.0)
             nu = velocity_over_ground(self.nu_r, self.eta[:, 2], current)
             self.measurements = self.scene.measure(self.eta, nu, self.target)
             return
-        self._has_current = bool(np.any(self.current_speed))
         current = (self.current_speed[indices], self.current_direction[indices])
         nu = velocity_over_ground(self.nu_r[indices], self.eta[indices, 2], current)
         fresh = self.scene.measure(self.eta[indices], nu, self.target[indices])
         m = self.measurements
         if m.nu is self.nu_r:  # measured without current: do not write into the state
             m.nu = m.nu.copy()
-        for name, values in vars(fresh).items():
-            if values is not None:
-                getattr(m, name)[indices] = values
+        m.table[:, indices] = fresh.table  # every field but nu and f_a is a row of the table
+        m.nu[indices] = fresh.nu
+        if fresh.f_a is not None:
+            m.f_a[indices] = fresh.f_a
 
     def observations(self) -> np.ndarray:
         """Raw observations ``(N, d)`` in the order of the phase's state vector (spec table 4)."""
         m = self.measurements
         vector = self.phase.state_vector
         obs = np.empty((len(self.observation_names), self.num_vessels))
-        obs[0], obs[1], obs[2] = m.x_tilde, m.y_tilde, m.psi_tilde
+        obs[0:3] = m.table[0:3]  # x~, y~, psi~
         obs[3:6] = m.nu.T
-        obs[6], obs[7], obs[8] = m.l, m.d_obs, m.psi_tilde_obs
+        obs[6:9] = m.table[3:6]  # l, d_obs, psi~_obs
         if vector == "SV2":
             obs[9], obs[10] = m.f_a, self.f_a_dot
         elif vector == "SV3":

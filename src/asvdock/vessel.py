@@ -12,9 +12,10 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
+from numba import njit
 
 from asvdock.config import ConfigError, as_array, as_float, as_range, data_path, read_toml, require
-from asvdock.geometry import counter_clockwise, halfspaces_from_vertices, is_strictly_convex, wrap_angle
+from asvdock.geometry import counter_clockwise, halfspaces_from_vertices, is_strictly_convex, wrap_scalar
 
 ACTION_NAMES = ("f1", "f2", "f3", "a1", "a2")
 """Physical action order: azimuth forces, tunnel force [kN], azimuth angles [rad]."""
@@ -118,13 +119,31 @@ def thrust(params: VesselParams, action: np.ndarray) -> np.ndarray:
     Each azimuth at (l_x, l_y) gives ``[f cos a, f sin a, l_x f sin a - l_y f cos a]``;
     the tunnel thruster at (l_x, 0) gives ``[0, f3, l_x f3]`` (spec section 2).
     """
-    rows = np.ascontiguousarray(action.T)  # (5, N): elementwise passes over contiguous rows
-    forces, angles = rows[:2], rows[3:5]
-    parts = np.empty((5, len(action)))
-    np.multiply(forces, np.cos(angles), out=parts[:2])
-    np.multiply(forces, np.sin(angles), out=parts[2:4])
-    parts[4] = rows[2]
-    return (params.thrust_matrix.T @ parts).T
+    tau = np.empty((len(action), 3))
+    _thrust_vessels(action, params.thrust_matrix, tau)
+    return tau
+
+
+@njit(cache=True)
+def _thrust_vessels(action, thrust_matrix, tau):
+    """:func:`thrust_of` for every vessel."""
+    for i in range(action.shape[0]):
+        tau[i, 0], tau[i, 1], tau[i, 2] = thrust_of(
+            action[i, 0], action[i, 1], action[i, 2], action[i, 3], action[i, 4], thrust_matrix
+        )
+
+
+@njit(cache=True)
+def thrust_of(f1, f2, f3, a1, a2, thrust_matrix) -> tuple[float, float, float]:
+    """``tau = [f1 cos a1, f2 cos a2, f1 sin a1, f2 sin a2, f3] @ thrust_matrix`` of one vessel
+    (compiled; the batched form is :func:`thrust`)."""
+    p0, p1, p2, p3 = f1 * np.cos(a1), f2 * np.cos(a2), f1 * np.sin(a1), f2 * np.sin(a2)
+    G = thrust_matrix
+    return (
+        p0 * G[0, 0] + p1 * G[1, 0] + p2 * G[2, 0] + p3 * G[3, 0] + f3 * G[4, 0],
+        p0 * G[0, 1] + p1 * G[1, 1] + p2 * G[2, 1] + p3 * G[3, 1] + f3 * G[4, 1],
+        p0 * G[0, 2] + p1 * G[1, 2] + p2 * G[2, 2] + p3 * G[3, 2] + f3 * G[4, 2],
+    )
 
 
 def current_in_body(psi: np.ndarray, speed: np.ndarray | float, direction: np.ndarray | float) -> np.ndarray:
@@ -152,26 +171,65 @@ def euler_step(
     nu_r: np.ndarray,
     tau: np.ndarray,
     current: tuple = (0.0, 0.0),
-    cos_sin: tuple[np.ndarray, np.ndarray] | None = None,
 ) -> tuple[np.ndarray, np.ndarray]:
-    """One explicit Euler step of h seconds (spec section 2); returns new ``(eta, nu_r)``.
-
-    The results keep ``eta``'s memory layout; ``nu_r`` comes back column-major
-    (the transpose of a ``(3, N)`` array), which makes its columns contiguous.
+    """One explicit Euler step of h seconds (spec section 2); returns new ``(eta, nu_r)`` in their layouts.
 
     ``eta' = eta + h R(psi) nu`` with ``nu = nu_r + nu_c^b`` and
     ``nu_r' = nu_r + h M^-1 (tau - D nu_r)`` (evaluated as ``nu_r (I - h M^-1 D)^T + tau (h M^-1)^T``).
-    ``cos_sin`` may pass ``(cos psi, sin psi)`` if the caller has them already.
+    ``current`` = (speed [m/s], direction [rad]), scalars or ``(N,)`` arrays.
     """
-    h = params.time_step
-    psi = eta[:, 2]
-    nu = velocity_over_ground(nu_r, psi, current)
-    c, s = (np.cos(psi), np.sin(psi)) if cos_sin is None else cos_sin
-    u, v = nu[:, 0], nu[:, 1]
-    eta_next = np.empty_like(eta)
-    eta_next[:, 0] = eta[:, 0] + h * (c * u - s * v)
-    eta_next[:, 1] = eta[:, 1] + h * (s * u + c * v)
-    eta_next[:, 2] = wrap_angle(psi + h * nu[:, 2])
-    nu_r_next = params.velocity_matrix.T @ nu_r.T
-    nu_r_next += params.force_matrix.T @ tau.T
-    return eta_next, nu_r_next.T
+    speed, direction = _per_vessel(current[0], len(eta)), _per_vessel(current[1], len(eta))
+    eta_next, nu_r_next = np.empty_like(eta), np.empty_like(nu_r)
+    _euler_vessels(
+        eta,
+        nu_r,
+        tau,
+        speed,
+        direction,
+        params.velocity_matrix,
+        params.force_matrix,
+        params.time_step,
+        eta_next,
+        nu_r_next,
+    )
+    return eta_next, nu_r_next
+
+
+def _per_vessel(value: np.ndarray | float, n: int) -> np.ndarray:
+    """A scalar or ``(n,)`` value as an ``(n,)`` float array."""
+    if isinstance(value, np.ndarray) and value.shape == (n,):
+        return value
+    return np.full(n, float(value))
+
+
+@njit(cache=True)
+def _euler_vessels(eta, nu_r, tau, speed, direction, velocity_matrix, force_matrix, h, eta_next, nu_r_next):
+    """:func:`euler_step_of` for every vessel, written into ``eta_next`` and ``nu_r_next``."""
+    for i in range(eta.shape[0]):
+        pose, velocity = (eta[i, 0], eta[i, 1], eta[i, 2]), (nu_r[i, 0], nu_r[i, 1], nu_r[i, 2])
+        force = (tau[i, 0], tau[i, 1], tau[i, 2])
+        pose, velocity = euler_step_of(pose, velocity, force, speed[i], direction[i], velocity_matrix, force_matrix, h)
+        eta_next[i, 0], eta_next[i, 1], eta_next[i, 2] = pose
+        nu_r_next[i, 0], nu_r_next[i, 1], nu_r_next[i, 2] = velocity
+
+
+@njit(cache=True)
+def euler_step_of(eta, nu_r, tau, speed, direction, velocity_matrix, force_matrix, h):
+    """The Euler step of :func:`euler_step` for one vessel: ``(eta, nu_r)`` as 3-tuples (compiled)."""
+    x, y, psi = eta
+    u_r, v_r, r = nu_r
+    c, s = np.cos(psi), np.sin(psi)
+    u, v = u_r, v_r
+    if speed != 0.0:  # nu = nu_r + R(psi)^T [Vc cos beta, Vc sin beta, 0]
+        north, east = speed * np.cos(direction), speed * np.sin(direction)
+        u += c * north + s * east
+        v += -s * north + c * east
+    pose = (x + h * (c * u - s * v), y + h * (s * u + c * v), wrap_scalar(psi + h * r))
+    A, B = velocity_matrix, force_matrix
+    X, Y, N = tau
+    velocity = (
+        u_r * A[0, 0] + v_r * A[1, 0] + r * A[2, 0] + X * B[0, 0] + Y * B[1, 0] + N * B[2, 0],
+        u_r * A[0, 1] + v_r * A[1, 1] + r * A[2, 1] + X * B[0, 1] + Y * B[1, 1] + N * B[2, 1],
+        u_r * A[0, 2] + v_r * A[1, 2] + r * A[2, 2] + X * B[0, 2] + Y * B[1, 2] + N * B[2, 2],
+    )
+    return pose, velocity

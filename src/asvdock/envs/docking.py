@@ -67,24 +67,27 @@ class DockingEnv(gym.Env):
         self.phase = self.simulator.phase
         self.observation_space = observation_space(self.phase.observation_names)
         self.action_space = action_space(self.phase)
+        self._action_shape = self.action_space.shape
         self.render_mode = render_mode
         self._renderer = None
-        self._last_info: dict = {}
+        self._last_action: np.ndarray | None = None
+        """The physical action of the last step, drawn by ``render``."""
 
     def reset(self, *, seed: int | None = None, options: dict | None = None):
         super().reset(seed=seed)
         states, targets = reset_options(options, 1)
         obs = self.simulator.reset(self.np_random, states=states, targets=targets)
-        self._last_info = self._state_info()
-        return obs[0].astype(np.float32), dict(self._last_info)
+        self._last_action = None
+        return obs[0].astype(np.float32), self._state_info()
 
     def step(self, action):
         action = np.asarray(action, dtype=float)
-        if action.shape != self.action_space.shape:
-            raise ValueError(f"action must have shape {self.action_space.shape}, got {action.shape}")
+        if action.shape != self._action_shape:
+            raise ValueError(f"action must have shape {self._action_shape}, got {action.shape}")
         obs, reward, terminated, _, info = self.simulator.step(action[None])
-        self._last_info = {key: value[0] for key, value in info.items()}
-        return obs[0].astype(np.float32), float(reward[0]), bool(terminated[0]), False, dict(self._last_info)
+        info = {key: value[0] for key, value in info.items()}
+        self._last_action = info["action"]
+        return obs[0].astype(np.float32), float(reward[0]), bool(terminated[0]), False, info
 
     def _state_info(self) -> dict:
         sim = self.simulator
@@ -107,7 +110,7 @@ class DockingEnv(gym.Env):
 
             self._renderer = HarbourRenderer(self.phase.harbour, self.simulator.vessel)
         sim = self.simulator
-        return self._renderer.draw(sim.eta[0], sim.target[0], self._last_info.get("action"))
+        return self._renderer.draw(sim.eta[0], sim.target[0], self._last_action)
 
     def close(self):
         if self._renderer is not None:
