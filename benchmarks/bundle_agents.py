@@ -16,7 +16,7 @@ from asvdock.agents import load_agent
 from asvdock.config import data_path
 
 BUNDLE = {
-    "LP1-a": ("lp1-a-precise/agent.safetensors", "LP1-a"),
+    "LP1-a": ("lp1-a-precise-sdd1/agent.safetensors", "LP1-a"),
     "LP1-a-smooth": ("lp1-a-precise-smooth/agent.safetensors", "LP1-a"),
     "LP1-a-thesis": ("bundle/LP1-a/agent.safetensors", None),
     "LP1-eta": ("lp1-eta-precise/agent.safetensors", "LP1-eta"),
@@ -52,7 +52,8 @@ Every run comes from a committed config (the first line of each names its comman
   agent trained on LP2-eta, as LP2-eta), ``runs/lp4-penalty-strong``, ``runs/lp4-extended-precise``
   (then ``--resume --steps 6000000``),
   ``runs/lp1-eta-precise`` (then ``--resume --steps 6000000``), ``runs/lp1-eta-precise-smooth``,
-  ``runs/lp1-a-precise``, ``runs/lp1-a-precise-smooth`` and ``runs/lp2-a-precise``: ``asvdock train
+  ``runs/lp1-a-precise``, then ``runs/lp1-a-precise-sdd1`` (from it, bundled as LP1-a),
+  ``runs/lp1-a-precise-smooth`` and ``runs/lp2-a-precise``: ``asvdock train
   --config configs/<run name>.toml --out runs/<run name>``.
 """
 
