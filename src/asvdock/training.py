@@ -32,7 +32,7 @@ import numpy as np
 import torch
 from stable_baselines3 import DDPG, PPO, SAC, TD3
 from stable_baselines3.common.base_class import BaseAlgorithm
-from stable_baselines3.common.callbacks import BaseCallback
+from stable_baselines3.common.callbacks import BaseCallback, CallbackList
 from stable_baselines3.common.noise import NormalActionNoise
 from stable_baselines3.common.off_policy_algorithm import OffPolicyAlgorithm
 from stable_baselines3.common.vec_env import VecMonitor, VecNormalize
@@ -82,6 +82,10 @@ class TrainConfig:
     normalize_reward: bool | None = None
     init_from: str | None = None
     """Run directory whose final weights and normalisation start this run (curriculum transfer)."""
+    imitate: str | None = None
+    """``"classical"``: start PPO from a clone of the classical controller (asvdock.imitation)."""
+    imitation: dict[str, Any] = field(default_factory=dict)
+    """Settings of the cloning (:class:`asvdock.imitation.ImitationSettings`)."""
     torch_threads: int = 1
     """torch intra-op threads. The networks are small: on a shared machine more threads slow training
     down (2.6x with two runs on two cores; a lone run on an idle machine gains 1.4x from two; docs/performance.md)."""
@@ -98,6 +102,16 @@ class TrainConfig:
         if self.activation is not None and self.activation not in ACTIVATION_CLASSES:
             raise ConfigError(f"activation: '{self.activation}' is not one of {', '.join(ACTIVATION_CLASSES)}")
         preset(self.preset, self.algo)
+        if self.imitate is not None:
+            if self.imitate != "classical":
+                raise ConfigError(f"imitate: '{self.imitate}' is not 'classical'")
+            if self.algo != "ppo" or self.init_from:
+                raise ConfigError("imitate: clones the controller into a fresh PPO run (algo = 'ppo', no init_from)")
+            from asvdock.imitation import ImitationSettings
+
+            ImitationSettings.from_table(self.imitation)
+        elif self.imitation:
+            raise ConfigError("imitation: settings given but imitate is not set")
 
 
 def load_train_config(path: str | Path, **overrides: Any) -> TrainConfig:
@@ -382,6 +396,10 @@ def resume(run_dir: str | Path, progress: bool = True, steps: int | None = None)
     return _run_segment(config, record["settings"], run_dir, checkpoint=latest_checkpoint(run_dir), progress=progress)
 
 
+def _stderr(message: str) -> None:
+    print(message, file=sys.stderr)
+
+
 def _run_segment(
     config: TrainConfig, settings: dict[str, Any], run_dir: Path, checkpoint: Path | None, progress: bool
 ) -> Path:
@@ -406,13 +424,22 @@ def _run_segment(
         from asvdock.curriculum import transfer_from_run
 
         transfer_from_run(model, venv, Path(config.init_from), config_phase(config))
-    callback = RunCallback(venv, run_dir, config, state, progress)
+    run_callback = RunCallback(venv, run_dir, config, state, progress)
+    callback: BaseCallback = run_callback
+    if config.imitate:
+        from asvdock.imitation import FrozenActor, ImitationSettings, clone_controller
+
+        imitation = ImitationSettings.from_table(config.imitation)
+        if checkpoint is None:
+            errors = clone_controller(model, venv, config_phase(config), imitation, config.seed, log=_stderr)
+            state["imitation_errors"] = errors
+        callback = CallbackList([run_callback, FrozenActor(imitation.critic_warmup)])
     remaining = config.steps - model.num_timesteps
     if remaining > 0:
         model.learn(
             total_timesteps=remaining, callback=callback, reset_num_timesteps=checkpoint is None, tb_log_name="train"
         )
-        callback.checkpoint()
+        run_callback.checkpoint()
     agent = export_agent(model, venv, config, run_dir / "agent.safetensors", state)
     venv.close()
     from asvdock.training_curves import write_training_curve

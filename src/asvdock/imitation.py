@@ -1,0 +1,187 @@
+"""Behaviour cloning of the classical controller as a warm start for PPO (not in the thesis).
+
+A PPO actor is fitted by least squares to the normalised actions of
+:class:`asvdock.control.ClassicalController` on the states it visits (DAgger, Ross et al.
+2011: the first round follows the controller; every further round follows the cloned policy,
+still labelled by the controller running alongside, so that the data covers the states the
+policy itself reaches). The observation normalisation of the run is set from the collected
+observations, the policy's exploration noise to ``log_std``, and PPO then trains on the phase's
+reward as usual; :class:`FrozenActor` holds the actor still for the first ``critic_warmup``
+interactions so that the untrained critic does not steer the first policy updates.
+
+The rollouts use the batched simulator without autoreset: one episode per vessel and round, a
+vessel's data ending at its first contact. Stable-Baselines3 has no imitation learning; the
+``imitation`` package would bring its own training loop and dependencies for what is a
+regression of one network on a few hundred thousand pairs.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass, fields
+from typing import Any
+
+import numpy as np
+import torch
+from stable_baselines3 import PPO
+from stable_baselines3.common.callbacks import BaseCallback
+from stable_baselines3.common.vec_env import VecNormalize
+
+from asvdock.config import ConfigError
+from asvdock.control import ClassicalController
+from asvdock.phases import Phase
+from asvdock.simulator import DockingSimulator
+
+
+@dataclass(frozen=True)
+class ImitationSettings:
+    """The ``[imitation]`` table of a training config."""
+
+    rounds: int = 4
+    """DAgger rounds after the controller's own round."""
+    vessels: int = 128
+    """Vessels (episodes) per round."""
+    episode_steps: int | None = None
+    """Steps per episode; None = the phase's episode length."""
+    epochs: int = 10
+    """Passes over the aggregated data after each round."""
+    batch_size: int = 4096
+    learning_rate: float = 1e-3
+    log_std: float = -1.5
+    """The PPO policy's log standard deviation after cloning (exploration of the fine-tuning)."""
+    critic_warmup: int = 0
+    """Interactions of PPO training with the actor held still (only the critic learns)."""
+
+    @classmethod
+    def from_table(cls, table: dict[str, Any]) -> ImitationSettings:
+        known = {f.name for f in fields(cls)}
+        unknown = set(table) - known
+        if unknown:
+            raise ConfigError(f"imitation: unknown key(s) {sorted(unknown)}; known: {sorted(known)}")
+        settings = cls(**table)
+        for name in ("vessels", "epochs", "batch_size"):
+            if getattr(settings, name) < 1:
+                raise ConfigError(f"imitation.{name}: must be positive, got {getattr(settings, name)}")
+        if settings.rounds < 0 or settings.critic_warmup < 0:
+            raise ConfigError("imitation.rounds and imitation.critic_warmup must be zero or positive")
+        if settings.episode_steps is not None and settings.episode_steps < 1:
+            raise ConfigError(f"imitation.episode_steps: must be positive, got {settings.episode_steps}")
+        return settings
+
+
+def collect(
+    phase: Phase,
+    vessels: int,
+    steps: int,
+    rng: np.random.Generator,
+    policy: Callable[[np.ndarray], np.ndarray] | None = None,
+) -> tuple[np.ndarray, np.ndarray]:
+    """Raw observations ``(M, d)`` and the controller's normalised actions ``(M, k)`` along rollouts.
+
+    One episode per vessel from the phase's start distribution, driven by ``policy`` (raw
+    observations -> actions in [-1, 1]) or, if None, by the controller itself.
+    """
+    sim = DockingSimulator(phase, vessels)
+    controller = ClassicalController(phase, sim.vessel)
+    obs = sim.reset(rng)
+    alive = np.ones(vessels, dtype=bool)
+    seen, labels = [], []
+    for _ in range(steps):
+        label = controller.act_state(sim.eta, sim.measurements.nu, sim.target)
+        seen.append(obs[alive].astype(np.float32))
+        labels.append(label[alive].astype(np.float32))
+        obs, _, terminated, _, _ = sim.step(label if policy is None else policy(obs))
+        alive &= ~terminated
+        if not alive.any():
+            break
+    return np.concatenate(seen), np.concatenate(labels)
+
+
+class _Actor:
+    """The mean of a PPO policy on observations normalised by the run's VecNormalize."""
+
+    def __init__(self, model: PPO, venv: VecNormalize) -> None:
+        self.policy, self.venv = model.policy, venv
+        self.parameters = [*self.policy.mlp_extractor.policy_net.parameters(), *self.policy.action_net.parameters()]
+
+    def mean(self, normalised: torch.Tensor) -> torch.Tensor:
+        latent = self.policy.mlp_extractor.forward_actor(self.policy.extract_features(normalised))
+        return self.policy.action_net(latent)
+
+    def __call__(self, raw: np.ndarray) -> np.ndarray:
+        with torch.no_grad():
+            normalised = torch.as_tensor(self.venv.normalize_obs(raw), dtype=torch.float32)
+            return np.clip(self.mean(normalised).numpy(), -1.0, 1.0)
+
+
+def _fit(actor: _Actor, obs: np.ndarray, labels: np.ndarray, settings: ImitationSettings, seed: int) -> float:
+    """Least-squares fit of the actor's mean to ``labels``; returns the last epoch's mean squared error."""
+    inputs = torch.as_tensor(actor.venv.normalize_obs(obs), dtype=torch.float32)
+    targets = torch.as_tensor(labels)
+    optimiser = torch.optim.Adam(actor.parameters, lr=settings.learning_rate)
+    generator = torch.Generator().manual_seed(seed)
+    loss_sum = 0.0
+    for _ in range(settings.epochs):
+        order = torch.randperm(len(inputs), generator=generator)
+        loss_sum = 0.0
+        for start in range(0, len(inputs), settings.batch_size):
+            batch = order[start : start + settings.batch_size]
+            loss = torch.nn.functional.mse_loss(actor.mean(inputs[batch]), targets[batch])
+            optimiser.zero_grad()
+            loss.backward()
+            optimiser.step()
+            loss_sum += loss.item() * len(batch)
+    return loss_sum / len(inputs)
+
+
+def clone_controller(
+    model: PPO, venv: VecNormalize, phase: Phase, settings: ImitationSettings, seed: int, log=print
+) -> list[float]:
+    """Fit ``model``'s actor to the classical controller on ``phase`` (DAgger); returns the error per round.
+
+    Sets ``venv``'s observation statistics from the controller's own round and the policy's
+    ``log_std`` to ``settings.log_std``.
+    """
+    rng = np.random.default_rng(seed)
+    steps = settings.episode_steps or phase.episode_steps
+    obs, labels = collect(phase, settings.vessels, steps, rng)
+    venv.obs_rms.mean = obs.mean(axis=0).astype(np.float64)
+    venv.obs_rms.var = obs.var(axis=0).astype(np.float64)
+    venv.obs_rms.count = float(len(obs))
+    actor = _Actor(model, venv)
+    errors = [_fit(actor, obs, labels, settings, seed)]
+    log(f"imitation round 0 (controller): {len(obs):,} pairs, mean squared error {errors[-1]:.4f}")
+    for round_ in range(1, settings.rounds + 1):
+        more_obs, more_labels = collect(phase, settings.vessels, steps, rng, policy=actor)
+        obs, labels = np.concatenate([obs, more_obs]), np.concatenate([labels, more_labels])
+        errors.append(_fit(actor, obs, labels, settings, seed + round_))
+        log(f"imitation round {round_} (cloned policy): {len(obs):,} pairs, mean squared error {errors[-1]:.4f}")
+    with torch.no_grad():
+        model.policy.log_std.fill_(settings.log_std)
+    return errors
+
+
+class FrozenActor(BaseCallback):
+    """Keep the PPO actor (mean network and log_std) fixed for the first ``interactions`` of training."""
+
+    def __init__(self, interactions: int) -> None:
+        super().__init__()
+        self.interactions = interactions
+        self.frozen = False
+
+    def _actor_parameters(self) -> list[torch.nn.Parameter]:
+        policy = self.model.policy
+        return [*policy.mlp_extractor.policy_net.parameters(), *policy.action_net.parameters(), policy.log_std]
+
+    def _set(self, frozen: bool) -> None:
+        for parameter in self._actor_parameters():
+            parameter.requires_grad_(not frozen)
+        self.frozen = frozen
+
+    def _on_training_start(self) -> None:
+        self._set(self.model.num_timesteps < self.interactions)
+
+    def _on_step(self) -> bool:
+        if self.frozen and self.num_timesteps >= self.interactions:
+            self._set(False)
+        return True

@@ -1,0 +1,83 @@
+"""Behaviour cloning of the classical controller (asvdock.imitation) and its use in training runs."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import torch
+
+from asvdock.agents import load_agent
+from asvdock.config import ConfigError
+from asvdock.control import ClassicalController
+from asvdock.imitation import FrozenActor, ImitationSettings, _Actor, collect
+from asvdock.simulator import DockingSimulator
+from asvdock.training import build_env, build_model, config_phase, resolved_settings, train
+from conftest import cached_phase
+from training_helpers import tiny_config
+
+SMALL = {"rounds": 1, "vessels": 8, "episode_steps": 60, "epochs": 30, "batch_size": 256}
+
+
+def test_collect_pairs_states_with_the_controller_action():
+    phase = cached_phase("LP4")
+    obs, labels = collect(phase, 4, 30, np.random.default_rng(0))
+    assert obs.shape[1] == len(phase.observation_names) and labels.shape[1] == 5
+    assert len(obs) == len(labels) <= 4 * 30
+    assert np.all(np.abs(labels) <= 1.0)
+    # The first pair of each vessel is its start state and the controller's first action there.
+    sim = DockingSimulator(phase, 4)
+    first = sim.reset(np.random.default_rng(0))
+    expected = ClassicalController(phase, sim.vessel).act_state(sim.eta, sim.measurements.nu, sim.target)
+    np.testing.assert_allclose(obs[:4], first.astype(np.float32))
+    np.testing.assert_allclose(labels[:4], expected.astype(np.float32))
+
+
+def test_cloned_actor_reproduces_the_controller_far_better_than_a_fresh_one(tmp_path):
+    config = tiny_config(phase="LP4", steps=256, imitate="classical", imitation={**SMALL, "critic_warmup": 10_000})
+    settings = resolved_settings(config)
+    phase = config_phase(config)
+    held_out = collect(phase, 8, 60, np.random.default_rng(123))
+
+    def error(model, venv) -> float:
+        return float(np.mean((_Actor(model, venv)(held_out[0]) - held_out[1]) ** 2))
+
+    fresh_venv = build_env(config, settings, None)
+    fresh_venv.obs_rms.mean, fresh_venv.obs_rms.var = held_out[0].mean(0), held_out[0].var(0)
+    fresh = error(build_model(config, settings, fresh_venv, None, seed=0), fresh_venv)
+    agent = load_agent(train(config, tmp_path / "run", progress=False))
+    # The actor was frozen for the whole (256-step) PPO run: the agent is the clone itself.
+    cloned = float(np.mean((agent.act(held_out[0]) - held_out[1]) ** 2))
+    assert cloned < 0.5 * fresh, (cloned, fresh)
+    assert agent.metadata["config"]["imitate"] == "classical"
+    assert np.allclose(agent.log_std.numpy(), ImitationSettings().log_std)
+
+
+def test_frozen_actor_holds_the_actor_and_trains_the_critic(tmp_path):
+    config = tiny_config(phase="LP4", steps=512)
+    settings = resolved_settings(config)
+    venv = build_env(config, settings, None)
+    model = build_model(config, settings, venv, None, seed=0)
+    actor_before = [p.detach().clone() for p in model.policy.action_net.parameters()]
+    critic_before = [p.detach().clone() for p in model.policy.value_net.parameters()]
+    model.learn(total_timesteps=256, callback=FrozenActor(10_000))
+    assert all(torch.equal(a, b) for a, b in zip(actor_before, model.policy.action_net.parameters(), strict=True))
+    assert not all(torch.equal(a, b) for a, b in zip(critic_before, model.policy.value_net.parameters(), strict=True))
+
+
+@pytest.mark.parametrize(
+    ("overrides", "message"),
+    [
+        ({"imitate": "expert"}, "imitate"),
+        ({"imitate": "classical", "init_from": "runs/x"}, "fresh PPO run"),
+        ({"imitate": "classical", "algo": "sac"}, "fresh PPO run"),
+        ({"imitation": {"rounds": 2}}, "imitate is not set"),
+        ({"imitate": "classical", "imitation": {"round": 2}}, "unknown key"),
+        ({"imitate": "classical", "imitation": {"vessels": 0}}, "imitation.vessels"),
+    ],
+)
+def test_bad_imitation_settings_are_rejected(overrides, message):
+    config = tiny_config(**{k: v for k, v in overrides.items() if k != "algo"})
+    if "algo" in overrides:
+        config.algo = overrides["algo"]
+    with pytest.raises(ConfigError, match=message):
+        config.validate()
