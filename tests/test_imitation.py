@@ -33,7 +33,7 @@ def test_collect_pairs_states_with_the_controller_action():
 
 
 def test_cloned_actor_reproduces_the_controller_far_better_than_a_fresh_one(tmp_path):
-    config = tiny_config(phase="LP4", steps=256, imitate="classical", imitation={**SMALL, "critic_warmup": 10_000})
+    config = tiny_config(phase="LP4", steps=256, imitate="classical", imitation=SMALL, critic_warmup=10_000)
     settings = resolved_settings(config)
     phase = config_phase(config)
     held_out = collect(phase, 8, 60, np.random.default_rng(123))
@@ -73,6 +73,8 @@ def test_frozen_actor_holds_the_actor_and_trains_the_critic(tmp_path):
         ({"imitation": {"rounds": 2}}, "imitate is not set"),
         ({"imitate": "classical", "imitation": {"round": 2}}, "unknown key"),
         ({"imitate": "classical", "imitation": {"vessels": 0}}, "imitation.vessels"),
+        ({"critic_warmup": -1}, "critic_warmup"),
+        ({"critic_warmup": 100, "algo": "sac"}, "critic_warmup"),
     ],
 )
 def test_bad_imitation_settings_are_rejected(overrides, message):

@@ -6,8 +6,8 @@ A PPO actor is fitted by least squares to the normalised actions of
 still labelled by the controller running alongside, so that the data covers the states the
 policy itself reaches). The observation normalisation of the run is set from the collected
 observations, the policy's exploration noise to ``log_std``, and PPO then trains on the phase's
-reward as usual; :class:`FrozenActor` holds the actor still for the first ``critic_warmup``
-interactions so that the untrained critic does not steer the first policy updates.
+reward as usual; :class:`FrozenActor` (the run's ``critic_warmup``) holds the actor still for
+the first interactions so that the untrained critic does not steer the first policy updates.
 
 The rollouts use the batched simulator without autoreset: one episode per vessel and round, a
 vessel's data ending at its first contact. Stable-Baselines3 has no imitation learning; the
@@ -49,8 +49,6 @@ class ImitationSettings:
     learning_rate: float = 1e-3
     log_std: float = -1.5
     """The PPO policy's log standard deviation after cloning (exploration of the fine-tuning)."""
-    critic_warmup: int = 0
-    """Interactions of PPO training with the actor held still (only the critic learns)."""
 
     @classmethod
     def from_table(cls, table: dict[str, Any]) -> ImitationSettings:
@@ -62,8 +60,8 @@ class ImitationSettings:
         for name in ("vessels", "epochs", "batch_size"):
             if getattr(settings, name) < 1:
                 raise ConfigError(f"imitation.{name}: must be positive, got {getattr(settings, name)}")
-        if settings.rounds < 0 or settings.critic_warmup < 0:
-            raise ConfigError("imitation.rounds and imitation.critic_warmup must be zero or positive")
+        if settings.rounds < 0:
+            raise ConfigError(f"imitation.rounds: must be zero or positive, got {settings.rounds}")
         if settings.episode_steps is not None and settings.episode_steps < 1:
             raise ConfigError(f"imitation.episode_steps: must be positive, got {settings.episode_steps}")
         return settings

@@ -86,6 +86,9 @@ class TrainConfig:
     """``"classical"``: start PPO from a clone of the classical controller (asvdock.imitation)."""
     imitation: dict[str, Any] = field(default_factory=dict)
     """Settings of the cloning (:class:`asvdock.imitation.ImitationSettings`)."""
+    critic_warmup: int = 0
+    """PPO only: interactions at the start of training with the actor (mean and log-std) frozen, so
+    that a critic that starts untrained (after cloning or a transfer to a new reward) learns first."""
     torch_threads: int = 1
     """torch intra-op threads. The networks are small: on a shared machine more threads slow training
     down (2.6x with two runs on two cores; a lone run on an idle machine gains 1.4x from two; docs/performance.md)."""
@@ -102,6 +105,8 @@ class TrainConfig:
         if self.activation is not None and self.activation not in ACTIVATION_CLASSES:
             raise ConfigError(f"activation: '{self.activation}' is not one of {', '.join(ACTIVATION_CLASSES)}")
         preset(self.preset, self.algo)
+        if self.critic_warmup < 0 or (self.critic_warmup and self.algo != "ppo"):
+            raise ConfigError(f"critic_warmup: a non-negative number of PPO interactions, got {self.critic_warmup}")
         if self.imitate is not None:
             if self.imitate != "classical":
                 raise ConfigError(f"imitate: '{self.imitate}' is not 'classical'")
@@ -426,14 +431,15 @@ def _run_segment(
         transfer_from_run(model, venv, Path(config.init_from), config_phase(config))
     run_callback = RunCallback(venv, run_dir, config, state, progress)
     callback: BaseCallback = run_callback
-    if config.imitate:
-        from asvdock.imitation import FrozenActor, ImitationSettings, clone_controller
+    if config.imitate and checkpoint is None:
+        from asvdock.imitation import ImitationSettings, clone_controller
 
         imitation = ImitationSettings.from_table(config.imitation)
-        if checkpoint is None:
-            errors = clone_controller(model, venv, config_phase(config), imitation, config.seed, log=_stderr)
-            state["imitation_errors"] = errors
-        callback = CallbackList([run_callback, FrozenActor(imitation.critic_warmup)])
+        state["imitation_errors"] = clone_controller(model, venv, config_phase(config), imitation, config.seed, _stderr)
+    if config.critic_warmup:
+        from asvdock.imitation import FrozenActor
+
+        callback = CallbackList([run_callback, FrozenActor(config.critic_warmup)])
     remaining = config.steps - model.num_timesteps
     if remaining > 0:
         model.learn(
