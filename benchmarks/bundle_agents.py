@@ -26,7 +26,8 @@ BUNDLE = {
     "LP2-a-thesis": ("bundle/LP2-a/agent.safetensors", None),
     "LP2-eta": ("lp4-precise-fine/agent.safetensors", "LP2-eta"),
     "LP2-eta-thesis": ("bundle/LP2-eta/agent.safetensors", None),
-    "LP3": ("bundle/LP3/agent.safetensors", None),
+    "LP3": ("lp3-precise-sdd1-lr1e-4/agent.safetensors", "LP3"),
+    "LP3-thesis": ("bundle/LP3/agent.safetensors", None),
     "LP3-precise": ("bundle/LP3-precise/agent.safetensors", "LP3"),
     "LP4": ("lp4-precise-fine/agent.safetensors", "LP4"),
     "LP4-precise": ("lp4-precise/agent.safetensors", "LP4"),
@@ -53,6 +54,8 @@ Every run comes from a committed config (the first line of each names its comman
   (then ``--resume --steps 6000000``),
   ``runs/lp1-eta-precise`` (then ``--resume --steps 6000000``), ``runs/lp1-eta-precise-smooth``,
   ``runs/lp1-a-precise``, then ``runs/lp1-a-precise-sdd1`` (from it, bundled as LP1-a),
+  ``runs/lp3-precise-sdd2-lr1e-4`` (from ``runs/bundle/LP3-precise``), then ``runs/lp3-precise-sdd1-lr1e-4``
+  (from it, bundled as LP3),
   ``runs/lp1-a-precise-smooth`` and ``runs/lp2-a-precise``: ``asvdock train
   --config configs/<run name>.toml --out runs/<run name>``.
 """

@@ -40,6 +40,7 @@ EVALUATION_PHASE = {
     "LP2-eta-thesis": "LP2-eta",
     "LP3": "LP3",
     "LP3-precise": "LP3",
+    "LP3-thesis": "LP3",
     "LP4": "LP4",
     "LP4-precise": "LP4",
     "LP4-thesis": "LP4",
@@ -188,7 +189,8 @@ def main() -> None:
         "LP4 and LP5 as published therefore hold 2-6 m off the berth (final position errors below) and never "
         "meet the 1 m tolerance. `LP4-precise` and `LP5-precise` narrow both terms (s_obs = 0.3 m, "
         "s_dd = 5 m) and train under a random current (0-0.3 m/s from any direction). LP1 and LP2 need a "
-        "narrower distance term still (s_dd = 2 m for LP1-eta, 1 m for LP2-a) and the approach term r_ddot "
+        "narrower distance term still (s_dd = 2 m for LP1-eta, 1 m for LP2-a and, after 2 m, for LP1-a) and "
+        "the approach term r_ddot "
         "of LP2-LP4 (LP1-eta-precise), and for LP1-a/LP2-a the distance and heading terms besides r_fa, whose "
         "overlap barely changes when the hull moves 1 m along the rectangle.",
         "- **Agents near the quay keep a safety margin.** Fine-tuned agents settle about 0.9 m to the side of "
@@ -219,9 +221,11 @@ def main() -> None:
         "",
         "`LP4-penalty` is the rate penalty (thesis 4.7) on `LP4-precise` with C_f = -0.7, C_a = -1.5 and "
         "s_dd = 3 m (`configs/lp4-penalty-strong.toml`); weaker penalties halved the rates too little, and "
-        "stronger ones with s_dd = 5 m left the ship just over 1 m off the berth. `LP3` is the faithful "
-        "agent: no LP3 variant tried did clearly better plain (0-13 % success, 7-13 % contact on 300 starts; "
-        "with the gated compensation `LP3-precise` does, see the table). "
+        "stronger ones with s_dd = 5 m left the ship just over 1 m off the berth. `LP3` is `LP3-precise` "
+        "(s_dd = 5 m) sharpened in two steps at learning rate 1e-4, s_dd = 2 m and then 1 m "
+        "(`configs/lp3-precise-sdd*-lr1e-4.toml`); the faithful agent is `LP3-thesis`. Most of its remaining "
+        "failures rest 2-9 m abeam of the target, which the azimuths alone do not correct and where a 1 m "
+        "Gaussian has no slope; an entropy bonus made it worse (57 % on 500 starts). "
         "`LP5` is `LP5-precise` at 3 M steps; continuing "
         "or fine-tuning it (longer, entropy bonus, gamma = 0.995, learning rate 1e-4, from the fine-tuned "
         "LP4) gave 38-84 % against its 81-86 %.",

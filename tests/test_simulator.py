@@ -19,7 +19,7 @@ from asvdock.geometry import (
 from asvdock.harbour import load_harbour
 from asvdock.phases import load_phase
 from asvdock.simulator import DockingSimulator, Scene, berth_rectangles
-from asvdock.vessel import load_vessel
+from asvdock.vessel import euler_step, load_vessel, thrust
 from conftest import cached_phase, thesis_rows, thesis_state
 from test_harbour import transformed_layout
 
@@ -221,3 +221,23 @@ def test_overlap_loss_of_a_one_metre_shift(along, across, loss):
     eta = target + np.array([[c * along - s * across, s * along + c * across, 0.0]])
     f_a = Scene(load_vessel(), phase).measure(eta, np.zeros((1, 3)), target).f_a[0]
     assert 1.0 - f_a == pytest.approx(loss, abs=5e-5)
+
+
+@pytest.mark.parametrize("phase_name", ["LP3", "LP4-extended"])
+def test_step_advances_as_the_public_thrust_and_euler_functions(phase_name):
+    """The step's fused kernel (action map, thrust, Euler) equals physical_action -> thrust -> euler_step."""
+    sim = DockingSimulator(cached_phase(phase_name), 16, current=(0.2, 0.7))
+    sim.reset(np.random.default_rng(3))
+    rng = np.random.default_rng(4)
+    for _ in range(3):
+        action = rng.uniform(-1.3, 1.3, (16, len(sim.action_indices)))
+        physical = sim.physical_action(action)
+        expected = euler_step(sim.vessel, sim.eta, sim.nu_r, thrust(sim.vessel, physical), (0.2, 0.7))
+        previous = sim.last_action.copy()
+        _, _, _, _, info = sim.step(action)
+        np.testing.assert_array_equal(info["action"], physical)
+        np.testing.assert_allclose(sim.eta, expected[0], rtol=0, atol=1e-12)
+        np.testing.assert_allclose(sim.nu_r, expected[1], rtol=0, atol=1e-12)
+        normalised = (physical - sim.vessel.action_mean) / sim.vessel.action_scale
+        np.testing.assert_allclose(sim.last_action, normalised)
+    np.testing.assert_allclose(sim.action_change, normalised - previous)
