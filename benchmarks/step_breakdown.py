@@ -42,7 +42,7 @@ def main() -> None:
     physical = sim.physical_action(batch)
     tau = thrust(sim.vessel, physical)
     current = (sim.current_speed, sim.current_direction)
-    quantities = sim.measurements.reward_inputs(np.zeros(1))
+    quantities = sim.measurements.reward_inputs(np.zeros(1))  # the dict form (PhaseReward.__call__)
     if "rate" in sim.phase.reward.terms:
         quantities.update(action_change=np.zeros((1, 5)), action_range=sim.action_range)
     parts = {

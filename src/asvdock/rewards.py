@@ -126,24 +126,47 @@ class PhaseReward:
             ]
         )
         """The weights in the order :func:`_components` reads them."""
-        self.optional = tuple(
-            (name, None if _OPTIONAL_INPUTS[name] in w.terms else _PLACEHOLDERS[name]) for name in _OPTIONAL_INPUTS
+        self.placeholders = tuple(
+            None if term in w.terms else _PLACEHOLDERS[name] for name, term in _OPTIONAL_INPUTS.items()
         )
-        """(name, None if a term of the phase reads it, else the placeholder passed instead)."""
+        """Per optional input (order of ``_OPTIONAL_INPUTS``): None if a term reads it, else the array passed
+        instead."""
 
     def __call__(self, q: dict[str, np.ndarray]) -> tuple[np.ndarray, dict[str, np.ndarray]]:
         """The total reward ``(N,)`` and the components by name (``r_obs`` ...) for quantities ``q``."""
-        values = np.empty((8, len(q["l"])))
+        optional = (q.get(name) for name in _OPTIONAL_INPUTS)
+        return self.evaluate(q["l"], q["d_obs"], q["d_d"], q["psi_tilde"], q["d_d_dot"], q["u"], *optional)
+
+    def evaluate(
+        self,
+        land: np.ndarray,
+        d_obs: np.ndarray,
+        d_d: np.ndarray,
+        psi_tilde: np.ndarray,
+        d_d_dot: np.ndarray,
+        u: np.ndarray,
+        zone_gap: np.ndarray | None = None,
+        f_a: np.ndarray | None = None,
+        action_change: np.ndarray | None = None,
+        action_range: np.ndarray | None = None,
+    ) -> tuple[np.ndarray, dict[str, np.ndarray]]:
+        """:meth:`__call__` with the quantities as arguments (``land`` is l); inputs no term reads may be None."""
+        values = np.empty((8, len(land)))
+        optional = (zone_gap, f_a, action_change, action_range)
+        placeholders = self.placeholders
         _components(
             self.on,
             self.weights,
-            q["l"],
-            q["d_obs"],
-            q["d_d"],
-            q["psi_tilde"],
-            q["d_d_dot"],
-            q["u"],
-            *[q[name] if placeholder is None else placeholder for name, placeholder in self.optional],
+            land,
+            d_obs,
+            d_d,
+            psi_tilde,
+            d_d_dot,
+            u,
+            *[
+                value if placeholder is None else placeholder
+                for value, placeholder in zip(optional, placeholders, strict=True)
+            ],
             values,
         )
         return values[0], {name: values[row] for name, row in self.rows}

@@ -25,7 +25,7 @@ BRAKING_HORIZON = 600  # [steps] longest braking simulated for the admissibility
 MAX_REDRAWS = 1000
 
 
-@dataclass
+@dataclass(slots=True)
 class Measurements:
     """Everything observed of N vessels at one instant (spec section 4); all ``(N,)`` unless noted."""
 
@@ -150,6 +150,7 @@ class Scene:
         table = np.empty((len(_MEASURED), len(eta)))
         _measure_vessels(
             eta,
+            nu,
             target,
             self.distance_map,
             self.area_lines,
@@ -164,14 +165,14 @@ class Scene:
             x_tilde=table[0],
             y_tilde=table[1],
             psi_tilde=table[2],
-            d_d=table[6],
+            d_d=table[9],
             nu=nu,
-            l=table[3],
-            h=table[7],
-            d_obs=table[4],
-            psi_tilde_obs=table[5],
-            f_a=self.overlap(eta, table[9], table[10], target) if self.phase.needs_overlap else None,
-            zone_gap=table[8] if self.phase.needs_zone_gap else None,
+            l=table[6],
+            h=table[10],
+            d_obs=table[7],
+            psi_tilde_obs=table[8],
+            f_a=self.overlap(eta, table[12], table[13], target) if self.phase.needs_overlap else None,
+            zone_gap=table[11] if self.phase.needs_zone_gap else None,
             table=table,
         )
 
@@ -202,23 +203,28 @@ class Scene:
         return f_a
 
 
-_MEASURED = ("x_tilde", "y_tilde", "psi_tilde", "l", "d_obs", "psi_tilde_obs", "d_d", "h", "zone_gap", "cos", "sin")
-"""Rows of the array :func:`_measure_vessels` fills, named as in :class:`Measurements` (the first six in
-the order of the observations of spec table 4, without the velocity)."""
+_MEASURED = (
+    *("x_tilde", "y_tilde", "psi_tilde", "u", "v", "r", "l", "d_obs", "psi_tilde_obs"),
+    *("d_d", "h", "zone_gap", "cos", "sin"),
+)
+"""Rows of the array :func:`_measure_vessels` fills, named as in :class:`Measurements`; the first nine are
+the SV1 observations in the order of spec table 4 (``u, v, r`` a copy of ``nu``)."""
+SV1_ROWS = 9
 
 
 # Compiled kernels. They loop over vessels in machine code (numba), so that one vessel costs a few
 # microseconds instead of the ~60 numpy calls a batched pass needs, and N vessels stay one call.
 @njit(cache=True, error_model="numpy")
-def _measure_vessels(eta, target, distance_map, area_lines, vertices, lines_A, hull_x, hull_y, scaled_normals, out):
-    """Fill ``out`` (rows as ``_MEASURED``, N) for vessels at ``eta`` ``(N, 3)`` heading for ``target``.
+def _measure_vessels(eta, nu, target, distance_map, area_lines, vertices, lines_A, hull_x, hull_y, scaled_normals, out):
+    """Fill ``out`` (rows as ``_MEASURED``, N) for vessels at ``eta`` ``(N, 3)`` with velocity ``nu`` heading
+    for ``target``.
 
     ``distance_map`` (5, m K) maps ``[1, x, y, cos psi, sin psi]`` to the signed distance of hull
     vertex k to line j (column ``j K + k``, the docking area's lines first, then the speed zone's).
     The distances run with the vessels innermost, which the compiler vectorises.
     """
     n, rows, area_rows = eta.shape[0], distance_map.shape[1], area_lines * vertices
-    x, y, cos, sin = eta[:, 0], eta[:, 1], out[9], out[10]
+    x, y, cos, sin = eta[:, 0], eta[:, 1], out[12], out[13]
     for i in range(n):
         cos[i], sin[i] = np.cos(eta[i, 2]), np.sin(eta[i, 2])
     area, zone, least = np.full(n, np.inf), np.full(n, np.inf), np.full(n, np.inf)
@@ -268,13 +274,14 @@ def _measure_vessels(eta, target, distance_map, area_lines, vertices, lines_A, h
         out[0, i] = x_tilde
         out[1, i] = y_tilde
         out[2, i] = wrap_scalar(eta[i, 2] - target[i, 2])
-        out[3, i] = 1.0 if area[i] < 0.0 else 0.0
-        out[4, i] = max(reach - reach / extent, 0.0)
+        out[3, i], out[4, i], out[5, i] = nu[i, 0], nu[i, 1], nu[i, 2]
+        out[6, i] = 1.0 if area[i] < 0.0 else 0.0
+        out[7, i] = max(reach - reach / extent, 0.0)
         # psi~_obs = psi - atan2 of the obstacle direction in NED = -(its bearing in the body frame).
-        out[5, i] = wrap_scalar(-np.arctan2(body_y, body_x))
-        out[6, i] = np.hypot(x_tilde, y_tilde)
-        out[7, i] = 1.0 if zone[i] >= 0.0 else 0.0
-        out[8, i] = max(-zone[i], 0.0)
+        out[8, i] = wrap_scalar(-np.arctan2(body_y, body_x))
+        out[9, i] = np.hypot(x_tilde, y_tilde)
+        out[10, i] = 1.0 if zone[i] >= 0.0 else 0.0
+        out[11, i] = max(-zone[i], 0.0)
 
 
 @njit(cache=True)
@@ -472,7 +479,6 @@ class DockingSimulator:
         self.measurements: Measurements | None = None
         self._action_shape = (n, len(self.action_indices))
         self._rate_penalty = "rate" in phase.reward.terms
-        self._time_step = np.array(self.vessel.time_step)
         v = self.vessel
         self._vessel_arrays = (
             v.action_mean,
@@ -648,17 +654,17 @@ class DockingSimulator:
         self._raise_if_bad(action, bad)
         self._update_measurements()
         m = self.measurements
-        d_d_dot = np.subtract(m.d_d, self.previous_d_d)
-        np.divide(d_d_dot, self._time_step, out=d_d_dot)
+        d_d_dot = m.d_d - self.previous_d_d
+        if self.vessel.time_step != 1.0:
+            d_d_dot /= self.vessel.time_step
         self.previous_d_d = m.d_d
         if m.f_a is not None:
             self.f_a_dot = (m.f_a - self.previous_f_a) / self.vessel.time_step
             self.previous_f_a = m.f_a
-        quantities = m.reward_inputs(d_d_dot)
-        if self._rate_penalty:
-            quantities["action_change"] = self.action_change * self.vessel.action_scale
-            quantities["action_range"] = self.action_range
-        reward, parts = self.reward(quantities)
+        change = self.action_change * self.vessel.action_scale if self._rate_penalty else None
+        reward, parts = self.reward.evaluate(
+            m.l, m.d_obs, m.d_d, m.psi_tilde, d_d_dot, m.nu[:, 0], m.zone_gap, m.f_a, change, self.action_range
+        )
         info = {
             **parts,
             "d_d": m.d_d,
@@ -697,10 +703,10 @@ class DockingSimulator:
         """Raw observations ``(N, d)`` in the order of the phase's state vector (spec table 4)."""
         m = self.measurements
         vector = self.phase.state_vector
+        if vector == "SV1":
+            return np.ascontiguousarray(m.table[:SV1_ROWS].T)
         obs = np.empty((len(self.observation_names), self.num_vessels))
-        obs[0:3] = m.table[0:3]  # x~, y~, psi~
-        obs[3:6] = m.nu.T
-        obs[6:9] = m.table[3:6]  # l, d_obs, psi~_obs
+        obs[:SV1_ROWS] = m.table[:SV1_ROWS]
         if vector == "SV2":
             obs[9], obs[10] = m.f_a, self.f_a_dot
         elif vector == "SV3":
