@@ -42,9 +42,10 @@ def main() -> None:
     physical = sim.physical_action(batch)
     tau = thrust(sim.vessel, physical)
     current = (sim.current_speed, sim.current_direction)
-    quantities = sim.measurements.reward_inputs(np.zeros(1))  # the dict form (PhaseReward.__call__)
-    if "rate" in sim.phase.reward.terms:
-        quantities.update(action_change=np.zeros((1, 5)), action_range=sim.action_range)
+    m = sim.measurements
+    quantities = {"land": m.l, "d_obs": m.d_obs, "d_d": m.d_d, "psi_tilde": m.psi_tilde, "d_d_dot": np.zeros(1)}
+    quantities.update(u=m.nu[:, 0], zone_gap=m.zone_gap, f_a=m.f_a)
+    quantities.update(action_change=np.zeros((1, 5)), action_range=sim.action_range)
     parts = {
         "DockingEnv.step": lambda: env.step(action),
         "DockingSimulator.step": lambda: sim.step(batch),
@@ -52,7 +53,7 @@ def main() -> None:
         "thrust allocation (thrust)": lambda: thrust(sim.vessel, physical),
         "Euler step (euler_step)": lambda: euler_step(sim.vessel, sim.eta, sim.nu_r, tau, current),
         "measurements (Scene.measure)": lambda: sim.scene.measure(sim.eta, sim.nu_r, sim.target),
-        "rewards (PhaseReward)": lambda: sim.reward(quantities),
+        "rewards (PhaseReward.evaluate)": lambda: sim.reward.evaluate(*quantities.values()),
         "observation vector (observations)": sim.observations,
     }
     print(f"{args.phase}, one vessel, best of {args.repeats} x {args.number:,} calls\n")

@@ -105,7 +105,6 @@ class Scene:
             ]
         ).reshape(5, -1)
         """T (5, m K): line-major, then vertex."""
-        self.distance_rows = np.ascontiguousarray(self.distance_map.T)
         self.lines_A = lines_A
         self.hull_x, self.hull_y = hx.copy(), hy.copy()
         self.hull_scaled_normals = vessel.safety_hull_A / vessel.safety_hull_b[:, None]
@@ -121,25 +120,19 @@ class Scene:
         box_edges = np.array([2 * self.half_length, 2 * self.half_width, 2 * self.half_length, 2 * self.half_width])
         self.box_parallel = (1e-12 * box_edges)[:, None, None]
 
-    def _distance_rows(self, eta: np.ndarray, cos: np.ndarray, sin: np.ndarray) -> np.ndarray:
-        """Signed distances ``(m K, N)``: row ``j K + k`` is hull vertex k to line j."""
-        q = np.empty((5, len(eta)))
-        q[0] = 1.0
-        q[1:3] = eta[:, :2].T
-        q[3] = cos
-        q[4] = sin
-        return self.distance_rows @ q
+    def _least_distances(self, eta: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Least signed distance [m] of a safety-hull vertex to the docking area's and to the speed zone's lines."""
+        area, zone = np.empty(len(eta)), np.empty(len(eta))
+        _least_distances(eta, self.distance_map, self.area_rows, area, zone)
+        return area, zone
 
     def contact(self, eta: np.ndarray) -> np.ndarray:
         """``l`` of vessels at ``eta``: True where a safety-hull vertex lies outside S_s."""
-        rows = self._distance_rows(eta, np.cos(eta[:, 2]), np.sin(eta[:, 2]))
-        return np.minimum.reduce(rows[: self.area_rows], axis=0) < 0.0
+        return self._least_distances(eta)[0] < 0.0
 
     def contact_and_zone_at(self, eta: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """``l`` and ``h`` of vessels at ``eta``."""
-        rows = self._distance_rows(eta, np.cos(eta[:, 2]), np.sin(eta[:, 2]))
-        area = np.minimum.reduce(rows[: self.area_rows], axis=0)
-        zone = np.minimum.reduce(rows[self.area_rows :], axis=0)
+        area, zone = self._least_distances(eta)
         return area < 0.0, zone >= 0.0
 
     def measure(self, eta: np.ndarray, nu: np.ndarray, target: np.ndarray) -> Measurements:
@@ -214,6 +207,33 @@ SV1_ROWS = 9
 
 # Compiled kernels. They loop over vessels in machine code (numba), so that one vessel costs a few
 # microseconds instead of the ~60 numpy calls a batched pass needs, and N vessels stay one call.
+@njit(cache=True)
+def _signed_distance(distance_map, row, x, y, cos, sin) -> float:
+    """Signed distance [m] of hull vertex k to line j (``row = j K + k``) for a vessel at (x, y, psi)."""
+    return (
+        distance_map[0, row]
+        + distance_map[1, row] * x
+        + distance_map[2, row] * y
+        + distance_map[3, row] * cos
+        + distance_map[4, row] * sin
+    )
+
+
+@njit(cache=True)
+def _least_distances(eta, distance_map, area_rows, area, zone) -> None:
+    """Fill ``area`` and ``zone`` (N,) with each vessel's least signed distance to the docking area's lines
+    (rows below ``area_rows``) and to the speed zone's."""
+    for i in range(eta.shape[0]):
+        x, y, cos, sin = eta[i, 0], eta[i, 1], np.cos(eta[i, 2]), np.sin(eta[i, 2])
+        area[i], zone[i] = np.inf, np.inf
+        for row in range(distance_map.shape[1]):
+            distance = _signed_distance(distance_map, row, x, y, cos, sin)
+            if row < area_rows:
+                area[i] = min(area[i], distance)
+            else:
+                zone[i] = min(zone[i], distance)
+
+
 @njit(cache=True, error_model="numpy")
 def _measure_vessels(eta, nu, target, distance_map, area_lines, vertices, lines_A, hull_x, hull_y, scaled_normals, out):
     """Fill ``out`` (rows as ``_MEASURED``, N) for vessels at ``eta`` ``(N, 3)`` with velocity ``nu`` heading
@@ -230,16 +250,9 @@ def _measure_vessels(eta, nu, target, distance_map, area_lines, vertices, lines_
     area, zone, least = np.full(n, np.inf), np.full(n, np.inf), np.full(n, np.inf)
     nearest = np.zeros(n, dtype=np.int64)
     for row in range(rows):
-        t0, t1, t2, t3, t4 = (
-            distance_map[0, row],
-            distance_map[1, row],
-            distance_map[2, row],
-            distance_map[3, row],
-            distance_map[4, row],
-        )
         if row < area_rows:
             for i in range(n):
-                distance = t0 + t1 * x[i] + t2 * y[i] + t3 * cos[i] + t4 * sin[i]
+                distance = _signed_distance(distance_map, row, x[i], y[i], cos[i], sin[i])
                 area[i] = min(area[i], distance)
                 # Closest obstacle, thesis eqs. 3.14-3.15: the first vertex/area-line pair (line-major)
                 # of least distance, a vertex outside counting as 0.
@@ -249,17 +262,11 @@ def _measure_vessels(eta, nu, target, distance_map, area_lines, vertices, lines_
                 nearest[i] = row if closer else nearest[i]
         else:
             for i in range(n):
-                zone[i] = min(zone[i], t0 + t1 * x[i] + t2 * y[i] + t3 * cos[i] + t4 * sin[i])
+                zone[i] = min(zone[i], _signed_distance(distance_map, row, x[i], y[i], cos[i], sin[i]))
     for i in range(n):
         c, s, row = cos[i], sin[i], nearest[i]
         line, vertex = row // vertices, row % vertices
-        gap = (
-            distance_map[0, row]
-            + distance_map[1, row] * x[i]
-            + distance_map[2, row] * y[i]
-            + distance_map[3, row] * c
-            + distance_map[4, row] * s
-        )
+        gap = _signed_distance(distance_map, row, x[i], y[i], c, s)
         # The obstacle is the vertex's projection on the line; body-frame vector to it v_b = h_k + gap R(psi)^T a_j.
         nx, ny = lines_A[line, 0], lines_A[line, 1]
         body_x = hull_x[vertex] + gap * (c * nx + s * ny)
