@@ -1,7 +1,7 @@
 """Reward components of the learning phases (docking-model.md section 6, thesis eqs. 3.22-3.27).
 
 Each component is written as the thesis's scalar formula for one vessel (``r_obs`` ...);
-:func:`rewards` evaluates those a phase uses for N vessels in one compiled pass (numba) and
+:class:`PhaseReward` evaluates those a phase uses for N vessels in one compiled pass (numba) and
 returns the total and the components by name (``r_obs``, ``r_dd`` ...).
 """
 

@@ -2,7 +2,10 @@
 
 This is the single physics core behind every environment (the single
 ``DockingEnv`` is this core with N = 1). All arrays have the vessel as their
-first axis; nothing loops over vessels in Python.
+first axis; nothing loops over vessels in Python: a step is three compiled
+(numba) loops over the vessels, ``_advance`` (actions, thrust, Euler step),
+``_measure_vessels`` (spec 4) and the reward pass of :class:`asvdock.rewards.PhaseReward`,
+so that one vessel costs microseconds and N vessels stay one call.
 
 Units: metres, seconds, radians, kN. Start velocities are relative to the water
 (equal to over ground without current); observations use velocity over ground.
