@@ -120,8 +120,6 @@ class Scene:
         self.normal_b = offsets.copy()
         self.half_length = harbour.berth_length / 2
         self.half_width = harbour.berth_width / 2
-        box_edges = np.array([2 * self.half_length, 2 * self.half_width, 2 * self.half_length, 2 * self.half_width])
-        self.box_parallel = (1e-12 * box_edges)[:, None, None]
 
     def _least_distances(self, eta: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Least signed distance [m] of a safety-hull vertex to the docking area's and to the speed zone's lines."""
@@ -664,9 +662,7 @@ class DockingSimulator:
         self._raise_if_bad(action, bad)
         self._update_measurements()
         m = self.measurements
-        d_d_dot = m.d_d - self.previous_d_d
-        if self.vessel.time_step != 1.0:
-            d_d_dot /= self.vessel.time_step
+        d_d_dot = (m.d_d - self.previous_d_d) / self.vessel.time_step
         self.previous_d_d = m.d_d
         if m.f_a is not None:
             self.f_a_dot = (m.f_a - self.previous_f_a) / self.vessel.time_step

@@ -152,9 +152,25 @@ def current_in_body(psi: np.ndarray, speed: np.ndarray | float, direction: np.nd
     ``speed`` Vc [m/s] and ``direction`` beta [rad, the way the water moves, from North]
     are scalars or ``(N,)`` arrays.
     """
+    psi = np.asarray(psi, dtype=float)
+    body = np.zeros((len(psi), 3))
+    _current_in_body_vessels(psi, _per_vessel(speed, len(psi)), _per_vessel(direction, len(psi)), body)
+    return body
+
+
+@njit(cache=True)
+def _current_in_body_vessels(psi, speed, direction, body):
+    """:func:`current_in_body_of` for every vessel, into ``body[:, :2]``."""
+    for i in range(psi.shape[0]):
+        body[i, 0], body[i, 1] = current_in_body_of(psi[i], speed[i], direction[i])
+
+
+@njit(cache=True)
+def current_in_body_of(psi: float, speed: float, direction: float) -> tuple[float, float]:
+    """Surge and sway [m/s] of the current in the body frame of one vessel (compiled; :func:`current_in_body`)."""
     north, east = speed * np.cos(direction), speed * np.sin(direction)
     c, s = np.cos(psi), np.sin(psi)
-    return np.stack([c * north + s * east, -s * north + c * east, np.zeros_like(psi)], axis=1)
+    return c * north + s * east, -s * north + c * east
 
 
 def velocity_over_ground(nu_r: np.ndarray, psi: np.ndarray, current: tuple) -> np.ndarray:
@@ -220,10 +236,10 @@ def euler_step_of(eta, nu_r, tau, speed, direction, velocity_matrix, force_matri
     u_r, v_r, r = nu_r
     c, s = np.cos(psi), np.sin(psi)
     u, v = u_r, v_r
-    if speed != 0.0:  # nu = nu_r + R(psi)^T [Vc cos beta, Vc sin beta, 0]
-        north, east = speed * np.cos(direction), speed * np.sin(direction)
-        u += c * north + s * east
-        v += -s * north + c * east
+    if speed != 0.0:  # nu = nu_r + nu_c^b
+        current_u, current_v = current_in_body_of(psi, speed, direction)
+        u += current_u
+        v += current_v
     pose = (x + h * (c * u - s * v), y + h * (s * u + c * v), wrap_scalar(psi + h * r))
     A, B = velocity_matrix, force_matrix
     X, Y, N = tau
