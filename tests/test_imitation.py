@@ -78,8 +78,6 @@ def test_frozen_actor_holds_the_actor_and_trains_the_critic(tmp_path):
     ],
 )
 def test_bad_imitation_settings_are_rejected(overrides, message):
-    config = tiny_config(**{k: v for k, v in overrides.items() if k != "algo"})
-    if "algo" in overrides:
-        config.algo = overrides["algo"]
+    config = tiny_config(**overrides)
     with pytest.raises(ConfigError, match=message):
         config.validate()

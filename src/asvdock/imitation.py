@@ -31,6 +31,7 @@ from asvdock.config import ConfigError
 from asvdock.control import ClassicalController
 from asvdock.phases import Phase
 from asvdock.simulator import DockingSimulator
+from asvdock.training import actor_layers
 
 
 @dataclass(frozen=True)
@@ -95,12 +96,17 @@ def collect(
     return np.concatenate(seen), np.concatenate(labels)
 
 
+def actor_parameters(model: PPO) -> list[torch.nn.Parameter]:
+    """Weights and biases of the PPO actor's mean network (the layers an agent file exports)."""
+    return [parameter for layer in actor_layers(model)[0] for parameter in layer.parameters()]
+
+
 class _Actor:
     """The mean of a PPO policy on observations normalised by the run's VecNormalize."""
 
     def __init__(self, model: PPO, venv: VecNormalize) -> None:
         self.policy, self.venv = model.policy, venv
-        self.parameters = [*self.policy.mlp_extractor.policy_net.parameters(), *self.policy.action_net.parameters()]
+        self.parameters = actor_parameters(model)
 
     def mean(self, normalised: torch.Tensor) -> torch.Tensor:
         latent = self.policy.mlp_extractor.forward_actor(self.policy.extract_features(normalised))
@@ -167,12 +173,8 @@ class FrozenActor(BaseCallback):
         self.interactions = interactions
         self.frozen = False
 
-    def _actor_parameters(self) -> list[torch.nn.Parameter]:
-        policy = self.model.policy
-        return [*policy.mlp_extractor.policy_net.parameters(), *policy.action_net.parameters(), policy.log_std]
-
     def _set(self, frozen: bool) -> None:
-        for parameter in self._actor_parameters():
+        for parameter in [*actor_parameters(self.model), self.model.policy.log_std]:
             parameter.requires_grad_(not frozen)
         self.frozen = frozen
 
