@@ -11,6 +11,7 @@ from stable_baselines3.common.vec_env import VecEnv
 import asvdock  # noqa: F401 - registers the ids
 from asvdock.envs import DockingEnv, DockingVectorEnv, SB3VecEnv, SteadyStateCompensation, SteadyStateCompensator
 from asvdock.envs.registration import ENV_IDS
+from asvdock.phases import near_field
 
 
 @pytest.mark.parametrize("env_id", list(ENV_IDS))
@@ -192,3 +193,15 @@ def test_steady_state_compensation_integrates_and_saturates():
     compensated, _ = env.reset(seed=0, options={"state": [600.0, 600.0, 0.0, 0.0, 0.0, 0.0]})
     np.testing.assert_allclose(compensated[:2], raw[:2] + np.array([1e-4 * raw[0], 1e-5 * raw[1]]), rtol=1e-6)
     np.testing.assert_array_equal(compensated[2:], raw[2:])
+
+
+def test_compensation_recomputes_the_near_field_inputs_from_the_shifted_position():
+    assert SteadyStateCompensation(DockingEnv("LP3-near-field")).compensator.near_field
+    comp = SteadyStateCompensator(1, gains=(0.0, 0.0), near_field=True)
+    comp.error[:] = [2.0, -1.0]
+    obs = np.zeros((1, 11))
+    obs[0, :2] = [3.0, 0.0]
+    obs[0, -2:] = near_field(np.array([3.0]), np.array([0.0])).T
+    compensated = comp(obs)
+    np.testing.assert_allclose(compensated[0, :2], [5.0, -1.0])
+    np.testing.assert_allclose(compensated[0, -2:], near_field(np.array([5.0]), np.array([-1.0]))[:, 0])

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from asvdock.config import ConfigError
-from asvdock.phases import BUNDLED_PHASES, STATE_VECTORS, load_phase
+from asvdock.phases import BUNDLED_PHASES, NEAR_FIELD_OBSERVATIONS, STATE_VECTORS, load_phase, observing
 from asvdock.simulator import DockingSimulator
 from conftest import cached_phase
 
@@ -80,6 +80,8 @@ def test_user_phase_extends_a_bundled_one(tmp_path):
         ('extends = "LP4"\n[reward]\nC_dd = nan', "C_dd: contains NaN"),
         ('extends = "LP4"\n[start]\nx = [10.0, -10.0]', r"start.x: lower bound"),
         ('extends = "LP4"\n[start]\nsea_surge = [2.0, 3.0]', "sea_surge and sea_heading"),
+        ('extends = "LP4"\n[start]\nnear_fraction = 1.5', r"near_fraction: 1.5 is outside"),
+        ('extends = "LP4"\n[start]\nnear_offset = [5.0, -5.0]', r"near_offset: lower bound"),
         ('extends = "LP4"\n[target]\nberth = 3', "target.berth: index 3"),
         ('extends = "LP4"\nepisode_steps = 0', "episode_steps"),
         ('extends = "LP4"\nharbour = "atlantis"', "atlantis"),
@@ -126,6 +128,19 @@ def test_start_states_follow_table_3_5(name):
         assert np.all(np.abs(relative) <= np.pi / 4 + 1e-12)
 
 
+def test_near_starts_fall_close_to_the_target_and_leave_the_other_draws_unchanged(tmp_path):
+    path = tmp_path / "LP3-near.toml"
+    path.write_text('extends = "LP3"\n[start]\nnear_fraction = 0.5\nnear_offset = [-8.0, 8.0]')
+    phase, plain = load_phase(path), cached_phase("LP3")
+    eta, _, target, *_ = DockingSimulator(phase, 400).sample_starts(np.random.default_rng(4), 400)
+    offset = np.abs(eta[:, :2] - target[:, :2])
+    near = np.all(offset <= 8.0, axis=1)
+    assert 0.5 < near.mean() < 1.0  # half of the draws, more of the valid starts (far draws are redrawn)
+    assert np.all(offset.max(axis=1)[~near] > 8.0)
+    plain_eta, *_ = DockingSimulator(plain, 400).sample_starts(np.random.default_rng(4), 400)
+    assert np.mean(np.all(np.abs(plain_eta[:, :2] - target[:, :2]) <= 8.0, axis=1)) < 0.01
+
+
 def test_lp5_sea_starts_arrive_fast_and_can_brake(vessel):
     phase = cached_phase("LP5")
     sim = DockingSimulator(phase, 300)
@@ -146,3 +161,12 @@ def test_lp5_sea_starts_arrive_fast_and_can_brake(vessel):
     _, raw_zone = sim.scene.contact_and_zone_at(raw_eta)
     fine = sim.brakes_safely(raw_eta, raw_nu, speed, direction) | sim.scene.contact(raw_eta)
     assert not np.all(fine[~raw_zone])
+
+
+def test_observing_switches_on_the_near_field_inputs_only_for_an_agent_that_reads_them():
+    lp3 = cached_phase("LP3")
+    near = observing(lp3, (*lp3.observation_names, *NEAR_FIELD_OBSERVATIONS))
+    assert near.near_field and near.start == lp3.start and near.reward == lp3.reward
+    assert observing(lp3, lp3.observation_names) is lp3
+    assert observing(lp3, None) is lp3
+    assert observing(lp3, cached_phase("LP5").observation_names) is lp3

@@ -189,6 +189,22 @@ def test_partial_reset_matches_a_fresh_simulator():
     assert np.all(sim.elapsed[[1, 4]] == 0) and np.all(sim.elapsed[[0, 2, 3, 5]] == 5)
 
 
+def test_near_field_inputs_follow_the_target_offset_close_by_and_saturate_far_away():
+    phase = cached_phase("LP3-near-field")
+    assert phase.observation_names == (*cached_phase("LP3").observation_names, "x_near", "y_near")
+    target = np.tile(phase.target_pose, (3, 1))
+    states = np.zeros((3, 6))
+    states[:, :3] = [[700.0, 639.5, 0.0], [700.0, 635.0, np.pi / 2], [300.0, 640.0, 0.0]]
+    obs = DockingSimulator(phase, 3).reset(np.random.default_rng(0), states=states, targets=target)
+    np.testing.assert_allclose(obs[0, -2:], [0.0, 0.5 / 1.1])  # 0.5 m: almost x~, y~ themselves
+    np.testing.assert_allclose(obs[1, -2:], [5.0 / 2.0, 0.0], atol=1e-12)  # 5 m ahead: halved
+    np.testing.assert_allclose(obs[2, -2:], [400.0 / 81.0, 0.0])  # 400 m: ~5 m along the bearing
+    np.testing.assert_allclose(
+        obs[:, :9],
+        DockingSimulator(cached_phase("LP3"), 3).reset(np.random.default_rng(0), states=states, targets=target),
+    )
+
+
 def test_velocity_observation_is_over_ground_with_current():
     phase = cached_phase("LP4")
     sim = DockingSimulator(phase, 1, current=(0.25, np.pi / 4))

@@ -24,7 +24,7 @@ from typing import Any
 
 import numpy as np
 
-from asvdock.phases import Phase
+from asvdock.phases import Phase, observing
 
 
 class ControllerError(ValueError):
@@ -122,7 +122,7 @@ def wrap_controller(obj: Any, name: str, phase: Phase | None = None) -> BatchedC
             name, "agent", obj, phase=_phase_name(obj), observation_names=tuple(names) if names else None
         )
         if phase is not None:
-            check_compatible(wrapped, phase)
+            check_compatible(wrapped, observed_phase(wrapped, phase))
         return wrapped
     if callable(obj):
         return BatchedController(name, "callable", obj)
@@ -137,6 +137,11 @@ def _phase_name(obj: Any) -> str | None:
     if phase is None:
         return None
     return phase if isinstance(phase, str) else getattr(phase, "name", None)
+
+
+def observed_phase(controller: BatchedController, phase: Phase) -> Phase:
+    """``phase`` with the inputs the controller observes (:func:`asvdock.phases.observing`)."""
+    return observing(phase, controller.observation_names)
 
 
 def check_compatible(controller: BatchedController, phase: Phase) -> None:

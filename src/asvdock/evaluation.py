@@ -41,7 +41,7 @@ import numpy as np
 from scipy.stats import binomtest
 
 from asvdock.config import ConfigError, data_path
-from asvdock.controllers import BatchedController, check_compatible, resolve_controller
+from asvdock.controllers import BatchedController, check_compatible, observed_phase, resolve_controller
 from asvdock.envs.common import build_simulator
 from asvdock.envs.wrappers import SteadyStateCompensator, compensator
 from asvdock.geometry import wrap_angle
@@ -458,6 +458,7 @@ def evaluate(
     """
     phase_obj = phase if isinstance(phase, Phase) else load_phase(phase, harbour=harbour)
     ctrl = resolve_controller(controller, phase_obj)
+    phase_obj = observed_phase(ctrl, phase_obj)
     check_compatible(ctrl, phase_obj)
     steps = int(max_steps or phase_obj.episode_steps)
     if steps < 1:
@@ -477,7 +478,8 @@ def evaluate(
         rows = slice(first, min(first + chunk_size, episodes))
         n = rows.stop - rows.start
         sim = build_simulator(phase_obj, n, harbour, current, vessel)
-        integrator = compensator(sse if isinstance(sse, str) else "thesis", n, sim.vessel.time_step) if sse else None
+        mode = sse if isinstance(sse, str) else "thesis"
+        integrator = compensator(mode, n, sim.vessel.time_step, phase_obj.near_field) if sse else None
         trajectories = rollout(
             ctrl,
             sim,

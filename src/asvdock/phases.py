@@ -13,7 +13,7 @@ thesis phases are bundled in ``asvdock/data/phases``; a user's own file may
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field, fields
+from dataclasses import dataclass, field, fields, replace
 from pathlib import Path
 from typing import Any
 
@@ -35,6 +35,20 @@ STATE_VECTORS: dict[str, tuple[str, ...]] = {
 }
 """Observation names per state vector (spec table 4). SV4's actions are normalised to [-1, 1]."""
 
+NEAR_FIELD_OBSERVATIONS = ("x_near", "y_near")
+"""Inputs a phase with ``near_field = true`` appends to its state vector (not in the thesis): the
+target's body-frame position saturated, ``(x~, y~) / (1 + d_d / NEAR_FIELD_SCALE)`` [m]."""
+NEAR_FIELD_SCALE = 5.0
+"""[m] Distance below which x_near, y_near follow x~, y~; beyond it they tend to 5 m x the bearing's
+cosine and sine, so that their running normalisation keeps metres readable at the berth."""
+
+
+def near_field(x_tilde: np.ndarray, y_tilde: np.ndarray) -> np.ndarray:
+    """``(2, N)``: x_near, y_near [m] of :data:`NEAR_FIELD_OBSERVATIONS` for body-frame target offsets [m]."""
+    shrink = 1.0 / (1.0 + np.hypot(x_tilde, y_tilde) / NEAR_FIELD_SCALE)
+    return np.stack([x_tilde * shrink, y_tilde * shrink])
+
+
 REWARD_TERMS = ("obs", "dd", "psi", "fa", "ddot", "u", "rate")
 """Reward components of spec section 6, by the suffix of their name (``r_obs`` ...)."""
 
@@ -46,10 +60,13 @@ VARIANT_PHASES = (
     "LP2-a-precise",
     "LP2-eta-precise",
     "LP3-precise",
+    "LP3-near-field",
     "LP4-precise",
+    "LP4-near-field",
     "LP4-penalty-precise",
     "LP4-extended-precise",
     "LP5-precise",
+    "LP5-near-field",
 )
 """Bundled variants that are not in the thesis (each file says what it changes and why)."""
 KNOWN_PHASES = BUNDLED_PHASES + VARIANT_PHASES
@@ -118,6 +135,11 @@ class StartConfig:
     """Per-episode current speed range [m/s] (variants; the thesis phases have none)."""
     current_direction: tuple[float, float] = (0.0, 0.0)
     """Per-episode current direction range [rad] (direction the water moves towards)."""
+    near_fraction: float = 0.0
+    """Share of draws placed close to the target instead (variants: practice of the last metres); the
+    share of starts is larger where far draws are often redrawn (in contact)."""
+    near_offset: tuple[float, float] = (-10.0, 10.0)
+    """Offset range of x and y from the target [m] of those close starts."""
 
 
 @dataclass(frozen=True)
@@ -138,12 +160,14 @@ class Phase:
     """True if only the position is the objective (LP3)."""
     episode_steps: int = 1200
     """Default episode length [steps of h seconds]."""
+    near_field: bool = False
+    """True if the observations end with :data:`NEAR_FIELD_OBSERVATIONS` (variants)."""
     source: str = field(default="", compare=False)
     """Where the phase was read from."""
 
     @property
     def observation_names(self) -> tuple[str, ...]:
-        return STATE_VECTORS[self.state_vector]
+        return STATE_VECTORS[self.state_vector] + (NEAR_FIELD_OBSERVATIONS if self.near_field else ())
 
     @property
     def action_indices(self) -> np.ndarray:
@@ -159,6 +183,16 @@ class Phase:
     def needs_zone_gap(self) -> bool:
         """True if the distance outside the harbour must be computed (the r_u term)."""
         return "u" in self.reward.terms
+
+
+def observing(phase: Phase, observation_names: tuple[str, ...] | None) -> Phase:
+    """``phase``, with ``near_field`` switched on if ``observation_names`` are its state vector plus the
+    near-field inputs: an agent of a ``*-near-field`` variant judged on the phase it varies (the
+    same starts, dynamics and success; one more pair of inputs)."""
+    with_near_field = (*STATE_VECTORS[phase.state_vector], *NEAR_FIELD_OBSERVATIONS)
+    if observation_names is not None and tuple(observation_names) == with_near_field and not phase.near_field:
+        return replace(phase, near_field=True)
+    return phase
 
 
 def load_phase(
@@ -244,6 +278,7 @@ def phase_from_table(table: dict[str, Any], where: str, harbour: str | Path | Ha
         target_pose=target_pose,
         position_only=bool(target.get("position_only", False)),
         episode_steps=steps,
+        near_field=bool(table.get("near_field", False)),
         source=where,
     )
 
@@ -268,7 +303,7 @@ def _reward(table: dict[str, Any], where: str) -> RewardConfig:
 
 def _start(table: dict[str, Any], where: str) -> StartConfig:
     optional = {}
-    for key in ("sea_surge", "sea_heading", "current_speed", "current_direction"):
+    for key in ("sea_surge", "sea_heading", "current_speed", "current_direction", "near_offset"):
         if key in table:
             optional[key] = as_range(table[key], f"{where}.{key}")
     if ("sea_surge" in optional) != ("sea_heading" in optional):
@@ -283,5 +318,6 @@ def _start(table: dict[str, Any], where: str) -> StartConfig:
         surge=as_range(require(table, "surge", where), f"{where}.surge"),
         target_heading_offsets=tuple(float(o) for o in offsets),
         admissible_braking=bool(table.get("admissible_braking", False)),
+        near_fraction=as_float(table.get("near_fraction", 0.0), f"{where}.near_fraction", 0.0, 1.0),
         **optional,
     )

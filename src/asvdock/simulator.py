@@ -19,7 +19,7 @@ import numpy as np
 from numba import njit
 
 from asvdock.geometry import body_to_world, polygon_area, wrap_angle, wrap_scalar
-from asvdock.phases import Phase
+from asvdock.phases import Phase, near_field
 from asvdock.rewards import PhaseReward
 from asvdock.vessel import VesselParams, euler_step, euler_step_of, load_vessel, thrust, thrust_of, velocity_over_ground
 
@@ -574,6 +574,9 @@ class DockingSimulator:
         eta[:, 1] = target[:, 1] + rng.uniform(*start.y, size=n)
         eta[:, 2] = wrap_angle(target[:, 2] + rng.uniform(*start.psi, size=n))
         speed = rng.uniform(*start.surge, size=n)
+        if start.near_fraction > 0:
+            near = rng.random(n) < start.near_fraction
+            eta[near, :2] = target[near, :2] + rng.uniform(*start.near_offset, size=(int(near.sum()), 2))
         at_sea = np.zeros(n, dtype=bool)
         if start.sea_surge is not None:
             _, in_zone = self.scene.contact_and_zone_at(eta)
@@ -709,7 +712,7 @@ class DockingSimulator:
         """Raw observations ``(N, d)`` in the order of the phase's state vector (spec table 4)."""
         m = self.measurements
         vector = self.phase.state_vector
-        if vector == "SV1":
+        if vector == "SV1" and not self.phase.near_field:
             return np.ascontiguousarray(m.table[:SV1_ROWS].T)
         obs = np.empty((len(self.observation_names), self.num_vessels))
         obs[:SV1_ROWS] = m.table[:SV1_ROWS]
@@ -720,4 +723,6 @@ class DockingSimulator:
         elif vector == "SV4":
             obs[9:14] = self.last_action.T
             obs[14:19] = self.action_change.T
+        if self.phase.near_field:
+            obs[-2:] = near_field(m.x_tilde, m.y_tilde)
         return np.ascontiguousarray(obs.T)

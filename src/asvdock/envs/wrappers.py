@@ -15,6 +15,8 @@ from __future__ import annotations
 import gymnasium as gym
 import numpy as np
 
+from asvdock.phases import near_field
+
 THESIS_GAINS = (1e-4, 1e-5)
 """k_i for (x~, y~) [1/s] (table 3.6)."""
 THESIS_LIMITS = (10.0, 50.0)
@@ -28,7 +30,11 @@ SSE_MODES: dict[str, dict] = {
 
 
 class SteadyStateCompensator:
-    """Batched integrator over N observation rows; columns 0 and 1 are x~ and y~ [m]."""
+    """Batched integrator over N observation rows; columns 0 and 1 are x~ and y~ [m].
+
+    With ``near_field`` the last two columns are x_near, y_near (``Phase.near_field``), recomputed
+    from the compensated x~, y~.
+    """
 
     def __init__(
         self,
@@ -37,7 +43,9 @@ class SteadyStateCompensator:
         limits: tuple[float, float] = THESIS_LIMITS,
         time_step: float = 1.0,
         active_radius: float | None = None,
+        near_field: bool = False,
     ) -> None:
+        self.near_field = near_field
         self.active_radius = active_radius
         """Integrate only while sqrt(x~^2 + y~^2) is below this [m]; None: always (the thesis)."""
         self.gains = np.asarray(gains, dtype=float)
@@ -62,14 +70,16 @@ class SteadyStateCompensator:
             self.error = np.where(near[:, None], integrated, self.error)
         compensated = np.array(obs, copy=True)
         compensated[:, :2] += self.error
+        if self.near_field:
+            compensated[:, -2:] = near_field(compensated[:, 0], compensated[:, 1]).T
         return compensated
 
 
-def compensator(mode: str, num_envs: int, time_step: float = 1.0) -> SteadyStateCompensator:
+def compensator(mode: str, num_envs: int, time_step: float = 1.0, near_field: bool = False) -> SteadyStateCompensator:
     """A compensator with one of the :data:`SSE_MODES` settings."""
     if mode not in SSE_MODES:
         raise ValueError(f"unknown steady-state compensation '{mode}': use one of {', '.join(SSE_MODES)}")
-    return SteadyStateCompensator(num_envs, time_step=time_step, **SSE_MODES[mode])
+    return SteadyStateCompensator(num_envs, time_step=time_step, near_field=near_field, **SSE_MODES[mode])
 
 
 class SteadyStateCompensation(gym.ObservationWrapper):
@@ -77,7 +87,10 @@ class SteadyStateCompensation(gym.ObservationWrapper):
 
     def __init__(self, env: gym.Env, gains=THESIS_GAINS, limits=THESIS_LIMITS) -> None:
         super().__init__(env)
-        self.compensator = SteadyStateCompensator(1, gains, limits, env.unwrapped.simulator.vessel.time_step)
+        simulator = env.unwrapped.simulator
+        self.compensator = SteadyStateCompensator(
+            1, gains, limits, simulator.vessel.time_step, near_field=simulator.phase.near_field
+        )
 
     def reset(self, **kwargs):
         self.compensator.reset()

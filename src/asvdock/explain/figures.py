@@ -31,6 +31,8 @@ STATE_LABELS = {
     "h": "$h$",
     "f_a": "$f_a$",
     "f_a_dot": r"$\dot{f}_a$",
+    "x_near": r"$\tilde{x}_{near}$",
+    "y_near": r"$\tilde{y}_{near}$",
 }
 OUTPUT_LABELS = {"f1": "$f_1$", "f2": "$f_2$", "f3": "$f_3$", "a1": r"$\alpha_1$", "a2": r"$\alpha_2$"}
 

@@ -27,7 +27,7 @@ from asvdock.explain.figures import plot_comparison, plot_episode, plot_fidelity
 from asvdock.explain.policy import PolicyFunction, policy_from_agent
 from asvdock.explain.shapley import METHODS, Background, Explanation, explain
 from asvdock.explain.states import Controller, background_and_test, run_episode
-from asvdock.phases import Phase, load_phase
+from asvdock.phases import Phase, load_phase, observing
 
 
 @dataclass
@@ -55,6 +55,7 @@ def agent_subject(agent_or_path, phase: str | Phase | None = None, output: str =
     if not isinstance(phase, Phase):
         # an agent trained on a variant (LP4-precise) is explained on the thesis phase it is evaluated on
         phase = load_phase(phase or getattr(agent, "evaluation_phase", agent.phase))
+    phase = observing(phase, getattr(agent, "observation_names", None))
     policy = policy_from_agent(agent, phase, output)
     return Subject(policy, lambda obs: agent.act(obs, deterministic=True), phase, label)
 
