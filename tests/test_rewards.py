@@ -146,6 +146,19 @@ def test_speed_margin_extends_the_speed_term_outside_the_harbour():
     np.testing.assert_array_equal(reward_components(early, q, 2.5)["r_u"], [-5.0, -5.0, 0.0, 0.0])
 
 
+def test_braking_term_penalises_closing_faster_than_the_vessel_can_stop():
+    """closing^2 > 2 a d_obs with a = 0.04 m/s^2: 2 m/s straight at a wall 40 m off is too fast, 60 m is not."""
+    w = replace(cached_phase("LP5").reward, terms=("brake",))
+    d_obs = np.array([40.0, 60.0, 40.0, 40.0, 40.0, 0.5])
+    surge = np.array([2.0, 2.0, -2.0, 0.0, 2.0, 0.0])
+    sway = np.array([0.0, 0.0, 0.0, 2.0, 2.0, 0.3])
+    # obstacle dead ahead, ahead, ahead (moving astern), to starboard (psi~_obs = -pi/2), abeam to port, to starboard
+    bearing = np.array([0.0, 0.0, 0.0, -np.pi / 2, np.pi / 2, -np.pi / 2])
+    q = {name: np.zeros(6) for name in ("l", "d_d", "psi_tilde", "d_d_dot")}
+    q.update(d_obs=d_obs, u=surge, v=sway, psi_tilde_obs=bearing)
+    np.testing.assert_array_equal(reward_components(w, q, 2.5)["r_brake"], [-1.0, 0.0, 0.0, -1.0, 0.0, -1.0])
+
+
 def test_negative_speed_margin_is_rejected():
     with pytest.raises(ConfigError, match="speed_margin"):
         load_phase("LP5", overrides={"reward": {"speed_margin": -1.0}})

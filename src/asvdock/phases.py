@@ -49,7 +49,7 @@ def near_field(x_tilde: np.ndarray, y_tilde: np.ndarray) -> np.ndarray:
     return np.stack([x_tilde * shrink, y_tilde * shrink])
 
 
-REWARD_TERMS = ("obs", "dd", "psi", "fa", "ddot", "u", "rate")
+REWARD_TERMS = ("obs", "dd", "psi", "fa", "ddot", "u", "rate", "brake")
 """Reward components of spec section 6, by the suffix of their name (``r_obs`` ...)."""
 
 BUNDLED_PHASES = ("LP1-a", "LP1-eta", "LP2-a", "LP2-eta", "LP3", "LP4", "LP4-penalty", "LP4-extended", "LP5")
@@ -61,12 +61,15 @@ VARIANT_PHASES = (
     "LP2-eta-precise",
     "LP3-precise",
     "LP3-near-field",
+    "LP3-brake",
     "LP4-precise",
     "LP4-near-field",
+    "LP4-brake",
     "LP4-penalty-precise",
     "LP4-extended-precise",
     "LP5-precise",
     "LP5-near-field",
+    "LP5-brake",
 )
 """Bundled variants that are not in the thesis (each file says what it changes and why)."""
 KNOWN_PHASES = BUNDLED_PHASES + VARIANT_PHASES
@@ -109,6 +112,11 @@ class RewardConfig:
     """Rate penalty per unit of |f_dot| / f_range (thesis 4.7)."""
     C_a: float = -0.15
     """Rate penalty per unit of |alpha_dot| / alpha_range (thesis 4.7)."""
+    C_brake: float = -1.0
+    """Reward per step while the vessel closes on the closest obstacle too fast to stop before it
+    (variants; not in the thesis)."""
+    brake_deceleration: float = 0.04
+    """[m/s^2] Deceleration the braking term assumes: too fast is closing speed^2 > 2 a d_obs."""
 
 
 @dataclass(frozen=True)
@@ -293,7 +301,7 @@ def _reward(table: dict[str, Any], where: str) -> RewardConfig:
     if extra:
         raise ConfigError(f"{where}: unknown weight(s) {sorted(extra)}")
     weights = {key: as_float(value, f"{where}.{key}") for key, value in table.items() if key != "terms"}
-    for width in ("s_obs", "s_dd", "s_psi", "s_fa", "ddot_saturation"):
+    for width in ("s_obs", "s_dd", "s_psi", "s_fa", "ddot_saturation", "brake_deceleration"):
         if weights.get(width, 1.0) <= 0:
             raise ConfigError(f"{where}.{width}: must be positive")
     if weights.get("speed_margin", 0.0) < 0:

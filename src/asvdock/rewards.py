@@ -12,13 +12,22 @@ from numba import njit
 
 from asvdock.phases import REWARD_TERMS, RewardConfig
 
-_OPTIONAL_INPUTS = {"zone_gap": "u", "f_a": "fa", "action_change": "rate", "action_range": "rate"}
+_OPTIONAL_INPUTS = {
+    "zone_gap": "u",
+    "f_a": "fa",
+    "action_change": "rate",
+    "action_range": "rate",
+    "v": "brake",
+    "psi_tilde_obs": "brake",
+}
 """Inputs read only by one term: input name -> term."""
 _PLACEHOLDERS = {
     "zone_gap": np.zeros(0),
     "f_a": np.zeros(0),
     "action_change": np.zeros((0, 5)),
     "action_range": np.zeros(0),
+    "v": np.zeros(0),
+    "psi_tilde_obs": np.zeros(0),
 }
 """Empty arrays passed for the inputs no term of the phase reads."""
 
@@ -85,8 +94,22 @@ def r_rate(change: np.ndarray, action_range: np.ndarray, C_f: float, C_a: float)
 
 
 @njit(cache=True)
-def _components(on, k, land, d_obs, d_d, psi_tilde, d_d_dot, u, zone_gap, f_a, change, action_range, out):
-    """Fill ``out`` (1 + 7, N): the total, then each term of REWARD_TERMS in that order (0 where off), per vessel."""
+def r_brake(d_obs: float, psi_tilde_obs: float, u: float, v: float, C_brake: float, deceleration: float) -> float:
+    """Braking term (not in the thesis): C_brake each step the vessel closes on the closest obstacle
+    faster than it could stop before it at ``deceleration`` [m/s^2], closing^2 > 2 a d_obs.
+
+    The closing speed [m/s] is the body velocity (u, v) along the direction of the obstacle,
+    which lies at -psi~_obs from the bow.
+    """
+    closing = u * np.cos(psi_tilde_obs) - v * np.sin(psi_tilde_obs)
+    return C_brake if closing > 0 and closing * closing > 2.0 * deceleration * d_obs else 0.0
+
+
+@njit(cache=True)
+def _components(
+    on, k, land, d_obs, d_d, psi_tilde, d_d_dot, u, zone_gap, f_a, change, action_range, v, psi_tilde_obs, out
+):
+    """Fill ``out`` (1 + 8, N): the total, then each term of REWARD_TERMS in that order (0 where off), per vessel."""
     for i in range(land.shape[0]):
         contact = land[i] > 0.5
         distance = r_dd(contact, d_d[i], psi_tilde[i], k[3], k[4])
@@ -98,9 +121,10 @@ def _components(on, k, land, d_obs, d_d, psi_tilde, d_d_dot, u, zone_gap, f_a, c
             r_ddot(d_d_dot[i], psi_tilde[i], k[9], k[10]) if on[4] else 0.0,
             r_u(zone_gap[i], u[i], k[11], k[12], k[13]) if on[5] else 0.0,
             r_rate(change[i], action_range, k[14], k[15]) if on[6] else 0.0,
+            r_brake(d_obs[i], psi_tilde_obs[i], u[i], v[i], k[16], k[17]) if on[7] else 0.0,
         )
         total = 0.0
-        for term in range(7):
+        for term in range(8):
             out[1 + term, i] = terms[term]
             total += terms[term]
         out[0, i] = total
@@ -111,7 +135,8 @@ class PhaseReward:
 
     ``q`` holds float arrays ``l``, ``d_obs``, ``d_d``, ``psi_tilde``, ``d_d_dot``, ``u`` ``(N,)`` and,
     if the phase needs them, ``zone_gap`` (how far the hull is outside the harbour [m], 0 inside),
-    ``f_a``, ``action_change`` (of the physical actions, ``(N, 5)``) and ``action_range`` ``(5,)``.
+    ``f_a``, ``action_change`` (of the physical actions, ``(N, 5)``), ``action_range`` ``(5,)``, the
+    sway ``v`` [m/s] and ``psi_tilde_obs`` [rad].
     One compiled pass over the vessels evaluates every term; ``speed_limit`` is in m/s.
     """
 
@@ -123,6 +148,7 @@ class PhaseReward:
             [
                 *(w.C_obsT, w.C_obs, w.s_obs, w.C_dd, w.s_dd, w.C_psi, w.s_psi, w.C_fa, w.s_fa, w.C_ddot),
                 *(w.ddot_saturation, float(speed_limit), w.C_u, w.speed_margin, w.C_f, w.C_a),
+                *(w.C_brake, w.brake_deceleration),
             ]
         )
         """The weights in the order :func:`_components` reads them."""
@@ -149,10 +175,12 @@ class PhaseReward:
         f_a: np.ndarray | None = None,
         action_change: np.ndarray | None = None,
         action_range: np.ndarray | None = None,
+        v: np.ndarray | None = None,
+        psi_tilde_obs: np.ndarray | None = None,
     ) -> tuple[np.ndarray, dict[str, np.ndarray]]:
         """:meth:`__call__` with the quantities as arguments (``land`` is l); inputs no term reads may be None."""
-        values = np.empty((8, len(land)))
-        optional = (zone_gap, f_a, action_change, action_range)
+        values = np.empty((1 + len(REWARD_TERMS), len(land)))
+        optional = (zone_gap, f_a, action_change, action_range, v, psi_tilde_obs)
         placeholders = self.placeholders
         _components(
             self.on,

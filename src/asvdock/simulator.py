@@ -62,6 +62,8 @@ class Measurements:
             "u": self.nu[:, 0],
             "zone_gap": self.zone_gap,
             "f_a": self.f_a,
+            "v": self.nu[:, 1],
+            "psi_tilde_obs": self.psi_tilde_obs,
         }
 
 
@@ -672,7 +674,8 @@ class DockingSimulator:
             self.previous_f_a = m.f_a
         change = self.action_change * self.vessel.action_scale if self._rate_penalty else None
         reward, parts = self.reward.evaluate(
-            m.l, m.d_obs, m.d_d, m.psi_tilde, d_d_dot, m.nu[:, 0], m.zone_gap, m.f_a, change, self.action_range
+            *(m.l, m.d_obs, m.d_d, m.psi_tilde, d_d_dot, m.nu[:, 0], m.zone_gap, m.f_a, change, self.action_range),
+            *(m.nu[:, 1], m.psi_tilde_obs),
         )
         info = {
             **parts,
