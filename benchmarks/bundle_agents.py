@@ -26,16 +26,17 @@ BUNDLE = {
     "LP2-a-thesis": ("bundle/LP2-a/agent.safetensors", None),
     "LP2-eta": ("lp4-precise-fine/agent.safetensors", "LP2-eta"),
     "LP2-eta-thesis": ("bundle/LP2-eta/agent.safetensors", None),
-    "LP3": ("lp3-precise-sdd1-lr1e-4/agent.safetensors", "LP3"),
+    "LP3": ("lp3-near-field-6M.safetensors", "LP3"),
     "LP3-thesis": ("bundle/LP3/agent.safetensors", None),
     "LP3-precise": ("bundle/LP3-precise/agent.safetensors", "LP3"),
-    "LP4": ("lp4-precise-fine/agent.safetensors", "LP4"),
+    "LP4": ("lp4-brake/agent.safetensors", "LP4"),
     "LP4-precise": ("lp4-precise/agent.safetensors", "LP4"),
     "LP4-thesis": ("bundle/LP4/agent.safetensors", None),
     "LP4-penalty": ("lp4-penalty-strong/agent.safetensors", "LP4-penalty"),
     "LP4-penalty-thesis": ("bundle/LP4-penalty/agent.safetensors", None),
     "LP4-extended": ("lp4-extended-precise/agent.safetensors", "LP4-extended"),
-    "LP5": ("lp5-precise-3M.safetensors", "LP5"),
+    "LP5": ("lp5-brake-2.5M.safetensors", "LP5"),
+    "LP5-precise": ("lp5-precise-3M.safetensors", "LP5"),
     "LP5-thesis": ("bundle/LP5/agent.safetensors", None),
 }
 """Bundled name -> (agent file under --runs, thesis phase to evaluate on if trained on a variant).
@@ -49,15 +50,23 @@ Every run comes from a committed config (the first line of each names its comman
   ``lp5-precise-3M.safetensors`` is the agent the LP5 run wrote at its configured 3 M steps, copied
   aside before the run was continued (``--resume --steps 6000000``), which scored lower on 200
   seeded starts (84.0 % against 85.5 %);
-- ``runs/lp4-precise-fine`` (bundled as LP4 and, since it berths from the LP2 starts better than any
-  agent trained on LP2-eta, as LP2-eta), ``runs/lp4-penalty-strong``, ``runs/lp4-extended-precise``
+- ``runs/lp4-precise-fine`` (bundled as LP2-eta: it berths from the LP2 starts better than any
+  agent trained on LP2-eta, and than LP4-brake), ``runs/lp4-penalty-strong``, ``runs/lp4-extended-precise``
   (then ``--resume --steps 6000000``),
   ``runs/lp1-eta-precise`` (then ``--resume --steps 6000000``), ``runs/lp1-eta-precise-smooth``,
   ``runs/lp1-a-precise``, then ``runs/lp1-a-precise-sdd1`` (from it, bundled as LP1-a),
   ``runs/lp3-precise-sdd2-lr1e-4`` (from ``runs/bundle/LP3-precise``), then ``runs/lp3-precise-sdd1-lr1e-4``
-  (from it, bundled as LP3),
+  (from it),
   ``runs/lp1-a-precise-smooth`` and ``runs/lp2-a-precise``: ``asvdock train
-  --config configs/<run name>.toml --out runs/<run name>``.
+  --config configs/<run name>.toml --out runs/<run name>``;
+- from ``configs/experiments/`` the same way: ``runs/lp3-near-field`` (from ``runs/lp3-precise-sdd1-lr1e-4``,
+  then ``--resume --steps 4000000`` and ``6000000``; ``lp3-near-field-6M.safetensors`` is its agent at 6 M,
+  copied aside), bundled as LP3; ``runs/lp4-near-field`` (from ``runs/lp4-precise-fine``), then
+  ``runs/lp4-near-field-sdd2`` (then ``--resume --steps 4000000``) and ``runs/lp4-brake`` from it, bundled
+  as LP4; ``runs/lp5-near-field`` (from ``runs/lp5-precise-seed2``), then ``runs/lp5-brake`` from it
+  (``lp5-brake-2.5M.safetensors``: its agent at the configured 2.5 M, copied aside before
+  ``--resume --steps 5000000``, which scored lower), bundled as LP5; the LP5 agent before it is
+  kept as LP5-precise.
 """
 
 

@@ -48,6 +48,7 @@ EVALUATION_PHASE = {
     "LP4-penalty-thesis": "LP4-penalty",
     "LP4-extended": "LP4-extended",
     "LP5": "LP5",
+    "LP5-precise": "LP5",
     "LP5-thesis": "LP5",
 }
 """Bundled agent -> the thesis phase it is evaluated on (variants on the phase they vary)."""

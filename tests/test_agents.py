@@ -10,7 +10,7 @@ import pytest
 import torch
 
 from asvdock.agents import Agent, AgentFileError, bundled_agents, load_agent, write_agent_file
-from asvdock.phases import load_phase
+from asvdock.phases import load_phase, observing
 
 
 def _agent_file(path, phase="LP4", output="linear", sizes=(9, 16, 16, 5)):
@@ -126,6 +126,6 @@ def test_agent_class_is_rebuilt_without_executing_file_content(tmp_path):
 @pytest.mark.parametrize("name", sorted(bundled_agents()))
 def test_bundled_agent_fits_the_phase_it_is_evaluated_on(name):
     agent = load_agent(name)
-    phase = load_phase(agent.evaluation_phase)
+    phase = observing(load_phase(agent.evaluation_phase), agent.observation_names)
     agent.check_phase(phase.observation_names, len(phase.actions))
     assert agent.action_names == tuple(phase.actions)
