@@ -182,7 +182,8 @@ def main() -> None:
         "",
         "The thesis-faithful phases are unchanged and every agent is evaluated on a thesis phase with the same "
         "metrics; the faithful agents are bundled as `<phase>-thesis`. The variants (`src/asvdock/data/phases/"
-        "*-precise.toml`, each file says what it changes and why) answer four problems:",
+        "*-precise.toml`, `*-near-field.toml`, `*-brake.toml`; each file says what it changes and why) answer "
+        "six problems:",
         "",
         "- **The reward's optimum is not the berth.** With the thesis's weights, r_obs (C_obs = -2.5, "
         "s_obs = 1 m) still costs about 1.7 per step at the berth, where the safety hull is 0.9 m from the "
@@ -219,17 +220,36 @@ def main() -> None:
         "last action and its change are observed, so a policy could act as an integrator) was trained under "
         "the random current too: after 3 M interactions it still sat 1.2 m downstream, after 6 M (the bundled "
         "agent) it holds about 0.5 m off under the 0.25 m/s current without any compensation.",
+        "- **A metre at the target is a few hundredths of an input.** Observations are normalised by their "
+        "running statistics, and starts up to 400 m away give x~ and y~ standard deviations of 40-80 m: a metre "
+        "at the target moves the network's input by 0.01-0.03. The `*-near-field` variants append the target "
+        "position saturated beyond 5 m, `x_near, y_near = (x~, y~) / (1 + d_d / 5 m)` "
+        "(`asvdock.phases.NEAR_FIELD_OBSERVATIONS`), whose statistics keep a metre near a unit; the new inputs "
+        "start with zero weight, so a continued agent starts exactly where its source was. An agent that reads "
+        "them is evaluated (and explained) on the thesis phase with the two inputs computed there: the same "
+        "starts, dynamics and success (`asvdock.phases.observing`).",
+        "- **Nothing warns a fast ship before a wall.** The obstacle Gaussian (s_obs = 0.3-1 m) is felt about a "
+        "metre before a wall and the crash penalty at it; a ship from sea at 2-3.5 m/s needs about 75 s of full "
+        "astern to stop. The `*-brake` variants add r_brake = -1 per step while the closing speed c on the "
+        "closest obstacle satisfies c^2 > 2 (0.04 m/s^2) d_obs (docs/environments.md).",
         "",
         "`LP4-penalty` is the rate penalty (thesis 4.7) on `LP4-precise` with C_f = -0.7, C_a = -1.5 and "
         "s_dd = 3 m (`configs/lp4-penalty-strong.toml`); weaker penalties halved the rates too little, and "
         "stronger ones with s_dd = 5 m left the ship just over 1 m off the berth. `LP3` is `LP3-precise` "
-        "(s_dd = 5 m) sharpened in two steps at learning rate 1e-4, s_dd = 2 m and then 1 m "
-        "(`configs/lp3-precise-sdd*-lr1e-4.toml`); the faithful agent is `LP3-thesis`. Most of its remaining "
-        "failures rest 2-9 m abeam of the target, which the azimuths alone do not correct and where a 1 m "
-        "Gaussian has no slope; an entropy bonus made it worse (57 % on 500 starts). "
-        "`LP5` is `LP5-precise` at 3 M steps; continuing "
-        "or fine-tuning it (longer, entropy bonus, gamma = 0.995, learning rate 1e-4, from the fine-tuned "
-        "LP4) gave 38-84 % against its 81-86 %.",
+        "sharpened at learning rate 1e-4 (s_dd = 2 m, then 1 m; `configs/lp3-precise-sdd*-lr1e-4.toml`) and "
+        "continued on `LP3-near-field` to 6 M interactions (`configs/experiments/lp3-near-field.toml`): before "
+        "the near-field inputs most of its failures rested 1-9 m abeam of the target (68 % success), after "
+        "them every failure is a contact on the way; the faithful agent is `LP3-thesis`. `LP4` is the "
+        "fine-tuned LP4-precise continued on `LP4-near-field`, then with s_dd = 2 m, then on `LP4-brake` "
+        "(`configs/experiments/lp4-near-field*.toml`, `lp4-brake.toml`): it berths to within 0.1 m without "
+        "compensation. `LP2-eta` is the fine-tuned LP4-precise (`configs/lp4-precise-fine.toml`), which "
+        "berths from the LP2 starts with fewer contacts than `LP4`. `LP5` is `LP5-precise` (training seed 2) "
+        "continued on `LP5-near-field` and then `LP5-brake` for 2.5 M interactions "
+        "(`configs/experiments/lp5-near-field.toml`, `lp5-brake.toml`); `LP5-precise` is the LP5 agent "
+        "bundled before it (3 M interactions of `configs/lp5-precise.toml`). Continuing or fine-tuning LP5 "
+        "agents otherwise (longer, entropy bonus, gamma = 0.995, learning rate 1e-4, from the fine-tuned LP4, "
+        "mostly sea starts, a stronger braking term) gave 38-88 % on validation starts; all of them are rows "
+        "of configs/experiments/README.md.",
         "",
         "The agents come from committed commands: `asvdock curriculum --config configs/bundled-agents.toml` "
         "(the thesis phases), then `asvdock train --config configs/<run>.toml` for each variant (each config's "

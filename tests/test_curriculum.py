@@ -108,3 +108,24 @@ def test_curriculum_config_rejects_unknown_keys(tmp_path):
     path.write_text("[step]\nLP1-eta = 1000\n")
     with pytest.raises(ConfigError, match="unknown key"):
         load_curriculum_config(path)
+
+
+def test_exploration_std_resets_the_noise_of_a_transferred_policy(lp4_run, tmp_path):
+    from asvdock.agents import load_agent
+
+    config = tiny_config(phase="LP4", steps=512, init_from=str(lp4_run), exploration_std=0.5)
+    agent = load_agent(train(config, tmp_path, progress=False))
+    np.testing.assert_allclose(np.exp(agent.log_std.numpy()), 0.5, rtol=0.05)  # one small update after the reset
+
+
+@pytest.mark.parametrize(
+    "overrides",
+    [
+        {"exploration_std": 0.5},
+        {"exploration_std": 0.0, "init_from": "runs/x"},
+        {"exploration_std": 3.0, "init_from": "runs/x"},
+    ],
+)
+def test_exploration_std_needs_a_transfer_and_a_sensible_value(overrides):
+    with pytest.raises(ConfigError, match="exploration_std"):
+        tiny_config(**overrides).validate()

@@ -89,6 +89,9 @@ class TrainConfig:
     critic_warmup: int = 0
     """PPO only: interactions at the start of training with the actor (mean and log-std) frozen, so
     that a critic that starts untrained (after cloning or a transfer to a new reward) learns first."""
+    exploration_std: float | None = None
+    """PPO with init_from only: set the transferred policy's action standard deviation (in units of the
+    [-1, 1] action range) to this value, for every action, before training; None keeps the source's."""
     torch_threads: int = 1
     """torch intra-op threads. The networks are small: on a shared machine more threads slow training
     down (2.6x with two runs on two cores; a lone run on an idle machine gains 1.4x from two; docs/performance.md)."""
@@ -107,6 +110,12 @@ class TrainConfig:
         preset(self.preset, self.algo)
         if self.critic_warmup < 0 or (self.critic_warmup and self.algo != "ppo"):
             raise ConfigError(f"critic_warmup: a non-negative number of PPO interactions, got {self.critic_warmup}")
+        if self.exploration_std is not None and (
+            self.algo != "ppo" or not self.init_from or not 0 < self.exploration_std <= 2
+        ):
+            raise ConfigError(
+                f"exploration_std: a value in (0, 2] for a PPO run with init_from, got {self.exploration_std}"
+            )
         if self.imitate is not None:
             if self.imitate != "classical":
                 raise ConfigError(f"imitate: '{self.imitate}' is not 'classical'")
@@ -429,6 +438,9 @@ def _run_segment(
         from asvdock.curriculum import transfer_from_run
 
         transfer_from_run(model, venv, Path(config.init_from), config_phase(config))
+        if config.exploration_std is not None:
+            with torch.no_grad():
+                model.policy.log_std.fill_(float(np.log(config.exploration_std)))
     run_callback = RunCallback(venv, run_dir, config, state, progress)
     callback: BaseCallback = run_callback
     if config.imitate and checkpoint is None:

@@ -1,0 +1,99 @@
+"""Where an LP5 agent fails, from the metrics.csv of an evaluation, and how far its outputs are clipped.
+
+    asvdock evaluate LP5 --episodes 300 --seed 1 --out /tmp/lp5
+    python benchmarks/sea_starts.py /tmp/lp5/metrics.csv --agent LP5
+
+Prints the outcomes by kind of start (from sea, |u| above the phase's harbour surge range, or in
+the harbour; towards the normal or the reversed target heading); for the sea starts, the clearance
+that holding full astern from the start would keep (the smallest d_obs over 200 s, as the
+admissible-braking test of spec 7 but measured) by outcome; and with ``--agent`` the share of the
+start states where each unclipped network output lies beyond 1.5, where PPO's exploration noise
+(its standard deviation is printed too) never changes the applied action. Used in docs/results.md.
+"""
+
+from __future__ import annotations
+
+import argparse
+import collections
+import csv
+
+import numpy as np
+
+from asvdock.agents import load_agent
+from asvdock.phases import load_phase, observing
+from asvdock.simulator import DockingSimulator
+
+BRAKING_SECONDS = 200
+SATURATED = 1.5
+
+
+def outcome(row: dict[str, str]) -> str:
+    if row["success"] == "True":
+        return "success"
+    if row["contact"] == "True":
+        return "contact"
+    return "speeding" if float(row["speed_violation_s"]) > 0 else "off the berth"
+
+
+def braking_clearance(phase, rows: list[dict[str, str]]) -> tuple[np.ndarray, np.ndarray]:
+    """Smallest d_obs [m] while holding full astern (f1 = f2 = min, azimuths ahead) from each start,
+    and the time [s] until the surge falls below 0.05 m/s (nan if it does not within 200 s)."""
+    sim = DockingSimulator(phase, len(rows))
+    states = np.array([[float(r[f"start_{k}"]) for k in ("x", "y", "psi", "u", "v", "r")] for r in rows])
+    targets = np.array([[float(r[f"target_{k}"]) for k in ("x", "y", "psi")] for r in rows])
+    sim.reset(np.random.default_rng(0), states=states, targets=targets)
+    astern = np.zeros((len(rows), len(phase.actions)))
+    astern[:, :2] = -1.0
+    clearance = sim.measurements.d_obs.copy()
+    stopped = np.full(len(rows), np.nan)
+    for second in range(1, BRAKING_SECONDS + 1):
+        sim.step(astern)
+        clearance = np.minimum(clearance, sim.measurements.d_obs)
+        stopped[np.isnan(stopped) & (sim.measurements.nu[:, 0] < 0.05)] = second
+    return clearance, stopped
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("metrics", help="metrics.csv of asvdock evaluate")
+    parser.add_argument("--phase", default="LP5")
+    parser.add_argument("--agent", help="agent whose unclipped outputs at the starts are inspected")
+    args = parser.parse_args()
+    phase = load_phase(args.phase)
+    with open(args.metrics, newline="") as file:
+        rows = list(csv.DictReader(file))
+    at_sea = [abs(float(r["start_u"])) > phase.start.surge[1] for r in rows]
+    counts = collections.Counter(
+        ("sea" if sea else "harbour", "reversed" if abs(float(r["target_psi"])) > np.pi / 2 else "normal", outcome(r))
+        for r, sea in zip(rows, at_sea, strict=True)
+    )
+    for key in sorted(counts):
+        print(f"{key[0]:>8} start, {key[1]:>8} target heading, {key[2]:>13}: {counts[key]}")
+    sea_rows = [r for r, sea in zip(rows, at_sea, strict=True) if sea]
+    clearance, stopped = braking_clearance(phase, sea_rows)
+    kinds = np.array([outcome(r) for r in sea_rows])
+    for kind in dict.fromkeys(kinds):
+        values = clearance[kinds == kind]
+        print(
+            f"sea starts, {kind}: full astern keeps a median {np.median(values):.1f} m (10th percentile "
+            f"{np.percentile(values, 10):.1f} m) from the nearest obstacle and stops after a median "
+            f"{np.nanmedian(stopped[kinds == kind]):.0f} s"
+        )
+    if args.agent:
+        agent = load_agent(args.agent)
+        sim = DockingSimulator(observing(phase, agent.observation_names), len(rows))
+        states = np.array([[float(r[f"start_{k}"]) for k in ("x", "y", "psi", "u", "v", "r")] for r in rows])
+        targets = np.array([[float(r[f"target_{k}"]) for k in ("x", "y", "psi")] for r in rows])
+        raw = agent.raw_action(sim.reset(np.random.default_rng(0), states=states, targets=targets))
+        beyond = np.abs(raw) > SATURATED
+        sea = np.array(at_sea)
+        names = ", ".join(agent.action_names)
+        print(
+            f"outputs ({names}) beyond {SATURATED}: sea starts {np.round(beyond[sea].mean(axis=0), 2)}, "
+            f"harbour starts {np.round(beyond[~sea].mean(axis=0), 2)}; "
+            f"noise std {np.round(np.exp(agent.log_std.double().numpy()), 2)}"
+        )
+
+
+if __name__ == "__main__":
+    main()
