@@ -129,3 +129,28 @@ def test_exploration_std_resets_the_noise_of_a_transferred_policy(lp4_run, tmp_p
 def test_exploration_std_needs_a_transfer_and_a_sensible_value(overrides):
     with pytest.raises(ConfigError, match="exploration_std"):
         tiny_config(**overrides).validate()
+
+
+def test_bounded_mean_transfers_the_weights_and_squashes_the_mean(lp4_run):
+    from asvdock.training import actor_layers
+
+    source, source_env = _source_model(lp4_run)
+    config = tiny_config(phase="LP4", init_from=str(lp4_run), bounded_mean=True)
+    settings = resolved_settings(config)
+    venv = build_env(config, settings, None)
+    target = build_model(config, settings, venv, None, seed=1)
+    transfer_from_run(target, venv, lp4_run, config_phase(config))
+    with torch.no_grad():  # move both means beyond the clip, where the squashing matters
+        for model in (source, target):
+            model.policy.action_net.bias += 2.0
+    obs = _lp4_observations()
+    mean, _ = _policy_outputs(source, source_env, obs)
+    bounded, _ = _policy_outputs(target, venv, obs)
+    assert mean.min() > 1.5
+    np.testing.assert_allclose(bounded, np.tanh(mean), atol=1e-6)
+    assert actor_layers(target)[1] == "tanh"
+
+
+def test_bounded_mean_is_a_ppo_option():
+    with pytest.raises(ConfigError, match="bounded_mean"):
+        tiny_config(algo="sac", bounded_mean=True).validate()

@@ -109,8 +109,7 @@ class _Actor:
         self.parameters = actor_parameters(model)
 
     def mean(self, normalised: torch.Tensor) -> torch.Tensor:
-        latent = self.policy.mlp_extractor.forward_actor(self.policy.extract_features(normalised))
-        return self.policy.action_net(latent)
+        return self.policy.get_distribution(normalised).distribution.mean
 
     def __call__(self, raw: np.ndarray) -> np.ndarray:
         with torch.no_grad():

@@ -35,6 +35,7 @@ from stable_baselines3.common.base_class import BaseAlgorithm
 from stable_baselines3.common.callbacks import BaseCallback, CallbackList
 from stable_baselines3.common.noise import NormalActionNoise
 from stable_baselines3.common.off_policy_algorithm import OffPolicyAlgorithm
+from stable_baselines3.common.policies import ActorCriticPolicy
 from stable_baselines3.common.vec_env import VecMonitor, VecNormalize
 from torch import nn
 
@@ -89,6 +90,9 @@ class TrainConfig:
     critic_warmup: int = 0
     """PPO only: interactions at the start of training with the actor (mean and log-std) frozen, so
     that a critic that starts untrained (after cloning or a transfer to a new reward) learns first."""
+    bounded_mean: bool = False
+    """PPO only: the Gaussian's mean is tanh of the network's output (:class:`BoundedMeanPolicy`), so
+    it stays inside the action range, where exploration noise changes the applied action."""
     exploration_std: float | None = None
     """PPO with init_from only: set the transferred policy's action standard deviation (in units of the
     [-1, 1] action range) to this value, for every action, before training; None keeps the source's."""
@@ -110,6 +114,8 @@ class TrainConfig:
         preset(self.preset, self.algo)
         if self.critic_warmup < 0 or (self.critic_warmup and self.algo != "ppo"):
             raise ConfigError(f"critic_warmup: a non-negative number of PPO interactions, got {self.critic_warmup}")
+        if self.bounded_mean and self.algo != "ppo":
+            raise ConfigError("bounded_mean: a PPO option (the other algorithms' actors end in tanh already)")
         if self.exploration_std is not None and (
             self.algo != "ppo" or not self.init_from or not 0 < self.exploration_std <= 2
         ):
@@ -167,6 +173,19 @@ def build_env(config: TrainConfig, settings: dict[str, Any], monitor_file: Path 
     return VecNormalize(venv, norm_obs=True, norm_reward=bool(settings["normalize_reward"]), gamma=gamma)
 
 
+class BoundedMeanPolicy(ActorCriticPolicy):
+    """SB3's PPO policy with the mean of its Gaussian squashed into (-1, 1) by tanh (``bounded_mean``).
+
+    The environment clips actions to [-1, 1]; where SB3's unbounded mean lies beyond that, noise of
+    the trained agents' size (a standard deviation near 0.1) never changes the applied action and
+    the policy gradient there is zero. Its parameters are those of ``MlpPolicy``, so weights transfer
+    between the two; an exported agent ends in tanh.
+    """
+
+    def _get_action_dist_from_latent(self, latent_pi: torch.Tensor):
+        return self.action_dist.proba_distribution(torch.tanh(self.action_net(latent_pi)), self.log_std)
+
+
 def build_model(
     config: TrainConfig, settings: dict[str, Any], venv: VecNormalize, run_dir: Path | None, seed: int
 ) -> BaseAlgorithm:
@@ -178,7 +197,7 @@ def build_model(
         kwargs["action_noise"] = NormalActionNoise(np.zeros(dim), settings["action_noise"] * np.ones(dim))
     algorithm = ALGORITHM_CLASSES[config.algo]
     return algorithm(
-        "MlpPolicy",
+        BoundedMeanPolicy if config.bounded_mean else "MlpPolicy",
         venv,
         policy_kwargs=policy_kwargs,
         seed=seed,
@@ -472,7 +491,7 @@ def actor_layers(model: BaseAlgorithm) -> tuple[list[nn.Linear], str]:
     policy = model.policy
     if isinstance(model, PPO):
         hidden = [m for m in policy.mlp_extractor.policy_net if isinstance(m, nn.Linear)]
-        return [*hidden, policy.action_net], "linear"
+        return [*hidden, policy.action_net], "tanh" if isinstance(policy, BoundedMeanPolicy) else "linear"
     if isinstance(model, SAC):
         hidden = [m for m in policy.actor.latent_pi if isinstance(m, nn.Linear)]
         return [*hidden, policy.actor.mu], "tanh"
