@@ -35,7 +35,7 @@ BUNDLE = {
     "LP4-penalty": ("lp4-penalty-strong/agent.safetensors", "LP4-penalty"),
     "LP4-penalty-thesis": ("bundle/LP4-penalty/agent.safetensors", None),
     "LP4-extended": ("lp4-extended-precise/agent.safetensors", "LP4-extended"),
-    "LP5": ("lp5-brake-2.5M.safetensors", "LP5"),
+    "LP5": ("lp5-brake-bounded-explore-6M.safetensors", "LP5"),
     "LP5-precise": ("lp5-precise-3M.safetensors", "LP5"),
     "LP5-thesis": ("bundle/LP5/agent.safetensors", None),
 }
@@ -64,9 +64,9 @@ Every run comes from a committed config (the first line of each names its comman
   copied aside), bundled as LP3; ``runs/lp4-near-field`` (from ``runs/lp4-precise-fine``), then
   ``runs/lp4-near-field-sdd2`` (then ``--resume --steps 4000000``) and ``runs/lp4-brake`` from it, bundled
   as LP4; ``runs/lp5-near-field`` (from ``runs/lp5-precise-seed2``), then ``runs/lp5-brake`` from it
-  (``lp5-brake-2.5M.safetensors``: its agent at the configured 2.5 M, copied aside before
-  ``--resume --steps 5000000``, which scored lower), bundled as LP5; the LP5 agent before it is
-  kept as LP5-precise.
+  (then ``--resume --steps 5000000``), then ``runs/lp5-brake-bounded-explore`` from that (then
+  ``--resume --steps 6000000``; ``lp5-brake-bounded-explore-6M.safetensors`` is its agent at 6 M,
+  copied aside), bundled as LP5; the LP5 agent bundled before these is kept as LP5-precise.
 """
 
 
