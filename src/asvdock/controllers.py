@@ -122,7 +122,7 @@ def wrap_controller(obj: Any, name: str, phase: Phase | None = None) -> BatchedC
             name, "agent", obj, phase=_phase_name(obj), observation_names=tuple(names) if names else None
         )
         if phase is not None:
-            check_compatible(wrapped, observed_phase(wrapped, phase))
+            check_compatible(wrapped, observing(phase, wrapped.observation_names))
         return wrapped
     if callable(obj):
         return BatchedController(name, "callable", obj)
@@ -137,11 +137,6 @@ def _phase_name(obj: Any) -> str | None:
     if phase is None:
         return None
     return phase if isinstance(phase, str) else getattr(phase, "name", None)
-
-
-def observed_phase(controller: BatchedController, phase: Phase) -> Phase:
-    """``phase`` with the inputs the controller observes (:func:`asvdock.phases.observing`)."""
-    return observing(phase, controller.observation_names)
 
 
 def check_compatible(controller: BatchedController, phase: Phase) -> None:

@@ -41,12 +41,12 @@ import numpy as np
 from scipy.stats import binomtest
 
 from asvdock.config import ConfigError, data_path
-from asvdock.controllers import BatchedController, check_compatible, observed_phase, resolve_controller
+from asvdock.controllers import BatchedController, check_compatible, resolve_controller
 from asvdock.envs.common import build_simulator
 from asvdock.envs.wrappers import SteadyStateCompensator, compensator
 from asvdock.geometry import wrap_angle
 from asvdock.harbour import Harbour
-from asvdock.phases import Phase, load_phase
+from asvdock.phases import Phase, load_phase, observing
 from asvdock.simulator import DockingSimulator
 from asvdock.vessel import ACTION_NAMES, VesselParams
 
@@ -458,7 +458,7 @@ def evaluate(
     """
     phase_obj = phase if isinstance(phase, Phase) else load_phase(phase, harbour=harbour)
     ctrl = resolve_controller(controller, phase_obj)
-    phase_obj = observed_phase(ctrl, phase_obj)
+    phase_obj = observing(phase_obj, ctrl.observation_names)  # a near-field agent on the phase it varies
     check_compatible(ctrl, phase_obj)
     steps = int(max_steps or phase_obj.episode_steps)
     if steps < 1:

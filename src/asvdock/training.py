@@ -179,7 +179,8 @@ class BoundedMeanPolicy(ActorCriticPolicy):
     The environment clips actions to [-1, 1]; where SB3's unbounded mean lies beyond that, noise of
     the trained agents' size (a standard deviation near 0.1) never changes the applied action and
     the policy gradient there is zero. Its parameters are those of ``MlpPolicy``, so weights transfer
-    between the two; an exported agent ends in tanh.
+    between the two; an exported agent ends in tanh. For Box actions (a diagonal Gaussian), as every
+    phase has.
     """
 
     def _get_action_dist_from_latent(self, latent_pi: torch.Tensor):
