@@ -67,6 +67,7 @@ VARIANT_PHASES = (
     "LP4-brake",
     "LP4-penalty-precise",
     "LP4-extended-precise",
+    "LP4-extended-brake",
     "LP5-precise",
     "LP5-near-field",
     "LP5-brake",
