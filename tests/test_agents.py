@@ -62,6 +62,8 @@ def test_wrong_observation_shape_is_a_clear_error(tmp_path):
     agent = load_agent(_agent_file(tmp_path / "a.safetensors")[0])
     with pytest.raises(ValueError, match=r"shape \(N, 9\)"):
         agent.act(np.zeros((3, 10)))
+    with pytest.raises(ValueError, match=r"shape \(N, 11\).*phases.observing"):  # a near-field agent on SV1
+        load_agent("LP4").act(np.zeros((3, 9)))
 
 
 def test_truncated_file_is_rejected(tmp_path):
