@@ -205,9 +205,9 @@ def main() -> None:
         "the LP4 agent's own 95 % on the LP2-eta starts), at 1e-4 it improved it (LP2-a-precise: 3e-5). On "
         "LP1 the opposite "
         "helped: an entropy bonus (ent_coef = 0.01) moved a quarter of the starts out of a fixed point 3 m "
-        "off the target. The bundled `LP4` is LP4-precise continued at 1e-4 (`configs/lp4-precise-fine.toml`); "
-        "it also berths from the LP2 starts better than any agent trained on LP2-eta, so it is bundled as "
-        "`LP2-eta` too. The LP1 agents switch their azimuths by about half the range every second (the model, "
+        "off the target. LP4-precise continued at 1e-4 (`configs/lp4-precise-fine.toml`) berths from the LP2 "
+        "starts better than any agent trained on LP2-eta and is bundled as `LP2-eta`; the bundled `LP4` "
+        "starts from it. The LP1 agents switch their azimuths by about half the range every second (the model, "
         "like the thesis's, has no azimuth rate limit); `LP1-eta-smooth` and `LP1-a-smooth` continue them with "
         "the rate penalty of thesis 4.7 (C_a = -0.5 and -0.25, configs `lp1-*-precise-smooth.toml`), which "
         "cuts that six- to twentyfold at some cost in precision (see the tables).",
