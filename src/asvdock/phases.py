@@ -18,6 +18,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+from numba import njit
 
 from asvdock.config import ConfigError, as_array, as_float, as_range, data_path, deep_merge, read_toml, require
 from asvdock.harbour import Harbour, load_harbour
@@ -43,10 +44,25 @@ NEAR_FIELD_SCALE = 5.0
 cosine and sine, so that their running normalisation keeps metres readable at the berth."""
 
 
-def near_field(x_tilde: np.ndarray, y_tilde: np.ndarray) -> np.ndarray:
-    """``(2, N)``: x_near, y_near [m] of :data:`NEAR_FIELD_OBSERVATIONS` for body-frame target offsets [m]."""
+@njit(cache=True)
+def near_field_of(x_tilde: float, y_tilde: float) -> tuple[float, float]:
+    """x_near, y_near [m] of :data:`NEAR_FIELD_OBSERVATIONS` for one body-frame target offset [m]."""
     shrink = 1.0 / (1.0 + np.hypot(x_tilde, y_tilde) / NEAR_FIELD_SCALE)
-    return np.stack([x_tilde * shrink, y_tilde * shrink])
+    return x_tilde * shrink, y_tilde * shrink
+
+
+@njit(cache=True)
+def _near_field_vessels(x_tilde, y_tilde, out):
+    for i in range(x_tilde.shape[0]):
+        out[0, i], out[1, i] = near_field_of(x_tilde[i], y_tilde[i])
+
+
+def near_field(x_tilde: np.ndarray, y_tilde: np.ndarray) -> np.ndarray:
+    """``(2, N)``: :func:`near_field_of` for N offsets (the simulator's measurement kernel computes the same)."""
+    x_tilde, y_tilde = np.asarray(x_tilde, dtype=float), np.asarray(y_tilde, dtype=float)
+    out = np.empty((2, len(x_tilde)))
+    _near_field_vessels(x_tilde, y_tilde, out)
+    return out
 
 
 REWARD_TERMS = ("obs", "dd", "psi", "fa", "ddot", "u", "rate", "brake")

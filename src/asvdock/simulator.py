@@ -19,7 +19,7 @@ import numpy as np
 from numba import njit
 
 from asvdock.geometry import body_to_world, polygon_area, wrap_angle, wrap_scalar
-from asvdock.phases import Phase, near_field
+from asvdock.phases import Phase, near_field_of
 from asvdock.rewards import PhaseReward
 from asvdock.vessel import VesselParams, euler_step, euler_step_of, load_vessel, thrust, thrust_of, velocity_over_ground
 
@@ -161,14 +161,14 @@ class Scene:
             x_tilde=table[0],
             y_tilde=table[1],
             psi_tilde=table[2],
-            d_d=table[9],
+            d_d=table[11],
             nu=nu,
             l=table[6],
-            h=table[10],
+            h=table[12],
             d_obs=table[7],
             psi_tilde_obs=table[8],
-            f_a=self.overlap(eta, table[12], table[13], target) if self.phase.needs_overlap else None,
-            zone_gap=table[11] if self.phase.needs_zone_gap else None,
+            f_a=self.overlap(eta, table[14], table[15], target) if self.phase.needs_overlap else None,
+            zone_gap=table[13] if self.phase.needs_zone_gap else None,
             table=table,
         )
 
@@ -201,11 +201,13 @@ class Scene:
 
 _MEASURED = (
     *("x_tilde", "y_tilde", "psi_tilde", "u", "v", "r", "l", "d_obs", "psi_tilde_obs"),
-    *("d_d", "h", "zone_gap", "cos", "sin"),
+    *("x_near", "y_near", "d_d", "h", "zone_gap", "cos", "sin"),
 )
 """Rows of the array :func:`_measure_vessels` fills, named as in :class:`Measurements`; the first nine are
-the SV1 observations in the order of spec table 4 (``u, v, r`` a copy of ``nu``)."""
+the SV1 observations in the order of spec table 4 (``u, v, r`` a copy of ``nu``), the next two the
+near-field inputs (``Phase.near_field``)."""
 SV1_ROWS = 9
+NEAR_FIELD_ROWS = slice(9, 11)
 
 
 # Compiled kernels. They loop over vessels in machine code (numba), so that one vessel costs a few
@@ -247,7 +249,7 @@ def _measure_vessels(eta, nu, target, distance_map, area_lines, vertices, lines_
     The distances run with the vessels innermost, which the compiler vectorises.
     """
     n, rows, area_rows = eta.shape[0], distance_map.shape[1], area_lines * vertices
-    x, y, cos, sin = eta[:, 0], eta[:, 1], out[12], out[13]
+    x, y, cos, sin = eta[:, 0], eta[:, 1], out[14], out[15]
     for i in range(n):
         cos[i], sin[i] = np.cos(eta[i, 2]), np.sin(eta[i, 2])
     area, zone, least = np.full(n, np.inf), np.full(n, np.inf), np.full(n, np.inf)
@@ -289,9 +291,10 @@ def _measure_vessels(eta, nu, target, distance_map, area_lines, vertices, lines_
         out[7, i] = max(reach - reach / extent, 0.0)
         # psi~_obs = psi - atan2 of the obstacle direction in NED = -(its bearing in the body frame).
         out[8, i] = wrap_scalar(-np.arctan2(body_y, body_x))
-        out[9, i] = np.hypot(x_tilde, y_tilde)
-        out[10, i] = 1.0 if zone[i] >= 0.0 else 0.0
-        out[11, i] = max(-zone[i], 0.0)
+        out[9, i], out[10, i] = near_field_of(x_tilde, y_tilde)
+        out[11, i] = np.hypot(x_tilde, y_tilde)
+        out[12, i] = 1.0 if zone[i] >= 0.0 else 0.0
+        out[13, i] = max(-zone[i], 0.0)
 
 
 @njit(cache=True)
@@ -715,8 +718,8 @@ class DockingSimulator:
         """Raw observations ``(N, d)`` in the order of the phase's state vector (spec table 4)."""
         m = self.measurements
         vector = self.phase.state_vector
-        if vector == "SV1" and not self.phase.near_field:
-            return np.ascontiguousarray(m.table[:SV1_ROWS].T)
+        if vector == "SV1":
+            return np.ascontiguousarray(m.table[: NEAR_FIELD_ROWS.stop if self.phase.near_field else SV1_ROWS].T)
         obs = np.empty((len(self.observation_names), self.num_vessels))
         obs[:SV1_ROWS] = m.table[:SV1_ROWS]
         if vector == "SV2":
@@ -727,5 +730,5 @@ class DockingSimulator:
             obs[9:14] = self.last_action.T
             obs[14:19] = self.action_change.T
         if self.phase.near_field:
-            obs[-2:] = near_field(m.x_tilde, m.y_tilde)
+            obs[-2:] = m.table[NEAR_FIELD_ROWS]
         return np.ascontiguousarray(obs.T)
