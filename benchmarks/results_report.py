@@ -221,10 +221,11 @@ def main() -> None:
         "the random current too: after 3 M interactions it still sat 1.2 m downstream, after 6 M (the bundled "
         "agent) it holds about 0.5 m off under the 0.25 m/s current without any compensation.",
         "- **A metre at the target is a few hundredths of an input.** Observations are normalised by their "
-        "running statistics, and starts up to 400 m away give x~ and y~ standard deviations of 40-80 m: a metre "
-        "at the target moves the network's input by 0.01-0.03. The `*-near-field` variants append the target "
+        "running statistics, and starts up to 400 m away give x~ and y~ standard deviations of 40-90 m: a metre "
+        "at the target moves the network's input by 0.01-0.03 (`python benchmarks/input_scale.py LP3-precise "
+        "LP4-precise LP5-precise LP3 LP4 LP5`). The `*-near-field` variants append the target "
         "position saturated beyond 5 m, `x_near, y_near = (x~, y~) / (1 + d_d / 5 m)` "
-        "(`asvdock.phases.NEAR_FIELD_OBSERVATIONS`), whose statistics keep a metre near a unit; the new inputs "
+        "(`asvdock.phases.NEAR_FIELD_OBSERVATIONS`), in whose statistics a metre is 0.6-0.9; the new inputs "
         "start with zero weight, so a continued agent starts exactly where its source was. An agent that reads "
         "them is evaluated (and explained) on the thesis phase with the two inputs computed there: the same "
         "starts, dynamics and success (`asvdock.phases.observing`).",
