@@ -17,7 +17,7 @@ from asvdock.geometry import (
     wrap_angle,
 )
 from asvdock.harbour import load_harbour
-from asvdock.phases import load_phase
+from asvdock.phases import load_phase, near_field
 from asvdock.simulator import DockingSimulator, Scene, berth_rectangles
 from asvdock.vessel import euler_step, load_vessel, thrust
 from conftest import cached_phase, thesis_rows, thesis_state
@@ -203,6 +203,17 @@ def test_near_field_inputs_follow_the_target_offset_close_by_and_saturate_far_aw
         obs[:, :9],
         DockingSimulator(cached_phase("LP3"), 3).reset(np.random.default_rng(0), states=states, targets=target),
     )
+
+
+@pytest.mark.parametrize("name", ["LP5-near-field", "LP4-extended-brake"])
+def test_near_field_inputs_follow_the_other_state_vectors_too(name):
+    phase = cached_phase(name)
+    base = DockingSimulator(replace(phase, near_field=False), 64)
+    sim = DockingSimulator(phase, 64)
+    obs = sim.reset(np.random.default_rng(5))
+    plain = base.reset(np.random.default_rng(5))
+    np.testing.assert_allclose(obs[:, :-2], plain)
+    np.testing.assert_allclose(obs[:, -2:], near_field(obs[:, 0], obs[:, 1]).T)
 
 
 def test_velocity_observation_is_over_ground_with_current():
