@@ -35,13 +35,19 @@ def outcome(row: dict[str, str]) -> str:
     return "speeding" if float(row["speed_violation_s"]) > 0 else "off the berth"
 
 
-def braking_clearance(phase, rows: list[dict[str, str]]) -> tuple[np.ndarray, np.ndarray]:
-    """Smallest d_obs [m] while holding full astern (f1 = f2 = min, azimuths ahead) from each start,
-    and the time [s] until the surge falls below 0.05 m/s (nan if it does not within 200 s)."""
+def started(phase, rows: list[dict[str, str]]) -> DockingSimulator:
+    """A simulator of ``phase`` reset to the episodes' start states and targets."""
     sim = DockingSimulator(phase, len(rows))
     states = np.array([[float(r[f"start_{k}"]) for k in ("x", "y", "psi", "u", "v", "r")] for r in rows])
     targets = np.array([[float(r[f"target_{k}"]) for k in ("x", "y", "psi")] for r in rows])
     sim.reset(np.random.default_rng(0), states=states, targets=targets)
+    return sim
+
+
+def braking_clearance(phase, rows: list[dict[str, str]]) -> tuple[np.ndarray, np.ndarray]:
+    """Smallest d_obs [m] while holding full astern (f1 = f2 = min, azimuths ahead) from each start,
+    and the time [s] until the surge falls below 0.05 m/s (nan if it does not within 200 s)."""
+    sim = started(phase, rows)
     astern = np.zeros((len(rows), len(phase.actions)))
     astern[:, :2] = -1.0
     clearance = sim.measurements.d_obs.copy()
@@ -53,23 +59,16 @@ def braking_clearance(phase, rows: list[dict[str, str]]) -> tuple[np.ndarray, np
     return clearance, stopped
 
 
-def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("metrics", help="metrics.csv of asvdock evaluate")
-    parser.add_argument("--phase", default="LP5")
-    parser.add_argument("--agent", help="agent whose unclipped outputs at the starts are inspected")
-    args = parser.parse_args()
-    phase = load_phase(args.phase)
-    with open(args.metrics, newline="") as file:
-        rows = list(csv.DictReader(file))
-    at_sea = [abs(float(r["start_u"])) > phase.start.surge[1] for r in rows]
+def print_outcomes(rows: list[dict[str, str]], at_sea: np.ndarray) -> None:
     counts = collections.Counter(
         ("sea" if sea else "harbour", "reversed" if abs(float(r["target_psi"])) > np.pi / 2 else "normal", outcome(r))
         for r, sea in zip(rows, at_sea, strict=True)
     )
     for key in sorted(counts):
         print(f"{key[0]:>8} start, {key[1]:>8} target heading, {key[2]:>13}: {counts[key]}")
-    sea_rows = [r for r, sea in zip(rows, at_sea, strict=True) if sea]
+
+
+def print_braking(phase, sea_rows: list[dict[str, str]]) -> None:
     clearance, stopped = braking_clearance(phase, sea_rows)
     kinds = np.array([outcome(r) for r in sea_rows])
     for kind in dict.fromkeys(kinds):
@@ -79,20 +78,33 @@ def main() -> None:
             f"{np.percentile(values, 10):.1f} m) from the nearest obstacle and stops after a median "
             f"{np.nanmedian(stopped[kinds == kind]):.0f} s"
         )
+
+
+def print_clipped_outputs(agent_name: str, phase, rows: list[dict[str, str]], at_sea: np.ndarray) -> None:
+    agent = load_agent(agent_name)
+    raw = agent.raw_action(started(observing(phase, agent.observation_names), rows).observations())
+    beyond = np.abs(raw) > SATURATED
+    print(
+        f"outputs ({', '.join(agent.action_names)}) beyond {SATURATED}: sea starts "
+        f"{np.round(beyond[at_sea].mean(axis=0), 2)}, harbour starts {np.round(beyond[~at_sea].mean(axis=0), 2)}; "
+        f"noise std {np.round(np.exp(agent.log_std.double().numpy()), 2)}"
+    )
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("metrics", help="metrics.csv of asvdock evaluate")
+    parser.add_argument("--phase", default="LP5")
+    parser.add_argument("--agent", help="agent whose unclipped outputs at the starts are inspected")
+    args = parser.parse_args()
+    phase = load_phase(args.phase)
+    with open(args.metrics, newline="") as file:
+        rows = list(csv.DictReader(file))
+    at_sea = np.array([abs(float(r["start_u"])) > phase.start.surge[1] for r in rows])
+    print_outcomes(rows, at_sea)
+    print_braking(phase, [r for r, sea in zip(rows, at_sea, strict=True) if sea])
     if args.agent:
-        agent = load_agent(args.agent)
-        sim = DockingSimulator(observing(phase, agent.observation_names), len(rows))
-        states = np.array([[float(r[f"start_{k}"]) for k in ("x", "y", "psi", "u", "v", "r")] for r in rows])
-        targets = np.array([[float(r[f"target_{k}"]) for k in ("x", "y", "psi")] for r in rows])
-        raw = agent.raw_action(sim.reset(np.random.default_rng(0), states=states, targets=targets))
-        beyond = np.abs(raw) > SATURATED
-        sea = np.array(at_sea)
-        names = ", ".join(agent.action_names)
-        print(
-            f"outputs ({names}) beyond {SATURATED}: sea starts {np.round(beyond[sea].mean(axis=0), 2)}, "
-            f"harbour starts {np.round(beyond[~sea].mean(axis=0), 2)}; "
-            f"noise std {np.round(np.exp(agent.log_std.double().numpy()), 2)}"
-        )
+        print_clipped_outputs(args.agent, phase, rows, at_sea)
 
 
 if __name__ == "__main__":
