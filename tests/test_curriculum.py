@@ -43,7 +43,11 @@ def _source_model(run):
 
 
 def _target_model(run, phase):
-    config = tiny_config(phase=phase, init_from=str(run))
+    return _target_model_with(run, phase=phase)
+
+
+def _target_model_with(run, phase="LP4", **overrides):
+    config = tiny_config(phase=phase, init_from=str(run), **overrides)
     settings = resolved_settings(config)
     venv = build_env(config, settings, None)
     model = build_model(config, settings, venv, None, seed=1)
@@ -154,3 +158,71 @@ def test_bounded_mean_transfers_the_weights_and_squashes_the_mean(lp4_run):
 def test_bounded_mean_is_a_ppo_option():
     with pytest.raises(ConfigError, match="bounded_mean"):
         tiny_config(algo="sac", bounded_mean=True).validate()
+
+
+def test_squashed_gaussian_acts_as_the_bounded_mean_policy_deterministically(lp4_run):
+    from asvdock.training import actor_layers
+
+    bounded, venv = _target_model_with(lp4_run, bounded_mean=True)
+    squashed, _ = _target_model_with(lp4_run, squashed_gaussian=True)
+    with torch.no_grad():  # beyond the clip, where tanh and clipping differ
+        for model in (bounded, squashed):
+            model.policy.action_net.bias += 2.0
+    obs = torch.as_tensor(venv.normalize_obs(_lp4_observations()), dtype=torch.float32)
+    with torch.no_grad():
+        expected = bounded.policy.get_distribution(obs).distribution.mean.numpy()
+        actions = squashed.policy.get_distribution(obs).get_actions(deterministic=True).numpy()
+    np.testing.assert_allclose(actions, expected, atol=1e-6)
+    assert actor_layers(squashed)[1] == "tanh"
+
+
+def test_squashed_gaussian_likelihood_is_the_gaussian_of_atanh_less_the_jacobian(lp4_run):
+    model, venv = _target_model_with(lp4_run, squashed_gaussian=True)
+    obs = torch.as_tensor(venv.normalize_obs(_lp4_observations()), dtype=torch.float32)
+    with torch.no_grad():
+        model.policy.log_std.fill_(0.5)  # wide noise: many samples near the bounds
+        actions, _, log_prob = model.policy(obs)
+        _, evaluated, _ = model.policy.evaluate_actions(obs, actions)
+        gaussian = model.policy.get_distribution(obs).distribution
+        u = torch.atanh(actions.double().clamp(-1 + 1e-7, 1 - 1e-7))
+        expected = gaussian.log_prob(u.float()).sum(1) - torch.log(1 - actions**2 + 1e-6).sum(1)
+    assert actions.abs().max() <= 1.0 and (actions.abs() > 0.95).any()
+    np.testing.assert_allclose(log_prob.numpy(), evaluated.numpy(), rtol=1e-5)
+    np.testing.assert_allclose(evaluated.numpy(), expected.numpy(), rtol=1e-3, atol=1e-3)
+
+
+def test_squashed_gaussian_trains_and_exports_an_agent_that_samples_inside_the_range(lp4_run, tmp_path):
+    from asvdock.agents import load_agent
+
+    config = tiny_config(phase="LP4", steps=512, init_from=str(lp4_run), squashed_gaussian=True, exploration_std=1.0)
+    agent = load_agent(train(config, tmp_path, progress=False))
+    obs = _lp4_observations(2000)
+    deterministic = agent.act(obs)
+    sampled = agent.act(obs, deterministic=False)
+    assert agent.layout.output == "tanh"
+    assert np.abs(sampled).max() <= 1.0
+    assert np.mean(np.abs(sampled) == 1.0) < 0.01  # a clipped Gaussian of std 1 puts ~30 % on the bounds
+    assert not np.allclose(sampled, deterministic)
+
+
+@pytest.mark.parametrize("overrides", [{"algo": "sac"}, {"bounded_mean": True}])
+def test_squashed_gaussian_is_a_ppo_option_exclusive_of_bounded_mean(overrides):
+    with pytest.raises(ConfigError, match="squashed_gaussian"):
+        tiny_config(squashed_gaussian=True, **overrides).validate()
+
+
+def test_a_wider_network_starts_as_the_source(lp4_run):
+    source, source_env = _source_model(lp4_run)
+    target, target_env = _target_model_with(lp4_run, net_arch={"pi": [32, 24], "vf": [32, 24]})
+    obs = _lp4_observations()
+    mean, value = _policy_outputs(source, source_env, obs)
+    new_mean, new_value = _policy_outputs(target, target_env, obs)
+    np.testing.assert_allclose(new_mean, mean, atol=1e-5)
+    np.testing.assert_allclose(new_value, value, atol=1e-5)
+    new_units = target.policy.mlp_extractor.policy_net[0].weight[16:]
+    assert new_units.abs().sum() > 0  # the new units are initialised, only their outgoing weights are zero
+
+
+def test_a_narrower_network_cannot_take_the_weights(lp4_run):
+    with pytest.raises(ConfigError, match="may grow, not shrink"):
+        _target_model_with(lp4_run, net_arch={"pi": [8, 16], "vf": [16, 16]})

@@ -124,12 +124,18 @@ class Agent:
     def act(self, obs: np.ndarray, deterministic: bool = True) -> np.ndarray:
         """Actions ``(N, act_dim)`` in [-1, 1] for raw observations ``(N, obs_dim)``.
 
-        ``deterministic=False`` samples PPO's Gaussian (other algorithms act deterministically).
+        ``deterministic=False`` samples PPO's Gaussian, clipped to the range, or for an agent trained with
+        ``squashed_gaussian`` tanh of a Gaussian sample of the network's output before its tanh (other
+        algorithms act deterministically).
         """
-        mean = self.raw_action(obs)
-        if not deterministic and self.log_std is not None:
-            mean = mean + np.exp(self.log_std.double().numpy()) * self._rng.standard_normal(mean.shape)
-        return np.clip(mean, -1.0, 1.0)
+        if deterministic or self.log_std is None:
+            return np.clip(self.raw_action(obs), -1.0, 1.0)
+        squashed = self.metadata.get("config", {}).get("squashed_gaussian", False)
+        network = self.actor[:-1] if squashed else self.actor
+        with torch.no_grad():
+            mean = network(torch.as_tensor(self.normalise(obs), dtype=torch.float32)).double().numpy()
+        sample = mean + np.exp(self.log_std.double().numpy()) * self._rng.standard_normal(mean.shape)
+        return np.tanh(sample) if squashed else np.clip(sample, -1.0, 1.0)
 
     def __call__(self, obs: np.ndarray) -> np.ndarray:
         return self.act(obs)

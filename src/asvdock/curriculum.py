@@ -13,7 +13,9 @@ action head maps action rows, so both are matched **by name**:
 - an action the source also had keeps its output row, bias and log-std; a new one
   (``f3`` for LP3 -> LP4) starts with a zero row and bias (its mean is mid-range,
   0 kN) and log-std 0; an action the target lacks (``f3`` for LP2 -> LP3) is dropped;
-- hidden layers and the value head are copied as they are (same sizes required).
+- hidden layers and the value head are copied; a target with wider hidden layers
+  (same depth) keeps its fresh initialisation for the new units' incoming weights
+  and gets zero weights out of them, so they do not change any output either.
 
 The transferred network's outputs on the shared inputs therefore equal the
 source's exactly (tested).
@@ -69,11 +71,26 @@ def transfer_state_dict(
         elif name in ACTION_ROWS:
             weights = _match_rows(weights, template, source_actions, target_actions)
         if weights.shape != template.shape:
-            raise ConfigError(
-                f"cannot transfer '{name}': source shape {tuple(weights.shape)}, target {tuple(template.shape)} "
-                "(the hidden layers must have the same sizes)"
-            )
+            weights = _widened(name, weights, template)
         result[name] = weights.clone()
+    return result
+
+
+def _widened(name: str, weights: torch.Tensor, template: torch.Tensor) -> torch.Tensor:
+    """Source weights in the leading block of a wider layer: new units keep the template's incoming
+    weights (rows) and send zero weights (columns) to the units the source had."""
+    if weights.dim() != template.dim() or any(s > t for s, t in zip(weights.shape, template.shape, strict=True)):
+        raise ConfigError(
+            f"cannot transfer '{name}': source shape {tuple(weights.shape)}, target {tuple(template.shape)} "
+            "(hidden layers may grow, not shrink, and the depth must be the same)"
+        )
+    result = template.clone()
+    rows = weights.shape[0]
+    if weights.dim() == 2:
+        result[:rows, weights.shape[1] :] = 0.0
+        result[:rows, : weights.shape[1]] = weights
+    else:
+        result[:rows] = weights
     return result
 
 

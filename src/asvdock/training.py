@@ -33,9 +33,11 @@ import torch
 from stable_baselines3 import DDPG, PPO, SAC, TD3
 from stable_baselines3.common.base_class import BaseAlgorithm
 from stable_baselines3.common.callbacks import BaseCallback, CallbackList
+from stable_baselines3.common.distributions import SquashedDiagGaussianDistribution
 from stable_baselines3.common.noise import NormalActionNoise
 from stable_baselines3.common.off_policy_algorithm import OffPolicyAlgorithm
 from stable_baselines3.common.policies import ActorCriticPolicy
+from stable_baselines3.common.preprocessing import get_action_dim
 from stable_baselines3.common.vec_env import VecMonitor, VecNormalize
 from torch import nn
 
@@ -93,6 +95,9 @@ class TrainConfig:
     bounded_mean: bool = False
     """PPO only: the Gaussian's mean is tanh of the network's output (:class:`BoundedMeanPolicy`), so
     it stays inside the action range, where exploration noise changes the applied action."""
+    squashed_gaussian: bool = False
+    """PPO only: actions are tanh of a Gaussian sample, with the tanh's Jacobian in the log-likelihood
+    (:class:`SquashedGaussianPolicy`, SAC's distribution), instead of a Gaussian clipped to the range."""
     exploration_std: float | None = None
     """PPO with init_from only: set the transferred policy's action standard deviation (in units of the
     [-1, 1] action range) to this value, for every action, before training; None keeps the source's."""
@@ -116,6 +121,8 @@ class TrainConfig:
             raise ConfigError(f"critic_warmup: a non-negative number of PPO interactions, got {self.critic_warmup}")
         if self.bounded_mean and self.algo != "ppo":
             raise ConfigError("bounded_mean: a PPO option (the other algorithms' actors end in tanh already)")
+        if self.squashed_gaussian and (self.algo != "ppo" or self.bounded_mean):
+            raise ConfigError("squashed_gaussian: a PPO option, and one of it and bounded_mean at most")
         if self.exploration_std is not None and (
             self.algo != "ppo" or not self.init_from or not 0 < self.exploration_std <= 2
         ):
@@ -187,6 +194,30 @@ class BoundedMeanPolicy(ActorCriticPolicy):
         return self.action_dist.proba_distribution(torch.tanh(self.action_net(latent_pi)), self.log_std)
 
 
+class SquashedGaussianPolicy(ActorCriticPolicy):
+    """SB3's PPO policy with squashed-Gaussian actions ``a = tanh(u)``, ``u ~ N(mean, std)`` (``squashed_gaussian``).
+
+    The log-likelihood is the Gaussian's of ``u = atanh(a)`` less ``sum log(1 - a^2)`` (SB3's
+    ``SquashedDiagGaussianDistribution``, as SAC), so, unlike a clipped Gaussian, every sampled
+    action is applied as drawn and the likelihood is that of the applied action. The deterministic
+    action is ``tanh(mean)``: the same parameters as ``MlpPolicy`` and the same exported actor as
+    :class:`BoundedMeanPolicy`, so an agent trained with ``bounded_mean`` continues in it where it
+    was. SB3 allows ``squash_output`` only with gSDE, hence the distribution is swapped after
+    construction.
+    """
+
+    def __init__(self, *args, **kwargs):
+        super().__init__(*args, **kwargs)
+        self.action_dist = SquashedDiagGaussianDistribution(get_action_dim(self.action_space))
+        self._squash_output = True
+
+
+def _policy_class(config: TrainConfig) -> type[ActorCriticPolicy] | str:
+    if config.squashed_gaussian:
+        return SquashedGaussianPolicy
+    return BoundedMeanPolicy if config.bounded_mean else "MlpPolicy"
+
+
 def build_model(
     config: TrainConfig, settings: dict[str, Any], venv: VecNormalize, run_dir: Path | None, seed: int
 ) -> BaseAlgorithm:
@@ -198,7 +229,7 @@ def build_model(
         kwargs["action_noise"] = NormalActionNoise(np.zeros(dim), settings["action_noise"] * np.ones(dim))
     algorithm = ALGORITHM_CLASSES[config.algo]
     return algorithm(
-        BoundedMeanPolicy if config.bounded_mean else "MlpPolicy",
+        _policy_class(config),
         venv,
         policy_kwargs=policy_kwargs,
         seed=seed,
@@ -492,7 +523,8 @@ def actor_layers(model: BaseAlgorithm) -> tuple[list[nn.Linear], str]:
     policy = model.policy
     if isinstance(model, PPO):
         hidden = [m for m in policy.mlp_extractor.policy_net if isinstance(m, nn.Linear)]
-        return [*hidden, policy.action_net], "tanh" if isinstance(policy, BoundedMeanPolicy) else "linear"
+        bounded = policy.squash_output or isinstance(policy, BoundedMeanPolicy)
+        return [*hidden, policy.action_net], "tanh" if bounded else "linear"
     if isinstance(model, SAC):
         hidden = [m for m in policy.actor.latent_pi if isinstance(m, nn.Linear)]
         return [*hidden, policy.actor.mu], "tanh"
