@@ -82,6 +82,8 @@ def test_user_phase_extends_a_bundled_one(tmp_path):
         ('extends = "LP4"\n[start]\nsea_surge = [2.0, 3.0]', "sea_surge and sea_heading"),
         ('extends = "LP4"\n[start]\nnear_fraction = 1.5', r"near_fraction: 1.5 is outside"),
         ('extends = "LP4"\n[start]\nnear_offset = [5.0, -5.0]', r"near_offset: lower bound"),
+        ('extends = "LP4"\n[start]\nharbour_keep = 0.5', "harbour_keep: a share in"),
+        ('extends = "LP5"\n[start]\nharbour_keep = 0.0', "harbour_keep: a share in"),
         ('extends = "LP4"\n[target]\nberth = 3', "target.berth: index 3"),
         ('extends = "LP4"\nepisode_steps = 0', "episode_steps"),
         ('extends = "LP4"\nharbour = "atlantis"', "atlantis"),
@@ -139,6 +141,20 @@ def test_near_starts_fall_close_to_the_target_and_leave_the_other_draws_unchange
     assert np.all(offset.max(axis=1)[~near] > 8.0)
     plain_eta, *_ = DockingSimulator(plain, 400).sample_starts(np.random.default_rng(4), 400)
     assert np.mean(np.all(np.abs(plain_eta[:, :2] - target[:, :2]) <= 8.0, axis=1)) < 0.01
+
+
+def test_harbour_keep_trades_harbour_starts_for_sea_starts_of_the_same_kind(tmp_path):
+    path = tmp_path / "LP5-more-sea.toml"
+    path.write_text('extends = "LP5"\n[start]\nharbour_keep = 0.3')
+    shares, sea_surges = [], []
+    for phase in (cached_phase("LP5"), load_phase(path)):
+        sim = DockingSimulator(phase, 1000)
+        eta, nu_r, *_ = sim.sample_starts(np.random.default_rng(5), 1000)
+        at_sea = ~sim.scene.contact_and_zone_at(eta)[1]
+        shares.append(at_sea.mean())
+        sea_surges.append(nu_r[at_sea, 0])
+    assert shares[1] > 1.5 * shares[0]
+    assert abs(np.median(sea_surges[1]) - np.median(sea_surges[0])) < 0.15  # same draws, only more of them
 
 
 def test_lp5_sea_starts_arrive_fast_and_can_brake(vessel):

@@ -165,6 +165,9 @@ class StartConfig:
     share of starts is larger where far draws are often redrawn (in contact)."""
     near_offset: tuple[float, float] = (-10.0, 10.0)
     """Offset range of x and y from the target [m] of those close starts."""
+    harbour_keep: float = 1.0
+    """With sea starts: the share of starts inside the speed zone kept, the rest redrawn (variants: more
+    practice arriving from sea while the sea starts keep their distribution)."""
 
 
 @dataclass(frozen=True)
@@ -326,6 +329,13 @@ def _reward(table: dict[str, Any], where: str) -> RewardConfig:
     return RewardConfig(terms=terms, **weights)
 
 
+def _harbour_keep(table: dict[str, Any], where: str, has_sea_starts: bool) -> float:
+    keep = as_float(table.get("harbour_keep", 1.0), f"{where}.harbour_keep", 0.0, 1.0)
+    if keep == 0.0 or (keep < 1.0 and not has_sea_starts):
+        raise ConfigError(f"{where}.harbour_keep: a share in (0, 1] of a phase with sea starts, got {keep}")
+    return keep
+
+
 def _start(table: dict[str, Any], where: str) -> StartConfig:
     optional = {}
     for key in ("sea_surge", "sea_heading", "current_speed", "current_direction", "near_offset"):
@@ -344,5 +354,6 @@ def _start(table: dict[str, Any], where: str) -> StartConfig:
         target_heading_offsets=tuple(float(o) for o in offsets),
         admissible_braking=bool(table.get("admissible_braking", False)),
         near_fraction=as_float(table.get("near_fraction", 0.0), f"{where}.near_fraction", 0.0, 1.0),
+        harbour_keep=_harbour_keep(table, where, "sea_surge" in optional),
         **optional,
     )

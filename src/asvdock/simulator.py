@@ -566,7 +566,7 @@ class DockingSimulator:
         pending = np.arange(n)
         for _ in range(MAX_REDRAWS):
             eta[pending], nu_r[pending] = self._draw(rng, target[pending])
-            valid = self._valid_starts(eta[pending], nu_r[pending], speed[pending], direction[pending])
+            valid = self._valid_starts(eta[pending], nu_r[pending], speed[pending], direction[pending], rng)
             pending = pending[~valid]
             if len(pending) == 0:
                 return eta, nu_r, target, speed, direction
@@ -593,7 +593,9 @@ class DockingSimulator:
         nu_r[:, 0] = np.where((ahead >= 0) | at_sea, speed, -speed)  # ships from sea move ahead (spec 7)
         return eta, nu_r
 
-    def _valid_starts(self, eta: np.ndarray, nu_r: np.ndarray, speed: np.ndarray, direction: np.ndarray) -> np.ndarray:
+    def _valid_starts(
+        self, eta: np.ndarray, nu_r: np.ndarray, speed: np.ndarray, direction: np.ndarray, rng: np.random.Generator
+    ) -> np.ndarray:
         start = self.phase.start
         if start.sea_surge is None:
             valid = ~self.scene.contact(eta)
@@ -601,6 +603,8 @@ class DockingSimulator:
             # A sea start whose redrawn heading put its whole hull inside the harbour is not one.
             contact, in_zone = self.scene.contact_and_zone_at(eta)
             valid = ~contact & ~(in_zone & (np.abs(nu_r[:, 0]) > start.surge[1]))
+            if start.harbour_keep < 1.0:
+                valid &= ~in_zone | (rng.random(len(eta)) < start.harbour_keep)
         if start.admissible_braking:
             valid &= self.brakes_safely(eta, nu_r, speed, direction)
         return valid
