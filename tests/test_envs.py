@@ -196,8 +196,8 @@ def test_steady_state_compensation_integrates_and_saturates():
 
 
 def test_compensation_recomputes_the_near_field_inputs_from_the_shifted_position():
-    assert SteadyStateCompensation(DockingEnv("LP3-near-field")).compensator.near_field
-    comp = SteadyStateCompensator(1, gains=(0.0, 0.0), near_field=True)
+    assert SteadyStateCompensation(DockingEnv("LP3-near-field")).compensator.near_field_column == 9
+    comp = SteadyStateCompensator(1, gains=(0.0, 0.0), near_field_column=9)
     comp.error[:] = [2.0, -1.0]
     obs = np.zeros((1, 11))
     obs[0, :2] = [3.0, 0.0]

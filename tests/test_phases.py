@@ -6,7 +6,14 @@ import numpy as np
 import pytest
 
 from asvdock.config import ConfigError
-from asvdock.phases import BUNDLED_PHASES, NEAR_FIELD_OBSERVATIONS, STATE_VECTORS, load_phase, observing
+from asvdock.phases import (
+    BUNDLED_PHASES,
+    NEAR_FIELD_OBSERVATIONS,
+    SPEED_LOG_OBSERVATIONS,
+    STATE_VECTORS,
+    load_phase,
+    observing,
+)
 from asvdock.simulator import DockingSimulator
 from conftest import cached_phase
 
@@ -186,3 +193,12 @@ def test_observing_switches_on_the_near_field_inputs_only_for_an_agent_that_read
     assert observing(lp3, lp3.observation_names) is lp3
     assert observing(lp3, None) is lp3
     assert observing(lp3, cached_phase("LP5").observation_names) is lp3
+
+
+def test_observing_switches_on_the_speed_log_alone_or_with_the_near_field_inputs():
+    lp4 = cached_phase("LP4")
+    logged = observing(lp4, (*lp4.observation_names, *SPEED_LOG_OBSERVATIONS))
+    assert logged.speed_log and not logged.near_field and logged.start == lp4.start
+    both = observing(lp4, cached_phase("LP4-brake-log").observation_names)
+    assert both.speed_log and both.near_field and both.near_field_column == 9
+    assert both.observation_names[-2:] == SPEED_LOG_OBSERVATIONS

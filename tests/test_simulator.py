@@ -216,6 +216,21 @@ def test_near_field_inputs_follow_the_other_state_vectors_too(name):
     np.testing.assert_allclose(obs[:, -2:], near_field(obs[:, 0], obs[:, 1]).T)
 
 
+@pytest.mark.parametrize("name", ["LP4-brake-log", "LP5-precise"])
+def test_speed_log_inputs_are_the_velocity_through_the_water_and_show_the_current(name):
+    phase = replace(cached_phase(name), speed_log=True)
+    states = np.array([[600.0, 650.0, 0.3, 1.0, 0.2, 0.0], [600.0, 640.0, -2.0, -0.5, 0.0, 0.01]])
+    sim = DockingSimulator(phase, 2, current=(0.25, np.pi / 4))
+    obs = sim.reset(np.random.default_rng(0), states=states)
+    plain = DockingSimulator(replace(phase, speed_log=False), 2, current=(0.25, np.pi / 4))
+    np.testing.assert_allclose(obs[:, :-2], plain.reset(np.random.default_rng(0), states=states))
+    np.testing.assert_allclose(obs[:, -2:], states[:, 3:5])
+    psi = states[:, 2]
+    current_in_body = 0.25 * np.column_stack([np.cos(np.pi / 4 - psi), np.sin(np.pi / 4 - psi)])
+    u_v = [phase.observation_names.index(name) for name in ("u", "v")]
+    np.testing.assert_allclose(obs[:, u_v] - obs[:, -2:], current_in_body, atol=1e-12)
+
+
 def test_velocity_observation_is_over_ground_with_current():
     phase = cached_phase("LP4")
     sim = DockingSimulator(phase, 1, current=(0.25, np.pi / 4))

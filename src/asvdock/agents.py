@@ -28,7 +28,7 @@ from safetensors.torch import save_file
 from torch import nn
 
 from asvdock.config import data_path
-from asvdock.phases import NEAR_FIELD_OBSERVATIONS
+from asvdock.phases import NEAR_FIELD_OBSERVATIONS, SPEED_LOG_OBSERVATIONS
 
 FORMAT = "asvdock-agent"
 FORMAT_VERSION = 1
@@ -154,7 +154,7 @@ class Agent:
             obs = obs[None]
         if obs.ndim != 2 or obs.shape[1] != self.observation_dim:
             hint = ""
-            if self.observation_names[-len(NEAR_FIELD_OBSERVATIONS) :] == NEAR_FIELD_OBSERVATIONS:
+            if set(self.observation_names) & {*NEAR_FIELD_OBSERVATIONS, *SPEED_LOG_OBSERVATIONS}:
                 hint = "; build its environment's phase with asvdock.phases.observing(phase, agent.observation_names)"
             raise ValueError(
                 f"agent for {self.phase} expects observations of shape (N, {self.observation_dim}) "

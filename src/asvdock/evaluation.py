@@ -479,7 +479,7 @@ def evaluate(
         n = rows.stop - rows.start
         sim = build_simulator(phase_obj, n, harbour, current, vessel)
         mode = sse if isinstance(sse, str) else "thesis"
-        integrator = compensator(mode, n, sim.vessel.time_step, phase_obj.near_field) if sse else None
+        integrator = compensator(mode, n, sim.vessel.time_step, phase_obj.near_field_column) if sse else None
         trajectories = rollout(
             ctrl,
             sim,

@@ -13,6 +13,7 @@ thesis phases are bundled in ``asvdock/data/phases``; a user's own file may
 
 from __future__ import annotations
 
+import itertools
 from dataclasses import dataclass, field, fields, replace
 from pathlib import Path
 from typing import Any
@@ -39,6 +40,9 @@ STATE_VECTORS: dict[str, tuple[str, ...]] = {
 NEAR_FIELD_OBSERVATIONS = ("x_near", "y_near")
 """Inputs a phase with ``near_field = true`` appends to its state vector (not in the thesis): the
 target's body-frame position saturated, ``(x~, y~) / (1 + d_d / NEAR_FIELD_SCALE)`` [m]."""
+SPEED_LOG_OBSERVATIONS = ("u_r", "v_r")
+"""Inputs a phase with ``speed_log = true`` appends last (not in the thesis): surge and sway through the
+water [m/s], as a ship's speed log measures them; with ``u, v`` over ground (GNSS) they show the current."""
 NEAR_FIELD_SCALE = 5.0
 """[m] Distance below which x_near, y_near follow x~, y~; beyond it they tend to 5 m x the bearing's
 cosine and sine, so that their running normalisation keeps metres readable at the berth."""
@@ -81,6 +85,7 @@ VARIANT_PHASES = (
     "LP4-precise",
     "LP4-near-field",
     "LP4-brake",
+    "LP4-brake-log",
     "LP4-penalty-precise",
     "LP4-extended-precise",
     "LP4-extended-brake",
@@ -189,13 +194,21 @@ class Phase:
     episode_steps: int = 1200
     """Default episode length [steps of h seconds]."""
     near_field: bool = False
-    """True if the observations end with :data:`NEAR_FIELD_OBSERVATIONS` (variants)."""
+    """True if the state vector is followed by :data:`NEAR_FIELD_OBSERVATIONS` (variants)."""
+    speed_log: bool = False
+    """True if the observations end with :data:`SPEED_LOG_OBSERVATIONS` (variants)."""
     source: str = field(default="", compare=False)
     """Where the phase was read from."""
 
     @property
     def observation_names(self) -> tuple[str, ...]:
-        return STATE_VECTORS[self.state_vector] + (NEAR_FIELD_OBSERVATIONS if self.near_field else ())
+        near_field = NEAR_FIELD_OBSERVATIONS if self.near_field else ()
+        return STATE_VECTORS[self.state_vector] + near_field + (SPEED_LOG_OBSERVATIONS if self.speed_log else ())
+
+    @property
+    def near_field_column(self) -> int | None:
+        """Column of x_near in the observations (y_near follows), None without the near-field inputs."""
+        return len(STATE_VECTORS[self.state_vector]) if self.near_field else None
 
     @property
     def action_indices(self) -> np.ndarray:
@@ -214,12 +227,15 @@ class Phase:
 
 
 def observing(phase: Phase, observation_names: tuple[str, ...] | None) -> Phase:
-    """``phase``, with ``near_field`` switched on if ``observation_names`` are its state vector plus the
-    near-field inputs: an agent of a ``*-near-field`` variant judged on the phase it varies (the
-    same starts, dynamics and success; one more pair of inputs)."""
-    with_near_field = (*STATE_VECTORS[phase.state_vector], *NEAR_FIELD_OBSERVATIONS)
-    if observation_names is not None and tuple(observation_names) == with_near_field and not phase.near_field:
-        return replace(phase, near_field=True)
+    """``phase``, with ``near_field`` and ``speed_log`` switched on where ``observation_names`` read those
+    inputs: an agent of a ``*-near-field`` or speed-log variant judged on the phase it varies (the same
+    starts, dynamics and success; more inputs)."""
+    if observation_names is None or tuple(observation_names) == phase.observation_names:
+        return phase
+    for near_field, speed_log in itertools.product((phase.near_field, True), (phase.speed_log, True)):
+        candidate = replace(phase, near_field=near_field, speed_log=speed_log)
+        if candidate.observation_names == tuple(observation_names):
+            return candidate
     return phase
 
 
@@ -307,6 +323,7 @@ def phase_from_table(table: dict[str, Any], where: str, harbour: str | Path | Ha
         position_only=bool(target.get("position_only", False)),
         episode_steps=steps,
         near_field=bool(table.get("near_field", False)),
+        speed_log=bool(table.get("speed_log", False)),
         source=where,
     )
 

@@ -722,7 +722,7 @@ class DockingSimulator:
         """Raw observations ``(N, d)`` in the order of the phase's state vector (spec table 4)."""
         m = self.measurements
         vector = self.phase.state_vector
-        if vector == "SV1":
+        if vector == "SV1" and not self.phase.speed_log:
             return np.ascontiguousarray(m.table[: NEAR_FIELD_ROWS.stop if self.phase.near_field else SV1_ROWS].T)
         obs = np.empty((len(self.observation_names), self.num_vessels))
         obs[:SV1_ROWS] = m.table[:SV1_ROWS]
@@ -733,6 +733,9 @@ class DockingSimulator:
         elif vector == "SV4":
             obs[9:14] = self.last_action.T
             obs[14:19] = self.action_change.T
-        if self.phase.near_field:
-            obs[-2:] = m.table[NEAR_FIELD_ROWS]
+        column = self.phase.near_field_column
+        if column is not None:
+            obs[column : column + 2] = m.table[NEAR_FIELD_ROWS]
+        if self.phase.speed_log:
+            obs[-2:] = self.nu_r[:, :2].T
         return np.ascontiguousarray(obs.T)

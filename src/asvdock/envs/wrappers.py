@@ -32,8 +32,8 @@ SSE_MODES: dict[str, dict] = {
 class SteadyStateCompensator:
     """Batched integrator over N observation rows; columns 0 and 1 are x~ and y~ [m].
 
-    With ``near_field`` the last two columns are x_near, y_near (``Phase.near_field``), recomputed
-    from the compensated x~, y~.
+    With ``near_field_column`` (``Phase.near_field_column``) that column and the next are x_near,
+    y_near, recomputed from the compensated x~, y~.
     """
 
     def __init__(
@@ -43,9 +43,9 @@ class SteadyStateCompensator:
         limits: tuple[float, float] = THESIS_LIMITS,
         time_step: float = 1.0,
         active_radius: float | None = None,
-        near_field: bool = False,
+        near_field_column: int | None = None,
     ) -> None:
-        self.near_field = near_field
+        self.near_field_column = near_field_column
         self.active_radius = active_radius
         """Integrate only while sqrt(x~^2 + y~^2) is below this [m]; None: always (the thesis)."""
         self.gains = np.asarray(gains, dtype=float)
@@ -70,16 +70,19 @@ class SteadyStateCompensator:
             self.error = np.where(near[:, None], integrated, self.error)
         compensated = np.array(obs, copy=True)
         compensated[:, :2] += self.error
-        if self.near_field:
-            compensated[:, -2:] = near_field(compensated[:, 0], compensated[:, 1]).T
+        column = self.near_field_column
+        if column is not None:
+            compensated[:, column : column + 2] = near_field(compensated[:, 0], compensated[:, 1]).T
         return compensated
 
 
-def compensator(mode: str, num_envs: int, time_step: float = 1.0, near_field: bool = False) -> SteadyStateCompensator:
+def compensator(
+    mode: str, num_envs: int, time_step: float = 1.0, near_field_column: int | None = None
+) -> SteadyStateCompensator:
     """A compensator with one of the :data:`SSE_MODES` settings."""
     if mode not in SSE_MODES:
         raise ValueError(f"unknown steady-state compensation '{mode}': use one of {', '.join(SSE_MODES)}")
-    return SteadyStateCompensator(num_envs, time_step=time_step, near_field=near_field, **SSE_MODES[mode])
+    return SteadyStateCompensator(num_envs, time_step=time_step, near_field_column=near_field_column, **SSE_MODES[mode])
 
 
 class SteadyStateCompensation(gym.ObservationWrapper):
@@ -89,7 +92,7 @@ class SteadyStateCompensation(gym.ObservationWrapper):
         super().__init__(env)
         simulator = env.unwrapped.simulator
         self.compensator = SteadyStateCompensator(
-            1, gains, limits, simulator.vessel.time_step, near_field=simulator.phase.near_field
+            1, gains, limits, simulator.vessel.time_step, near_field_column=simulator.phase.near_field_column
         )
 
     def reset(self, **kwargs):
