@@ -91,6 +91,8 @@ def test_user_phase_extends_a_bundled_one(tmp_path):
         ('extends = "LP4"\n[start]\nnear_offset = [5.0, -5.0]', r"near_offset: lower bound"),
         ('extends = "LP4"\n[start]\nharbour_keep = 0.5', "harbour_keep: a share in"),
         ('extends = "LP5"\n[start]\nharbour_keep = 0.0', "harbour_keep: a share in"),
+        ('extends = "LP3"\n[start]\nopen_keep = 0.0', "open_keep: a share in"),
+        ('extends = "LP3"\n[start]\nopen_clearance = -1.0', "open_clearance: -1.0 is outside"),
         ('extends = "LP4"\n[target]\nberth = 3', "target.berth: index 3"),
         ('extends = "LP4"\nepisode_steps = 0', "episode_steps"),
         ('extends = "LP4"\nharbour = "atlantis"', "atlantis"),
@@ -162,6 +164,20 @@ def test_harbour_keep_trades_harbour_starts_for_sea_starts_of_the_same_kind(tmp_
         sea_surges.append(nu_r[at_sea, 0])
     assert shares[1] > 1.5 * shares[0]
     assert abs(np.median(sea_surges[1]) - np.median(sea_surges[0])) < 0.15  # same draws, only more of them
+
+
+def test_open_keep_trades_open_water_starts_for_starts_beside_the_walls(tmp_path):
+    path = tmp_path / "LP3-walls.toml"
+    path.write_text('extends = "LP3"\n[start]\nopen_keep = 0.3\nopen_clearance = 25.0')
+    clearances = []
+    for phase in (cached_phase("LP3"), load_phase(path)):
+        sim = DockingSimulator(phase, 1000)
+        eta, *_ = sim.sample_starts(np.random.default_rng(6), 1000)
+        clearances.append(sim.scene.clearance(eta))
+    near = [c <= 25.0 for c in clearances]
+    assert near[1].mean() > 1.8 * near[0].mean()
+    assert np.all(clearances[1] >= 0)
+    assert abs(np.median(clearances[1][near[1]]) - np.median(clearances[0][near[0]])) < 3.0  # the same kind
 
 
 def test_lp5_sea_starts_arrive_fast_and_can_brake(vessel):

@@ -173,6 +173,11 @@ class StartConfig:
     harbour_keep: float = 1.0
     """With sea starts: the share of starts inside the speed zone kept, the rest redrawn (variants: more
     practice arriving from sea while the sea starts keep their distribution)."""
+    open_keep: float = 1.0
+    """The share kept of the starts whose safety hull is farther than ``open_clearance`` from the docking
+    area's edges, the rest redrawn (variants: more practice beside the walls)."""
+    open_clearance: float = 30.0
+    """[m] Clearance beyond which a start counts as in open water for ``open_keep``."""
 
 
 @dataclass(frozen=True)
@@ -346,9 +351,17 @@ def _reward(table: dict[str, Any], where: str) -> RewardConfig:
     return RewardConfig(terms=terms, **weights)
 
 
+def _share(table: dict[str, Any], key: str, where: str) -> float:
+    """A share of starts kept: in (0, 1], default 1."""
+    keep = as_float(table.get(key, 1.0), f"{where}.{key}", 0.0, 1.0)
+    if keep == 0.0:
+        raise ConfigError(f"{where}.{key}: a share in (0, 1], got 0")
+    return keep
+
+
 def _harbour_keep(table: dict[str, Any], where: str, has_sea_starts: bool) -> float:
-    keep = as_float(table.get("harbour_keep", 1.0), f"{where}.harbour_keep", 0.0, 1.0)
-    if keep == 0.0 or (keep < 1.0 and not has_sea_starts):
+    keep = _share(table, "harbour_keep", where)
+    if keep < 1.0 and not has_sea_starts:
         raise ConfigError(f"{where}.harbour_keep: a share in (0, 1] of a phase with sea starts, got {keep}")
     return keep
 
@@ -372,5 +385,7 @@ def _start(table: dict[str, Any], where: str) -> StartConfig:
         admissible_braking=bool(table.get("admissible_braking", False)),
         near_fraction=as_float(table.get("near_fraction", 0.0), f"{where}.near_fraction", 0.0, 1.0),
         harbour_keep=_harbour_keep(table, where, "sea_surge" in optional),
+        open_keep=_share(table, "open_keep", where),
+        open_clearance=as_float(table.get("open_clearance", 30.0), f"{where}.open_clearance", 0.0),
         **optional,
     )

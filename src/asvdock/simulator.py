@@ -129,9 +129,13 @@ class Scene:
         _least_distances(eta, self.distance_map, self.area_rows, area, zone)
         return area, zone
 
+    def clearance(self, eta: np.ndarray) -> np.ndarray:
+        """Least signed distance [m] of a safety-hull vertex to the docking area's lines (negative: contact)."""
+        return self._least_distances(eta)[0]
+
     def contact(self, eta: np.ndarray) -> np.ndarray:
         """``l`` of vessels at ``eta``: True where a safety-hull vertex lies outside S_s."""
-        return self._least_distances(eta)[0] < 0.0
+        return self.clearance(eta) < 0.0
 
     def contact_and_zone_at(self, eta: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """``l`` and ``h`` of vessels at ``eta``."""
@@ -605,6 +609,8 @@ class DockingSimulator:
             valid = ~contact & ~(in_zone & (np.abs(nu_r[:, 0]) > start.surge[1]))
             if start.harbour_keep < 1.0:
                 valid &= ~in_zone | (rng.random(len(eta)) < start.harbour_keep)
+        if start.open_keep < 1.0:
+            valid &= (self.scene.clearance(eta) <= start.open_clearance) | (rng.random(len(eta)) < start.open_keep)
         if start.admissible_braking:
             valid &= self.brakes_safely(eta, nu_r, speed, direction)
         return valid
