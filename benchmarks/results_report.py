@@ -56,9 +56,11 @@ CRASH_STARTS = ((881.0, 611.0, -2.340, -0.33, 0.0, 0.0), (585.0, 566.0, -2.86, 0
 """LP4 starts where the thesis's agent hit the quay under the 0.25 m/s current (table 4.6, fig. 4.32)."""
 CLASSICAL_PHASES = ("LP2-eta", "LP4", "LP5")
 CURRENT_PHASES = ("LP4", "LP4-extended", "LP5")
+"""Phases also evaluated under the thesis's 0.25 m/s current (LP4-extended has LP4's starts)."""
+SHIELDED = ("LP2-a", "LP2-eta", "LP3", "LP4", "LP5")
+"""Bundled agents also evaluated with the contact shield (asvdock.shield): the phases with contact targets."""
 HAND_WRITTEN = "## Against the targets of issue 5"
 """Heading of the report's hand-written last section, which regeneration keeps."""
-"""Phases also evaluated under the thesis's 0.25 m/s current (LP4-extended has LP4's starts)."""
 
 
 def pct(value: float) -> str:
@@ -131,12 +133,12 @@ SUMMARY_HEADER = [
 ]
 
 
-def summary_rows(runs: list[tuple[str, str, bool | str]], phase: str, **options) -> list[str]:
-    """One table row per ``(label, controller, sse)``, each evaluated on ``phase`` with ``options``."""
+def summary_rows(runs: list[tuple[str, str, bool | str, bool]], phase: str, **options) -> list[str]:
+    """One table row per ``(label, controller, sse, shield)``, each evaluated on ``phase`` with ``options``."""
     rows = []
-    for label, controller, sse in runs:
+    for label, controller, sse, shield in runs:
         start = time.perf_counter()
-        result = evaluate(controller, phase, sse=sse, **options)
+        result = evaluate(controller, phase, sse=sse, shield=shield, **options)
         rows.append(summary_row(label, result, time.perf_counter() - start))
     return rows
 
@@ -266,7 +268,12 @@ def main() -> None:
         "",
         "Starts from each phase's own distribution (`asvdock evaluate AGENT --phase P "
         f"--episodes {args.episodes} --seed {args.seed}`); the classical controller of `asvdock.control` on the "
-        "same starts.",
+        "same starts. The '+ shield' rows (`--shield`; not in the thesis) run the same agent behind the contact "
+        "shield of `asvdock.shield`: before each step it predicts, with the simulator's own model and current, "
+        "the agent's action followed by a stopping manoeuvre (velocity damping) for 120 s, and brakes instead "
+        "wherever that prediction touches a wall or speeds inside the harbour. It is a safety filter around the "
+        "agent, reported beside the plain agent and never in its place; its model is exact here, a vessel "
+        "would need margins for model error.",
         "",
     ]
     for phase in dict.fromkeys(EVALUATION_PHASE.values()):
@@ -274,8 +281,9 @@ def main() -> None:
         controllers = names + (["classical"] if phase in CLASSICAL_PHASES else [])
         if not controllers:
             continue
-        runs = [(name, str(agents.get(name, name)), False) for name in controllers]
-        runs += [(f"{name} + gated compensation", str(agents[name]), "gated") for name in names]
+        runs = [(name, str(agents.get(name, name)), False, False) for name in controllers]
+        runs += [(f"{name} + gated compensation", str(agents[name]), "gated", False) for name in names]
+        runs += [(f"{name} + shield", str(agents[name]), False, True) for name in names if name in SHIELDED]
         out += [f"### {phase}", "", *SUMMARY_HEADER]
         out += summary_rows(runs, phase, episodes=args.episodes, seed=args.seed)
         if phase in CURRENT_PHASES:

@@ -134,6 +134,9 @@ def evaluate(
     ] = None,
     sse: Annotated[bool, typer.Option(help="Steady-state error compensation (thesis 3.3.6)")] = False,
     sse_mode: Annotated[str, typer.Option(help="Compensation settings: thesis (table 3.6) or gated")] = "thesis",
+    shield: Annotated[
+        bool, typer.Option(help="Filter the actions with the contact shield (asvdock.shield; not in the thesis)")
+    ] = False,
     thesis_states: Annotated[bool, typer.Option(help="Run the thesis's test starts of the phase instead")] = False,
     max_steps: Annotated[int | None, typer.Option(help="Episode length [steps of 1 s]")] = None,
     position_tolerance: Annotated[float, typer.Option(help="Success: final position error [m]")] = 1.0,
@@ -154,22 +157,12 @@ def evaluate(
     compensation = sse_mode if sse else False
     try:
         ctrl, phase_obj = _controller_and_phase(controller, phase)
+        options = {"current": current_rad, "max_steps": max_steps, "sse": compensation, "shield": shield}
+        options |= {"criteria": criteria, "keep": 1}
         if thesis_states:
-            result = evaluate_thesis_starts(
-                ctrl, phase_obj, current=current_rad, max_steps=max_steps, sse=compensation, criteria=criteria, keep=1
-            )
+            result = evaluate_thesis_starts(ctrl, phase_obj, **options)
         else:
-            result = run_evaluation(
-                ctrl,
-                phase_obj,
-                episodes=episodes,
-                seed=seed,
-                current=current_rad,
-                max_steps=max_steps,
-                sse=compensation,
-                criteria=criteria,
-                keep=1,
-            )
+            result = run_evaluation(ctrl, phase_obj, episodes=episodes, seed=seed, **options)
     except (ConfigError, ControllerError, ValueError) as error:
         typer.echo(f"error: {error}", err=True)
         raise typer.Exit(2) from error
@@ -226,6 +219,8 @@ def _print_evaluation(result) -> None:
     table.add_row("success rate (95 % CI)", f"{s['success_rate']:.1%} ({low:.1%} – {high:.1%})")
     table.add_row("contact rate", f"{s['contact_rate']:.1%}")
     table.add_row("speed-violation rate", f"{s['violation_rate']:.1%}")
+    if "shielded_rate" in s:
+        table.add_row("episodes the shield stepped in", f"{s['shielded_rate']:.1%}")
     for key, label in (
         ("final_position_error_m", "final position error [m]"),
         ("final_heading_error_rad", "final heading error [rad]"),

@@ -47,6 +47,7 @@ from asvdock.envs.wrappers import SteadyStateCompensator, compensator
 from asvdock.geometry import wrap_angle
 from asvdock.harbour import Harbour
 from asvdock.phases import Phase, load_phase, observing
+from asvdock.shield import ContactShield
 from asvdock.simulator import DockingSimulator
 from asvdock.vessel import ACTION_NAMES, VesselParams
 
@@ -258,6 +259,8 @@ def summarise(records: list[dict[str, Any]]) -> dict[str, Any]:
         "violation_rate": violations / n if n else math.nan,
         "berthed_rate": berthed / n if n else math.nan,
     }
+    if records and "shield_steps" in records[0]:
+        summary["shielded_rate"] = sum(r["shield_steps"] > 0 for r in records) / n
     for name in SUMMARY_METRICS:
         values = np.array([r[name] for r in records], dtype=float)
         values = values[np.isfinite(values)]
@@ -279,12 +282,14 @@ def rollout(
     states: np.ndarray | None = None,
     targets: np.ndarray | None = None,
     compensator: SteadyStateCompensator | None = None,
+    shield: ContactShield | None = None,
 ) -> list[Trajectory]:
     """One episode per vessel of ``simulator``, at most ``steps`` steps, without autoreset.
 
     ``states`` ``(N, 6)`` and ``targets`` ``(N, 3)`` fix the starts (else drawn with ``rng``);
     ``compensator`` shifts the observations the controller sees (steady-state compensation,
-    spec section 8). A vessel's recording stops at its first contact.
+    spec section 8); ``shield`` (built on ``simulator``) filters its actions (asvdock.shield).
+    A vessel's recording stops at its first contact.
     """
     sim, n = simulator, simulator.num_vessels
     obs = sim.reset(rng, states=states, targets=targets)
@@ -292,6 +297,8 @@ def rollout(
     controller.reset(n)
     if compensator is not None:
         compensator.reset()
+    if shield is not None:
+        shield.reset()
     rec = _Recorder(steps, n, list(sim.phase.reward.terms))
     rec.record_state(0, sim)
     length = np.full(n, steps)
@@ -302,6 +309,8 @@ def rollout(
         m = sim.measurements
         action = controller.act(seen.astype(np.float32), sim.eta.copy(), m.nu.copy(), sim.target.copy(), num_actions)
         action = np.where(alive[:, None], action, 0.0)
+        if shield is not None:
+            action = shield(action)
         obs, reward, terminated, _, info = sim.step(action)
         rec.record_step(t, sim, reward, info)
         ended = alive & terminated
@@ -441,6 +450,7 @@ def evaluate(
     targets: np.ndarray | None = None,
     max_steps: int | None = None,
     sse: bool | str = False,
+    shield: bool = False,
     criteria: SuccessCriteria | None = None,
     keep: int = 0,
     chunk_size: int = DEFAULT_CHUNK,
@@ -454,7 +464,9 @@ def evaluate(
     [x, y, psi, u, v, r] (then ``targets`` default to :func:`closest_targets`). ``current`` is
     (speed [m/s], direction [rad]); ``max_steps`` defaults to the phase's episode length; ``sse``
     applies steady-state compensation to the observations (``True`` or ``"thesis"``: table 3.6;
-    ``"gated"``: see :data:`asvdock.envs.wrappers.SSE_MODES`); ``keep`` trajectories are returned.
+    ``"gated"``: see :data:`asvdock.envs.wrappers.SSE_MODES`); ``shield`` filters the actions with
+    :class:`asvdock.shield.ContactShield` and records its overrides per episode (``shield_steps``);
+    ``keep`` trajectories are returned.
     """
     phase_obj = phase if isinstance(phase, Phase) else load_phase(phase, harbour=harbour)
     ctrl = resolve_controller(controller, phase_obj)
@@ -480,6 +492,7 @@ def evaluate(
         sim = build_simulator(phase_obj, n, harbour, current, vessel)
         mode = sse if isinstance(sse, str) else "thesis"
         integrator = compensator(mode, n, sim.vessel.time_step, phase_obj.near_field_column) if sse else None
+        safety = ContactShield(sim) if shield else None
         trajectories = rollout(
             ctrl,
             sim,
@@ -488,9 +501,12 @@ def evaluate(
             states=None if starts is None else starts[rows],
             targets=None if targets is None else targets[rows],
             compensator=integrator,
+            shield=safety,
         )
         for index, trajectory in enumerate(trajectories, start=first):
             records.append({"episode": index, **episode_metrics(trajectory, criteria)})
+            if safety is not None:
+                records[-1]["shield_steps"] = int(safety.overrides[index - first])
             if len(kept) < keep:
                 kept.append(trajectory)
     settings = {
@@ -499,6 +515,7 @@ def evaluate(
         "max_steps": steps,
         "current": list(current) if current is not None else None,
         "sse": sse,
+        "shield": shield,
         "criteria": vars(criteria or SuccessCriteria()),
         "chunk_size": chunk_size,
     }
@@ -549,6 +566,7 @@ def evaluate_thesis_starts(
     current: tuple[float, float] | None = None,
     max_steps: int | None = None,
     sse: bool | str = False,
+    shield: bool = False,
     criteria: SuccessCriteria | None = None,
     keep: int = 0,
     harbour: str | Path | Harbour | None = None,
@@ -574,6 +592,7 @@ def evaluate_thesis_starts(
             current=group_current,
             max_steps=steps,
             sse=sse,
+            shield=shield,
             criteria=criteria,
             keep=len(indices),
             harbour=harbour,
@@ -587,6 +606,7 @@ def evaluate_thesis_starts(
         "current": list(current) if current is not None else "per row",
         "max_steps": max_steps or "per row",
         "sse": sse,
+        "shield": shield,
         "criteria": vars(criteria or SuccessCriteria()),
     }
     kept = [t for t in trajectories[:keep] if t is not None]

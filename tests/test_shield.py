@@ -1,0 +1,71 @@
+"""The contact shield: it stops what would touch a wall or speed in the harbour, and leaves the rest alone."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from asvdock.controllers import constant_controller
+from asvdock.evaluation import evaluate
+from asvdock.phases import load_phase
+from asvdock.shield import ContactShield
+from asvdock.simulator import DockingSimulator
+
+TOWARDS_WEST_WALL = [[495.5, 579.0, -0.31, 0.16, 0.0, 0.0]]
+"""An LP3 start beside the west wall (a contact of the bundled LP3 agent)."""
+FROM_SEA = [[317.0, 664.0, 0.334, 3.0, 0.0, 0.0]]
+"""The thesis's LP5 sea start (table 4.7)."""
+
+
+def _run(controller, phase, starts, steps, shield):
+    return evaluate(controller, phase, starts=np.array(starts), max_steps=steps, shield=shield).records[0]
+
+
+def test_full_ahead_into_a_wall_is_stopped_short_of_it():
+    hard_turn = constant_controller([1.0, 1.0, -1.0, -1.0])
+    plain = _run(hard_turn, "LP3", TOWARDS_WEST_WALL, 300, shield=False)
+    shielded = _run(hard_turn, "LP3", TOWARDS_WEST_WALL, 300, shield=True)
+    assert plain["contact"]
+    assert not shielded["contact"] and shielded["shield_steps"] > 0
+    assert shielded["min_clearance_m"] > 0
+
+
+def test_a_ship_from_sea_at_full_ahead_enters_the_harbour_within_the_speed_limit():
+    full_ahead = constant_controller([1.0, 1.0, 0.0, 0.0, 0.0])
+    plain = _run(full_ahead, "LP5", FROM_SEA, 200, shield=False)
+    shielded = _run(full_ahead, "LP5", FROM_SEA, 200, shield=True)
+    assert plain["speed_violation_s"] > 0
+    assert shielded["speed_violation_s"] == 0 and not shielded["contact"]
+
+
+def test_actions_that_can_still_stop_pass_unchanged():
+    sim = DockingSimulator(load_phase("LP4"), 3)
+    states = np.array(
+        [[700.0, 640.0, 0.0, 0.0, 0.0, 0.0], [800.0, 600.0, 1.0, 0.3, 0.0, 0.0], [900.0, 600, 3, 0, 0, 0]]
+    )
+    sim.reset(np.random.default_rng(0), states=states)
+    shield = ContactShield(sim)
+    action = np.random.default_rng(1).uniform(-0.3, 0.3, (3, 5))
+    np.testing.assert_array_equal(shield(action), action)
+    assert not shield.overrides.any()
+
+
+def test_the_stopping_manoeuvre_brakes_a_moving_ship():
+    sim = DockingSimulator(load_phase("LP4"), 1)
+    sim.reset(np.random.default_rng(0), states=np.array([[800.0, 700.0, 1.0, 1.0, 0.2, 0.01]]))
+    shield = ContactShield(sim)
+    for _ in range(150):
+        sim.step(shield.stopping_action(sim.eta, sim.nu_r))
+    assert np.all(np.abs(sim.nu_r) < [0.05, 0.05, 0.002])
+
+
+def test_evaluation_reports_how_often_the_shield_stepped_in():
+    result = evaluate(constant_controller([1.0, 1.0, -1.0, -1.0]), "LP3", episodes=6, max_steps=120, shield=True)
+    assert all("shield_steps" in r for r in result.records)
+    assert result.summary["shielded_rate"] == np.mean([r["shield_steps"] > 0 for r in result.records])
+    assert result.settings["shield"] is True
+
+
+def test_horizon_must_be_positive():
+    with pytest.raises(ValueError, match="horizon_s"):
+        ContactShield(DockingSimulator(load_phase("LP4"), 1), horizon_s=0.0)
