@@ -159,6 +159,13 @@ def test_braking_term_penalises_closing_faster_than_the_vessel_can_stop():
     np.testing.assert_array_equal(reward_components(w, q, 2.5)["r_brake"], [-1.0, 0.0, 0.0, -1.0, 0.0, -1.0])
 
 
+def test_shield_term_pays_its_weight_where_the_action_failed_the_check():
+    w = replace(cached_phase("LP3-shield").reward, terms=("shield",))
+    q = {name: np.zeros(3) for name in ("l", "d_obs", "d_d", "psi_tilde", "d_d_dot", "u")}
+    q["unsafe"] = np.array([True, False, True])
+    np.testing.assert_array_equal(reward_components(w, q, 2.5)["r_shield"], [-2.0, 0.0, -2.0])
+
+
 def test_negative_speed_margin_is_rejected():
     with pytest.raises(ConfigError, match="speed_margin"):
         load_phase("LP5", overrides={"reward": {"speed_margin": -1.0}})

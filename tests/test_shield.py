@@ -69,3 +69,20 @@ def test_evaluation_reports_how_often_the_shield_stepped_in():
 def test_horizon_must_be_positive():
     with pytest.raises(ValueError, match="horizon_s"):
         ContactShield(DockingSimulator(load_phase("LP4"), 1), horizon_s=0.0)
+
+
+def test_the_shield_term_marks_the_steps_whose_action_leaves_no_safe_stop():
+    phase = load_phase("LP3-shield")
+    sim = DockingSimulator(phase, 2)
+    states = np.array([TOWARDS_WEST_WALL[0], [700.0, 640.0, 0.0, 0.0, 0.0, 0.0]])
+    sim.reset(np.random.default_rng(0), states=states)
+    hard_turn = np.array([[1.0, 1.0, -1.0, -1.0], [0.0, 0.0, 0.0, 0.0]])
+    penalised = np.zeros(2)
+    for _ in range(60):
+        expected = ~ContactShield(sim).stops_safely(hard_turn)
+        _, _, terminated, _, info = sim.step(hard_turn)
+        np.testing.assert_array_equal(info["r_shield"], np.where(expected, phase.reward.C_shield, 0.0))
+        penalised += info["r_shield"] < 0
+        if terminated.any():
+            break
+    assert penalised[0] > 0 and penalised[1] == 0

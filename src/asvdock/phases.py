@@ -69,7 +69,7 @@ def near_field(x_tilde: np.ndarray, y_tilde: np.ndarray) -> np.ndarray:
     return out
 
 
-REWARD_TERMS = ("obs", "dd", "psi", "fa", "ddot", "u", "rate", "brake")
+REWARD_TERMS = ("obs", "dd", "psi", "fa", "ddot", "u", "rate", "brake", "shield")
 """Reward components of spec section 6, by the suffix of their name (``r_obs`` ...)."""
 
 BUNDLED_PHASES = ("LP1-a", "LP1-eta", "LP2-a", "LP2-eta", "LP3", "LP4", "LP4-penalty", "LP4-extended", "LP5")
@@ -82,16 +82,19 @@ VARIANT_PHASES = (
     "LP3-precise",
     "LP3-near-field",
     "LP3-brake",
+    "LP3-shield",
     "LP4-precise",
     "LP4-near-field",
     "LP4-brake",
     "LP4-brake-log",
+    "LP4-shield",
     "LP4-penalty-precise",
     "LP4-extended-precise",
     "LP4-extended-brake",
     "LP5-precise",
     "LP5-near-field",
     "LP5-brake",
+    "LP5-shield",
 )
 """Bundled variants that are not in the thesis (each file says what it changes and why)."""
 KNOWN_PHASES = BUNDLED_PHASES + VARIANT_PHASES
@@ -139,6 +142,9 @@ class RewardConfig:
     (variants; not in the thesis)."""
     brake_deceleration: float = 0.04
     """[m/s^2] Deceleration the braking term assumes: too fast is closing speed^2 > 2 a d_obs."""
+    C_shield: float = -1.0
+    """Reward each step whose action leaves no safe way to stop: one step of it, then the contact
+    shield's stopping manoeuvre, predicts a contact or speeding in the zone (asvdock.shield; variants)."""
 
 
 @dataclass(frozen=True)

@@ -19,6 +19,7 @@ _OPTIONAL_INPUTS = {
     "action_range": "rate",
     "v": "brake",
     "psi_tilde_obs": "brake",
+    "unsafe": "shield",
 }
 """Inputs read only by one term: input name -> term."""
 _PLACEHOLDERS = {
@@ -28,6 +29,7 @@ _PLACEHOLDERS = {
     "action_range": np.zeros(0),
     "v": np.zeros(0),
     "psi_tilde_obs": np.zeros(0),
+    "unsafe": np.zeros(0, dtype=bool),
 }
 """Empty arrays passed for the inputs no term of the phase reads."""
 
@@ -106,10 +108,16 @@ def r_brake(d_obs: float, psi_tilde_obs: float, u: float, v: float, C_brake: flo
 
 
 @njit(cache=True)
+def r_shield(unsafe: bool, C_shield: float) -> float:
+    """Shield term (not in the thesis): C_shield each step whose action fails the contact shield's check."""
+    return C_shield if unsafe else 0.0
+
+
+@njit(cache=True)
 def _components(
-    on, k, land, d_obs, d_d, psi_tilde, d_d_dot, u, zone_gap, f_a, change, action_range, v, psi_tilde_obs, out
+    on, k, land, d_obs, d_d, psi_tilde, d_d_dot, u, zone_gap, f_a, change, action_range, v, psi_tilde_obs, unsafe, out
 ):
-    """Fill ``out`` (1 + 8, N): the total, then each term of REWARD_TERMS in that order (0 where off), per vessel."""
+    """Fill ``out`` (1 + 9, N): the total, then each term of REWARD_TERMS in that order (0 where off), per vessel."""
     for i in range(land.shape[0]):
         contact = land[i] > 0.5
         distance = r_dd(contact, d_d[i], psi_tilde[i], k[3], k[4])
@@ -122,9 +130,10 @@ def _components(
             r_u(zone_gap[i], u[i], k[11], k[12], k[13]) if on[5] else 0.0,
             r_rate(change[i], action_range, k[14], k[15]) if on[6] else 0.0,
             r_brake(d_obs[i], psi_tilde_obs[i], u[i], v[i], k[16], k[17]) if on[7] else 0.0,
+            r_shield(unsafe[i], k[18]) if on[8] else 0.0,
         )
         total = 0.0
-        for term in range(8):
+        for term in range(9):
             out[1 + term, i] = terms[term]
             total += terms[term]
         out[0, i] = total
@@ -136,7 +145,8 @@ class PhaseReward:
     ``q`` holds float arrays ``l``, ``d_obs``, ``d_d``, ``psi_tilde``, ``d_d_dot``, ``u`` ``(N,)`` and,
     if the phase needs them, ``zone_gap`` (how far the hull is outside the harbour [m], 0 inside),
     ``f_a``, ``action_change`` (of the physical actions, ``(N, 5)``), ``action_range`` ``(5,)``, the
-    sway ``v`` [m/s] and ``psi_tilde_obs`` [rad].
+    sway ``v`` [m/s], ``psi_tilde_obs`` [rad] and ``unsafe`` (bool: the step's action failed the contact
+    shield's check).
     One compiled pass over the vessels evaluates every term; ``speed_limit`` is in m/s.
     """
 
@@ -148,7 +158,7 @@ class PhaseReward:
             [
                 *(w.C_obsT, w.C_obs, w.s_obs, w.C_dd, w.s_dd, w.C_psi, w.s_psi, w.C_fa, w.s_fa, w.C_ddot),
                 *(w.ddot_saturation, float(speed_limit), w.C_u, w.speed_margin, w.C_f, w.C_a),
-                *(w.C_brake, w.brake_deceleration),
+                *(w.C_brake, w.brake_deceleration, w.C_shield),
             ]
         )
         """The weights in the order :func:`_components` reads them."""
@@ -177,10 +187,11 @@ class PhaseReward:
         action_range: np.ndarray | None = None,
         v: np.ndarray | None = None,
         psi_tilde_obs: np.ndarray | None = None,
+        unsafe: np.ndarray | None = None,
     ) -> tuple[np.ndarray, dict[str, np.ndarray]]:
         """:meth:`__call__` with the quantities as arguments (``land`` is l); inputs no term reads may be None."""
         values = np.empty((1 + len(REWARD_TERMS), len(land)))
-        optional = (zone_gap, f_a, action_change, action_range, v, psi_tilde_obs)
+        optional = (zone_gap, f_a, action_change, action_range, v, psi_tilde_obs, unsafe)
         placeholders = self.placeholders
         _components(
             self.on,

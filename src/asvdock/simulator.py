@@ -496,6 +496,11 @@ class DockingSimulator:
         self.measurements: Measurements | None = None
         self._action_shape = (n, len(self.action_indices))
         self._rate_penalty = "rate" in phase.reward.terms
+        self._shield = None
+        if "shield" in phase.reward.terms:
+            from asvdock.shield import ContactShield  # the shield predicts with this simulator
+
+            self._shield = ContactShield(self)
         v = self.vessel
         self._vessel_arrays = (
             v.action_mean,
@@ -664,6 +669,7 @@ class DockingSimulator:
         ``info`` holds every reward component and the quantities named in the env docs.
         """
         action = self._checked(action)
+        unsafe = None if self._shield is None else ~self._shield.stops_safely(action)
         physical = np.empty((self.num_vessels, 5))
         state = (self.eta, self.nu_r, self.elapsed)
         current = (self.current_speed, self.current_direction)  # zero speed: no current
@@ -688,7 +694,7 @@ class DockingSimulator:
         change = self.action_change * self.vessel.action_scale if self._rate_penalty else None
         reward, parts = self.reward.evaluate(
             *(m.l, m.d_obs, m.d_d, m.psi_tilde, d_d_dot, m.nu[:, 0], m.zone_gap, m.f_a, change, self.action_range),
-            *(m.nu[:, 1], m.psi_tilde_obs),
+            *(m.nu[:, 1], m.psi_tilde_obs, unsafe),
         )
         info = {
             **parts,
