@@ -10,6 +10,7 @@ from asvdock.evaluation import evaluate
 from asvdock.phases import load_phase
 from asvdock.shield import ContactShield
 from asvdock.simulator import DockingSimulator
+from asvdock.vessel import euler_step, thrust, velocity_over_ground
 
 TOWARDS_WEST_WALL = [[495.5, 579.0, -0.31, 0.16, 0.0, 0.0]]
 """An LP3 start beside the west wall (a contact of the bundled LP3 agent)."""
@@ -86,3 +87,35 @@ def test_the_shield_term_marks_the_steps_whose_action_leaves_no_safe_stop():
         if terminated.any():
             break
     assert penalised[0] > 0 and penalised[1] == 0
+
+
+def _reference_stops_safely(shield, action):
+    """The prediction of ContactShield.stops_safely written with the numpy pieces."""
+    sim = shield.simulator
+    current = (sim.current_speed, sim.current_direction)
+
+    def allowed(eta, nu_r):
+        contact, in_zone = sim.scene.contact_and_zone_at(eta)
+        surge = velocity_over_ground(nu_r, eta[:, 2], current)[:, 0]
+        return ~contact & ~(in_zone & (surge > sim.phase.harbour.speed_limit))
+
+    eta, nu_r = euler_step(sim.vessel, sim.eta, sim.nu_r, thrust(sim.vessel, sim.physical_action(action)), current)
+    safe = allowed(eta, nu_r)
+    for _ in range(shield.horizon_steps):
+        stopping = sim.physical_action(shield.stopping_action(eta, nu_r))
+        eta, nu_r = euler_step(sim.vessel, eta, nu_r, thrust(sim.vessel, stopping), current)
+        safe &= allowed(eta, nu_r)
+    return safe
+
+
+@pytest.mark.parametrize(("name", "current"), [("LP3", None), ("LP4", (0.25, np.pi / 4)), ("LP5", None)])
+def test_the_compiled_prediction_is_the_numpy_one(name, current):
+    sim = DockingSimulator(load_phase(name), 400, current=current)
+    rng = np.random.default_rng(3)
+    sim.reset(rng)
+    sim.nu_r[:] += rng.normal(0.0, [0.8, 0.3, 0.01], (400, 3))
+    shield = ContactShield(sim)
+    action = rng.uniform(-1.0, 1.0, (400, len(sim.action_indices)))
+    safe = shield.stops_safely(action)
+    assert 0.02 < safe.mean() < 0.98  # both outcomes occur
+    np.testing.assert_array_equal(safe, _reference_stops_safely(shield, action))

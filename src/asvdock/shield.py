@@ -13,8 +13,9 @@ thrusters can hold), the shield brakes all the same and cannot prevent the conta
 The stopping manoeuvre is velocity damping, the derivative part of the classical controller's DP
 (``tau = -K_d nu`` with ``nu`` over ground, ``asvdock.control.pid_matrices``), allocated to the
 phase's thrusters by the weighted pseudo-inverse of ``asvdock.control.ThrustAllocator`` with each
-thruster saturated on its own (no redistribution: one matrix product, so that the 120 predicted
-steps of every vessel stay cheap). The prediction is the simulator's own model
+thruster saturated on its own (no redistribution: one matrix product). The 120 predicted steps of
+every vessel run in one compiled pass (:func:`_stops_safely_vessels`, numba); :meth:`ContactShield.stopping_action`
+is the same manoeuvre in numpy, for the step that applies it. The prediction is the simulator's own model
 and current: exact in simulation; on a vessel, model error and a current known only from the speed
 log and GNSS would need margins. A shielded agent is reported beside the plain one, never instead.
 """
@@ -22,13 +23,17 @@ log and GNSS would need margins. A shielded agent is reported beside the plain o
 from __future__ import annotations
 
 import numpy as np
+from numba import njit
 
 from asvdock.control import ControllerGains, ThrustAllocator, normalised_action, pid_matrices
-from asvdock.simulator import DockingSimulator
-from asvdock.vessel import euler_step, thrust, velocity_over_ground
+from asvdock.simulator import DockingSimulator, least_distances_of
+from asvdock.vessel import current_in_body_of, euler_step_of, thrust, thrust_of, velocity_over_ground
 
 STOPPING_GAINS = ControllerGains(omega=(0.2, 0.2, 0.3))
 """Gains whose derivative part brakes the vessel (about three times the DP's natural frequencies)."""
+REST_SPEED = 1e-4
+"""[m/s] Below this surge and sway (and 1e-6 rad/s of yaw) in still water the prediction ends: the
+stopping manoeuvre holds the vessel where it is."""
 DEFAULT_HORIZON_S = 120.0
 """[s] Prediction horizon: full astern stops a ship from sea (2-3.5 m/s) in 75-85 s (benchmarks/sea_starts.py)."""
 
@@ -66,23 +71,20 @@ class ContactShield:
     def stops_safely(self, action: np.ndarray) -> np.ndarray:
         """``(N,)``: True where ``action`` for one step, then the stopping manoeuvre, predicts neither
         contact nor speeding in the speed zone."""
-        sim = self.simulator
-        current = (sim.current_speed, sim.current_direction)
-        eta, nu_r = euler_step(sim.vessel, sim.eta, sim.nu_r, thrust(sim.vessel, sim.physical_action(action)), current)
-        safe = self._allowed(eta, nu_r)
-        for _ in range(self.horizon_steps):
-            if not safe.any():
-                break
-            stopping = sim.physical_action(self.stopping_action(eta, nu_r))
-            eta, nu_r = euler_step(sim.vessel, eta, nu_r, thrust(sim.vessel, stopping), current)
-            safe &= self._allowed(eta, nu_r)
+        sim, vessel, allocator = self.simulator, self.simulator.vessel, self.allocator
+        first = thrust(vessel, sim.physical_action(action))
+        used = np.zeros(5, dtype=bool)
+        used[sim.action_indices] = True
+        safe = np.empty(sim.num_vessels, dtype=bool)
+        _stops_safely_vessels(
+            (sim.eta, sim.nu_r, first, sim.current_speed, sim.current_direction),
+            (self.damping_gain, self.unit_thrust, allocator.azimuth_high, allocator.azimuth_low),
+            (np.array(allocator.tunnel_range), vessel.action_low, vessel.action_high, used),
+            (vessel.thrust_matrix, vessel.velocity_matrix, vessel.force_matrix, vessel.time_step),
+            (sim.scene.distance_map, sim.scene.area_rows, sim.phase.harbour.speed_limit, self.horizon_steps),
+            safe,
+        )
         return safe
-
-    def _allowed(self, eta: np.ndarray, nu_r: np.ndarray) -> np.ndarray:
-        sim = self.simulator
-        contact, in_zone = sim.scene.contact_and_zone_at(eta)
-        surge = velocity_over_ground(nu_r, eta[:, 2], (sim.current_speed, sim.current_direction))[:, 0]
-        return ~contact & ~(in_zone & (surge > sim.phase.harbour.speed_limit))
 
     def __call__(self, action: np.ndarray) -> np.ndarray:
         """The actions to apply: ``action`` where it :meth:`stops_safely`, else the stopping manoeuvre."""
@@ -93,3 +95,80 @@ class ContactShield:
         self.overrides += unsafe
         stopping = self.stopping_action(self.simulator.eta, self.simulator.nu_r)
         return np.where(unsafe[:, None], stopping, action)
+
+
+@njit(cache=True)
+def _azimuth_of(fx, fy, high, low):
+    """Force [kN] and angle [rad] of one azimuth's saturated thrust vector (as ThrustAllocator.saturate, .physical)."""
+    magnitude = np.hypot(fx, fy)
+    limit = high if fx >= 0.0 else -low
+    if magnitude > limit:
+        fx, fy = fx * limit / magnitude, fy * limit / magnitude
+    sign = -1.0 if fx < 0.0 else 1.0
+    return sign * np.hypot(fx, fy), np.arctan2(sign * fy, sign * fx)
+
+
+@njit(cache=True)
+def _stopping_thrust(pose, velocity, speed, direction, gains, limits, vessel):
+    """``tau`` of the stopping manoeuvre for one vessel: as :meth:`ContactShield.stopping_action`, then thrust."""
+    damping, unit, azimuth_high, azimuth_low = gains
+    tunnel_range, low, high, used = limits
+    u, v, r = velocity
+    if speed != 0.0:
+        current_u, current_v = current_in_body_of(pose[2], speed, direction)
+        u += current_u
+        v += current_v
+    tx, ty, tn = -damping[0] * u, -damping[1] * v, -damping[2] * r
+    e = (
+        tx * unit[0, 0] + ty * unit[1, 0] + tn * unit[2, 0],
+        tx * unit[0, 1] + ty * unit[1, 1] + tn * unit[2, 1],
+        tx * unit[0, 2] + ty * unit[1, 2] + tn * unit[2, 2],
+        tx * unit[0, 3] + ty * unit[1, 3] + tn * unit[2, 3],
+        tx * unit[0, 4] + ty * unit[1, 4] + tn * unit[2, 4],
+    )
+    f1, a1 = _azimuth_of(e[0], e[1], azimuth_high[0], azimuth_low[0])
+    f2, a2 = _azimuth_of(e[2], e[3], azimuth_high[1], azimuth_low[1])
+    f3 = min(max(e[4], tunnel_range[0]), tunnel_range[1])
+    f1 = min(max(f1, low[0]), high[0]) if used[0] else 0.0
+    f2 = min(max(f2, low[1]), high[1]) if used[1] else 0.0
+    f3 = min(max(f3, low[2]), high[2]) if used[2] else 0.0
+    a1 = min(max(a1, low[3]), high[3]) if used[3] else 0.0
+    a2 = min(max(a2, low[4]), high[4]) if used[4] else 0.0
+    return thrust_of(f1, f2, f3, a1, a2, vessel[0])
+
+
+@njit(cache=True)
+def _allowed_of(pose, velocity, speed, direction, scene) -> bool:
+    """No contact and, inside the speed zone, surge over ground within the limit (one vessel)."""
+    distance_map, area_rows, speed_limit, _ = scene
+    area, zone = least_distances_of(distance_map, area_rows, pose[0], pose[1], pose[2])
+    surge = velocity[0] + (current_in_body_of(pose[2], speed, direction)[0] if speed != 0.0 else 0.0)
+    return area >= 0.0 and not (zone >= 0.0 and surge > speed_limit)
+
+
+@njit(cache=True)
+def _at_rest(velocity, speed) -> bool:
+    """At rest in still water, where the stopping manoeuvre keeps a vessel (it moves < 1 cm in 120 s)."""
+    return speed == 0.0 and abs(velocity[0]) < REST_SPEED and abs(velocity[1]) < REST_SPEED and abs(velocity[2]) < 1e-6
+
+
+@njit(cache=True)
+def _stops_safely_vessels(state, gains, limits, vessel, scene, safe) -> None:
+    """Fill ``safe`` (N,) with :meth:`ContactShield.stops_safely` of each vessel (one compiled pass)."""
+    eta, nu_r, first_thrust, speed, direction = state
+    _, velocity_matrix, force_matrix, h = vessel
+    steps = scene[3]
+    for i in range(eta.shape[0]):
+        pose, velocity = (eta[i, 0], eta[i, 1], eta[i, 2]), (nu_r[i, 0], nu_r[i, 1], nu_r[i, 2])
+        tau = (first_thrust[i, 0], first_thrust[i, 1], first_thrust[i, 2])
+        pose, velocity = euler_step_of(pose, velocity, tau, speed[i], direction[i], velocity_matrix, force_matrix, h)
+        ok = _allowed_of(pose, velocity, speed[i], direction[i], scene)
+        step = 0
+        while ok and step < steps and not _at_rest(velocity, speed[i]):
+            tau = _stopping_thrust(pose, velocity, speed[i], direction[i], gains, limits, vessel)
+            pose, velocity = euler_step_of(
+                pose, velocity, tau, speed[i], direction[i], velocity_matrix, force_matrix, h
+            )
+            ok = _allowed_of(pose, velocity, speed[i], direction[i], scene)
+            step += 1
+        safe[i] = ok

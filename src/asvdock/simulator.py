@@ -229,18 +229,25 @@ def _signed_distance(distance_map, row, x, y, cos, sin) -> float:
 
 
 @njit(cache=True)
+def least_distances_of(distance_map, area_rows, x, y, psi) -> tuple[float, float]:
+    """One vessel's least signed distance [m] to the docking area's lines (rows below ``area_rows``)
+    and to the speed zone's (compiled; negative area distance: contact; zone distance >= 0: inside)."""
+    cos, sin = np.cos(psi), np.sin(psi)
+    area, zone = np.inf, np.inf
+    for row in range(distance_map.shape[1]):
+        distance = _signed_distance(distance_map, row, x, y, cos, sin)
+        if row < area_rows:
+            area = min(area, distance)
+        else:
+            zone = min(zone, distance)
+    return area, zone
+
+
+@njit(cache=True)
 def _least_distances(eta, distance_map, area_rows, area, zone) -> None:
-    """Fill ``area`` and ``zone`` (N,) with each vessel's least signed distance to the docking area's lines
-    (rows below ``area_rows``) and to the speed zone's."""
+    """Fill ``area`` and ``zone`` (N,) with :func:`least_distances_of` of each vessel."""
     for i in range(eta.shape[0]):
-        x, y, cos, sin = eta[i, 0], eta[i, 1], np.cos(eta[i, 2]), np.sin(eta[i, 2])
-        area[i], zone[i] = np.inf, np.inf
-        for row in range(distance_map.shape[1]):
-            distance = _signed_distance(distance_map, row, x, y, cos, sin)
-            if row < area_rows:
-                area[i] = min(area[i], distance)
-            else:
-                zone[i] = min(zone[i], distance)
+        area[i], zone[i] = least_distances_of(distance_map, area_rows, eta[i, 0], eta[i, 1], eta[i, 2])
 
 
 @njit(cache=True, error_model="numpy")
