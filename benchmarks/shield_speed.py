@@ -1,0 +1,76 @@
+"""What the contact shield costs: its prediction per step, and the env step of a phase with r_shield.
+
+    python benchmarks/shield_speed.py
+
+For N = 64 (a training batch) and N = 500 (an evaluation chunk) vessels at the phase's random
+starts with uniformly random actions (the starts sail on between repeats), prints the best of
+``--repeats`` timings of ``ContactShield.stops_safely`` (120 predicted seconds per vessel, one
+compiled pass) and of ``DockingVectorEnv.step`` on a phase without and with the shield term.
+Numpy is pinned to one thread.
+"""
+
+from __future__ import annotations
+
+import os
+
+for _variable in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS", "NUMEXPR_NUM_THREADS"):
+    os.environ[_variable] = "1"
+
+import argparse  # noqa: E402
+import time  # noqa: E402
+
+import numpy as np  # noqa: E402
+
+from asvdock.envs import DockingVectorEnv  # noqa: E402
+from asvdock.phases import load_phase  # noqa: E402
+from asvdock.shield import ContactShield  # noqa: E402
+from asvdock.simulator import DockingSimulator  # noqa: E402
+
+PAIRS = (("LP3-near-field", "LP3-shield"), ("LP4-brake", "LP4-shield"), ("LP5-brake", "LP5-shield"))
+"""(phase, the same phase with the shield term)."""
+
+
+def best_ms(function, repeats: int) -> float:
+    """Best wall-clock of ``repeats`` calls [ms] after one warm-up call (numba compiles there)."""
+    function()
+    times = []
+    for _ in range(repeats):
+        start = time.perf_counter()
+        function()
+        times.append(time.perf_counter() - start)
+    return 1e3 * min(times)
+
+
+def prediction_ms(phase: str, n: int, repeats: int) -> float:
+    sim = DockingSimulator(load_phase(phase), n)
+    rng = np.random.default_rng(0)
+    sim.reset(rng)
+    shield = ContactShield(sim)
+    actions = rng.uniform(-1.0, 1.0, (n, len(sim.action_indices)))
+    return best_ms(lambda: shield.stops_safely(actions), repeats)
+
+
+def env_step_ms(phase: str, n: int, repeats: int) -> float:
+    env = DockingVectorEnv(n, phase=phase)
+    env.reset(seed=0)
+    rng = np.random.default_rng(0)
+    size = (n, env.single_action_space.shape[0])
+    return best_ms(lambda: env.step(rng.uniform(-1.0, 1.0, size)), repeats)
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--repeats", type=int, default=50)
+    args = parser.parse_args()
+    print("| phase | N | stops_safely [ms] | env step [ms] | env step with r_shield [ms] |")
+    print("|---|---:|---:|---:|---:|")
+    for plain, shielded in PAIRS:
+        for n in (64, 500):
+            print(
+                f"| {plain} | {n} | {prediction_ms(plain, n, args.repeats):.2f} | "
+                f"{env_step_ms(plain, n, args.repeats):.2f} | {env_step_ms(shielded, n, args.repeats):.2f} |"
+            )
+
+
+if __name__ == "__main__":
+    main()
