@@ -119,3 +119,16 @@ def test_the_compiled_prediction_is_the_numpy_one(name, current):
     safe = shield.stops_safely(action)
     assert 0.02 < safe.mean() < 0.98  # both outcomes occur
     np.testing.assert_array_equal(safe, _reference_stops_safely(shield, action))
+
+
+def test_a_shielded_phase_applies_the_shield_inside_the_step():
+    phase = load_phase("LP3-shielded")
+    sim = DockingSimulator(phase, 1)
+    sim.reset(np.random.default_rng(0), states=np.array(TOWARDS_WEST_WALL))
+    hard_turn = np.array([[1.0, 1.0, -1.0, -1.0]])
+    replaced = 0
+    for _ in range(300):
+        _, _, terminated, _, info = sim.step(hard_turn)
+        assert not terminated[0]
+        replaced += info["r_shield"][0] < 0
+    assert replaced > 0 and not np.allclose(info["action"], sim.physical_action(hard_turn))

@@ -83,6 +83,7 @@ VARIANT_PHASES = (
     "LP3-near-field",
     "LP3-brake",
     "LP3-shield",
+    "LP3-shielded",
     "LP4-precise",
     "LP4-near-field",
     "LP4-brake",
@@ -95,6 +96,7 @@ VARIANT_PHASES = (
     "LP5-near-field",
     "LP5-brake",
     "LP5-shield",
+    "LP5-shielded",
 )
 """Bundled variants that are not in the thesis (each file says what it changes and why)."""
 KNOWN_PHASES = BUNDLED_PHASES + VARIANT_PHASES
@@ -208,6 +210,9 @@ class Phase:
     """True if the state vector is followed by :data:`NEAR_FIELD_OBSERVATIONS` (variants)."""
     speed_log: bool = False
     """True if the observations end with :data:`SPEED_LOG_OBSERVATIONS` (variants)."""
+    shielded: bool = False
+    """True if every action passes the contact shield (asvdock.shield) before it is applied, as
+    ``asvdock evaluate --shield`` does (variants: training behind the shield)."""
     source: str = field(default="", compare=False)
     """Where the phase was read from."""
 
@@ -335,6 +340,7 @@ def phase_from_table(table: dict[str, Any], where: str, harbour: str | Path | Ha
         episode_steps=steps,
         near_field=bool(table.get("near_field", False)),
         speed_log=bool(table.get("speed_log", False)),
+        shielded=bool(table.get("shielded", False)),
         source=where,
     )
 

@@ -504,7 +504,7 @@ class DockingSimulator:
         self._action_shape = (n, len(self.action_indices))
         self._rate_penalty = "rate" in phase.reward.terms
         self._shield = None
-        if "shield" in phase.reward.terms:
+        if "shield" in phase.reward.terms or phase.shielded:
             from asvdock.shield import ContactShield  # the shield predicts with this simulator
 
             self._shield = ContactShield(self)
@@ -677,6 +677,8 @@ class DockingSimulator:
         """
         action = self._checked(action)
         unsafe = None if self._shield is None else ~self._shield.stops_safely(action)
+        if self.phase.shielded and unsafe.any():
+            action = np.where(unsafe[:, None], self._shield.stopping_action(self.eta, self.nu_r), action)
         physical = np.empty((self.num_vessels, 5))
         state = (self.eta, self.nu_r, self.elapsed)
         current = (self.current_speed, self.current_direction)  # zero speed: no current
