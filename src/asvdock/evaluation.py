@@ -310,7 +310,7 @@ def rollout(
         action = controller.act(seen.astype(np.float32), sim.eta.copy(), m.nu.copy(), sim.target.copy(), num_actions)
         action = np.where(alive[:, None], action, 0.0)
         if shield is not None:
-            action = shield(action)
+            action = shield(action, active=alive)
         obs, reward, terminated, _, info = sim.step(action)
         rec.record_step(t, sim, reward, info)
         ended = alive & terminated

@@ -31,9 +31,6 @@ from asvdock.vessel import current_in_body_of, euler_step_of, thrust, thrust_of,
 
 STOPPING_GAINS = ControllerGains(omega=(0.2, 0.2, 0.3))
 """Gains whose derivative part brakes the vessel (about three times the DP's natural frequencies)."""
-REST_SPEED = 1e-4
-"""[m/s] Below this surge and sway (and 1e-6 rad/s of yaw) in still water the prediction ends: the
-stopping manoeuvre holds the vessel where it is."""
 DEFAULT_HORIZON_S = 120.0
 """[s] Prediction horizon: full astern stops a ship from sea (2-3.5 m/s) in 75-85 s (benchmarks/sea_starts.py)."""
 
@@ -86,13 +83,16 @@ class ContactShield:
         )
         return safe
 
-    def __call__(self, action: np.ndarray) -> np.ndarray:
-        """The actions to apply: ``action`` where it :meth:`stops_safely`, else the stopping manoeuvre."""
+    def __call__(self, action: np.ndarray, active: np.ndarray | None = None) -> np.ndarray:
+        """The actions to apply: ``action`` where it :meth:`stops_safely`, else the stopping manoeuvre.
+
+        ``active`` ``(N,)`` marks the vessels whose overrides count (default: all).
+        """
         action = np.asarray(action, dtype=float)
         unsafe = ~self.stops_safely(action)
         if not unsafe.any():
             return action
-        self.overrides += unsafe
+        self.overrides += unsafe if active is None else unsafe & active
         stopping = self.stopping_action(self.simulator.eta, self.simulator.nu_r)
         return np.where(unsafe[:, None], stopping, action)
 
@@ -147,12 +147,6 @@ def _allowed_of(pose, velocity, speed, direction, scene) -> bool:
 
 
 @njit(cache=True)
-def _at_rest(velocity, speed) -> bool:
-    """At rest in still water, where the stopping manoeuvre keeps a vessel (it moves < 1 cm in 120 s)."""
-    return speed == 0.0 and abs(velocity[0]) < REST_SPEED and abs(velocity[1]) < REST_SPEED and abs(velocity[2]) < 1e-6
-
-
-@njit(cache=True)
 def _stops_safely_vessels(state, gains, limits, vessel, scene, safe) -> None:
     """Fill ``safe`` (N,) with :meth:`ContactShield.stops_safely` of each vessel (one compiled pass)."""
     eta, nu_r, first_thrust, speed, direction = state
@@ -164,7 +158,7 @@ def _stops_safely_vessels(state, gains, limits, vessel, scene, safe) -> None:
         pose, velocity = euler_step_of(pose, velocity, tau, speed[i], direction[i], velocity_matrix, force_matrix, h)
         ok = _allowed_of(pose, velocity, speed[i], direction[i], scene)
         step = 0
-        while ok and step < steps and not _at_rest(velocity, speed[i]):
+        while ok and step < steps:
             tau = _stopping_thrust(pose, velocity, speed[i], direction[i], gains, limits, vessel)
             pose, velocity = euler_step_of(
                 pose, velocity, tau, speed[i], direction[i], velocity_matrix, force_matrix, h
