@@ -274,6 +274,7 @@ def dock(
     steps: Annotated[int, typer.Option(help="Episode length [s] (the thesis's LP5 tests last 2000 s)")] = 2000,
     out: Annotated[str, typer.Option(help="Output directory")] = "asvdock-out",
     frame_every: Annotated[float, typer.Option(help="Seconds of simulation between animation frames")] = 10.0,
+    shield: Annotated[bool, typer.Option(help="Behind the contact shield (asvdock.shield; not in the thesis)")] = False,
 ) -> None:
     """Dock the ship once (by default the bundled LP5 agent from the thesis's sea start); print its metrics and
     write the trajectory figure, time series and the animation to ./asvdock-out/."""
@@ -289,7 +290,9 @@ def dock(
     current_rad = None if current is None else (current[0], float(np.deg2rad(current[1])))
     try:
         ctrl, phase_obj = _controller_and_phase(name, phase)
-        result = run_evaluation(ctrl, phase_obj, starts=np.array([start]), current=current_rad, max_steps=steps, keep=1)
+        result = run_evaluation(
+            ctrl, phase_obj, starts=np.array([start]), current=current_rad, max_steps=steps, shield=shield, keep=1
+        )
     except ControllerError as error:
         hint = "" if controller else f"\nno bundled docking agent '{name}' is available yet; try --controller classical"
         typer.echo(f"error: {error}{hint}", err=True)
