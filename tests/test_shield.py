@@ -132,3 +132,30 @@ def test_a_shielded_phase_applies_the_shield_inside_the_step():
         assert not terminated[0]
         replaced += info["r_shield"][0] < 0
     assert replaced > 0 and not np.allclose(info["action"], sim.physical_action(hard_turn))
+
+
+def test_a_failing_action_is_replaced_by_a_safe_perturbation_of_it_or_else_by_stopping():
+    sim = DockingSimulator(load_phase("LP3"), 1)
+    sim.reset(np.random.default_rng(0), states=np.array(TOWARDS_WEST_WALL))
+    hard_turn = np.array([[1.0, 1.0, -1.0, -1.0]])
+    plain, searching = ContactShield(sim, candidates=0), ContactShield(sim, candidates=8)
+    perturbed = 0
+    for _ in range(200):
+        if not plain.stops_safely(hard_turn)[0]:
+            stopping = plain.stopping_action(sim.eta, sim.nu_r)
+            np.testing.assert_allclose(plain(hard_turn), stopping)
+            applied = searching(hard_turn)
+            if not np.allclose(applied, stopping):
+                perturbed += 1
+                assert searching.stops_safely(applied)[0]
+                assert np.all(np.abs(applied) <= 1.0)
+        else:
+            applied = hard_turn
+        _, _, terminated, _, _ = sim.step(applied)
+        assert not terminated[0]
+    assert perturbed > 0
+
+
+def test_candidates_and_perturbation_are_checked():
+    with pytest.raises(ValueError, match="candidates"):
+        ContactShield(DockingSimulator(load_phase("LP4"), 1), candidates=-1)

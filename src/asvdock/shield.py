@@ -3,10 +3,11 @@
 Before each step the shield predicts, for every vessel, the proposed action for one step followed
 by a stopping manoeuvre held for the horizon. If that prediction touches the docking area's edge,
 or runs faster than the harbour's speed limit inside the speed zone (surge u over ground, as the
-evaluation counts a violation), the vessel applies the stopping manoeuvre now instead. As long as
-the stopping manoeuvre from the start is safe, this keeps it safe at every step (the check is
-repeated from each new state), so a policy's contacts become stops: the vessel is held where it
-would have run on, and the policy takes over again as soon as its action passes the check. Where
+evaluation counts a violation), the vessel applies instead the nearest of a few random
+perturbations of the action that passes the same check, or the stopping manoeuvre if none does.
+As long as the stopping manoeuvre from the start is safe, this keeps it safe at every step (the
+check is repeated from each new state), so a policy's contacts become stops or detours, and the
+policy takes over again as soon as its action passes the check. Where
 even stopping at once is not safe (a current pushing a ship beam-on against a wall harder than its
 thrusters can hold), the shield brakes all the same and cannot prevent the contact.
 
@@ -31,6 +32,13 @@ from asvdock.vessel import current_in_body_of, euler_step_of, thrust, thrust_of,
 
 STOPPING_GAINS = ControllerGains(omega=(0.2, 0.2, 0.3))
 """Gains whose derivative part brakes the vessel (about three times the DP's natural frequencies)."""
+ALL = slice(None)
+"""Every vessel."""
+DEFAULT_CANDIDATES = 8
+DEFAULT_PERTURBATION = 0.8
+"""Perturbations tried for a failing action, and their standard deviation (normalised actions): on 300
+validation starts the bundled LP5 behind the shield docked 95.3 % with none, 95.7 % with 0.3 and
+98.3 % with 0.8 (docs/results.md)."""
 DEFAULT_HORIZON_S = 120.0
 """[s] Prediction horizon: full astern stops a ship from sea (2-3.5 m/s) in 75-85 s (benchmarks/sea_starts.py)."""
 
@@ -38,12 +46,25 @@ DEFAULT_HORIZON_S = 120.0
 class ContactShield:
     """Filters the policy actions ``(N, k)`` of one :class:`~asvdock.simulator.DockingSimulator` (see module doc).
 
-    ``overrides`` counts, per vessel, the steps on which the stopping manoeuvre replaced the action.
+    An action that fails the check is replaced by the nearest (L1) of ``candidates`` Gaussian
+    perturbations of it (standard deviation ``perturbation`` per normalised action, clipped; drawn
+    from a generator seeded with ``seed``) that passes, and by the stopping manoeuvre only if none
+    does: a ship the manoeuvre would hold beside a wall, its policy pushing on towards it, can still
+    move on. ``overrides`` counts, per vessel, the steps on which its action was replaced.
     """
 
-    def __init__(self, simulator: DockingSimulator, horizon_s: float = DEFAULT_HORIZON_S) -> None:
+    def __init__(
+        self,
+        simulator: DockingSimulator,
+        horizon_s: float = DEFAULT_HORIZON_S,
+        candidates: int = DEFAULT_CANDIDATES,
+        perturbation: float = DEFAULT_PERTURBATION,
+        seed: int = 0,
+    ) -> None:
         if horizon_s <= 0:
             raise ValueError(f"horizon_s must be positive, got {horizon_s}")
+        if candidates < 0 or perturbation <= 0:
+            raise ValueError(f"candidates must be >= 0 and perturbation > 0, got {candidates} and {perturbation}")
         self.simulator = simulator
         vessel = simulator.vessel
         self.damping_gain = pid_matrices(STOPPING_GAINS, vessel.mass, vessel.damping)[2]
@@ -52,29 +73,31 @@ class ContactShield:
         self.unit_thrust = self.allocator.solve(np.eye(3), weights)
         """(3, 5): extended thrust of unit surge force, sway force and yaw moment (linear in tau)."""
         self.horizon_steps = max(1, round(horizon_s / vessel.time_step))
+        self.candidates, self.perturbation = candidates, perturbation
+        self.rng = np.random.default_rng(seed)
         self.overrides = np.zeros(simulator.num_vessels, dtype=int)
 
     def reset(self) -> None:
         self.overrides[:] = 0
 
-    def stopping_action(self, eta: np.ndarray, nu_r: np.ndarray) -> np.ndarray:
-        """Policy-style actions ``(N, k)`` in [-1, 1] of the stopping manoeuvre at these states."""
+    def stopping_action(self, eta: np.ndarray, nu_r: np.ndarray, rows: np.ndarray | slice = ALL) -> np.ndarray:
+        """Policy-style actions ``(M, k)`` in [-1, 1] of the stopping manoeuvre for vessels ``rows`` at these states."""
         sim = self.simulator
-        nu = velocity_over_ground(nu_r, eta[:, 2], (sim.current_speed, sim.current_direction))
+        nu = velocity_over_ground(nu_r, eta[:, 2], (sim.current_speed[rows], sim.current_direction[rows]))
         extended, _ = self.allocator.saturate((-self.damping_gain * nu) @ self.unit_thrust)
         physical = self.allocator.physical(extended)
         return normalised_action(sim.vessel, physical, sim.action_indices)
 
-    def stops_safely(self, action: np.ndarray) -> np.ndarray:
-        """``(N,)``: True where ``action`` for one step, then the stopping manoeuvre, predicts neither
-        contact nor speeding in the speed zone."""
+    def stops_safely(self, action: np.ndarray, rows: np.ndarray | slice = ALL) -> np.ndarray:
+        """``(M,)``: True where ``action`` ``(M, k)`` of vessels ``rows`` (default: all) for one step, then
+        the stopping manoeuvre, predicts neither contact nor speeding in the speed zone."""
         sim, vessel, allocator = self.simulator, self.simulator.vessel, self.allocator
         first = thrust(vessel, sim.physical_action(action))
         used = np.zeros(5, dtype=bool)
         used[sim.action_indices] = True
-        safe = np.empty(sim.num_vessels, dtype=bool)
+        safe = np.empty(len(first), dtype=bool)
         _stops_safely_vessels(
-            (sim.eta, sim.nu_r, first, sim.current_speed, sim.current_direction),
+            (sim.eta[rows], sim.nu_r[rows], first, sim.current_speed[rows], sim.current_direction[rows]),
             (self.damping_gain, self.unit_thrust, allocator.azimuth_high, allocator.azimuth_low),
             (np.array(allocator.tunnel_range), vessel.action_low, vessel.action_high, used),
             (vessel.thrust_matrix, vessel.velocity_matrix, vessel.force_matrix, vessel.time_step),
@@ -84,17 +107,32 @@ class ContactShield:
         return safe
 
     def __call__(self, action: np.ndarray, active: np.ndarray | None = None) -> np.ndarray:
-        """The actions to apply: ``action`` where it :meth:`stops_safely`, else the stopping manoeuvre.
+        """The actions to apply: ``action`` where it :meth:`stops_safely`, else the nearest safe
+        perturbation of it, else the stopping manoeuvre.
 
         ``active`` ``(N,)`` marks the vessels whose overrides count (default: all).
         """
         action = np.asarray(action, dtype=float)
-        unsafe = ~self.stops_safely(action)
-        if not unsafe.any():
+        unsafe = np.flatnonzero(~self.stops_safely(action))
+        if len(unsafe) == 0:
             return action
-        self.overrides += unsafe if active is None else unsafe & active
-        stopping = self.stopping_action(self.simulator.eta, self.simulator.nu_r)
-        return np.where(unsafe[:, None], stopping, action)
+        self.overrides[unsafe if active is None else unsafe[active[unsafe]]] += 1
+        sim = self.simulator
+        applied = action.copy()
+        applied[unsafe] = self.stopping_action(sim.eta[unsafe], sim.nu_r[unsafe], unsafe)
+        self._nearest_safe_perturbations(action, applied, unsafe)
+        return applied
+
+    def _nearest_safe_perturbations(self, action: np.ndarray, applied: np.ndarray, unsafe: np.ndarray) -> None:
+        """Write into ``applied`` the safe perturbation of ``action`` nearest to it, for the ``unsafe`` rows."""
+        nearest = np.full(len(unsafe), np.inf)
+        for _ in range(self.candidates):
+            noise = self.rng.normal(0.0, self.perturbation, (len(unsafe), action.shape[1]))
+            candidate = np.clip(action[unsafe] + noise, -1.0, 1.0)
+            distance = np.abs(candidate - action[unsafe]).sum(axis=1)
+            better = (distance < nearest) & self.stops_safely(candidate, unsafe)
+            applied[unsafe[better]] = candidate[better]
+            nearest[better] = distance[better]
 
 
 @njit(cache=True)

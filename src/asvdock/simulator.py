@@ -648,9 +648,12 @@ class DockingSimulator:
 
     # ------------------------------------------------------------------- steps
     def physical_action(self, action: np.ndarray) -> np.ndarray:
-        """Map policy actions ``(N, k)`` in [-1, 1] (saturated) to physical ``[f1, f2, f3, a1, a2]`` ``(N, 5)``."""
-        action = self._checked(action)
-        physical = np.empty((self.num_vessels, 5))
+        """Map policy actions ``(M, k)`` in [-1, 1] (saturated) to physical ``[f1, f2, f3, a1, a2]`` ``(M, 5)``
+        (M = N for the vessels; any M for predictions)."""
+        action = np.asarray(action, dtype=float)
+        if action.ndim != 2 or action.shape[1] != self._action_shape[1]:
+            raise ValueError(f"action must have shape (M, {self._action_shape[1]}), got {action.shape}")
+        physical = np.empty((len(action), 5))
         mean, scale = self.vessel.action_mean, self.vessel.action_scale
         self._raise_if_bad(action, _map_actions(action, self.action_indices, mean, scale, physical))
         return physical
