@@ -37,8 +37,8 @@ ALL = slice(None)
 DEFAULT_CANDIDATES = 8
 DEFAULT_PERTURBATION = 0.8
 """Perturbations tried for a failing action, and their standard deviation (normalised actions): on 300
-validation starts the bundled LP5 behind the shield docked 95.3 % with none, 95.7 % with 0.3 and
-98.3 % with 0.8 (docs/results.md)."""
+validation starts the bundled LP5 behind the shield docks 98.0 % with these, 95.3 % with none
+(docs/evaluation.md)."""
 DEFAULT_HORIZON_S = 120.0
 """[s] Prediction horizon: full astern stops a ship from sea (2-3.5 m/s) in 75-85 s (benchmarks/sea_starts.py)."""
 
