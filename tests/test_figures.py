@@ -73,6 +73,13 @@ def test_reward_map_values_at_and_away_from_the_berth():
     assert np.nanmax(turned["r_dd"]) == 0.0  # facing away: no distance reward (eq. 3.23b)
 
 
+@pytest.mark.parametrize("name", ["LP5-brake", "LP3-shield"])
+def test_reward_map_of_a_variant_with_motion_terms_shows_its_static_terms(name):
+    plain = reward_map(load_phase("LP3" if name == "LP3-shield" else "LP5"), spacing=50.0)[2]
+    maps = reward_map(load_phase(name), spacing=50.0)[2]
+    assert set(maps) == set(plain)
+
+
 def test_reward_map_figure(tmp_path):
     paths = save_figure(reward_map_figure("LP2-a", spacing=10.0), tmp_path / "reward-map")
     assert_image(paths[0], (456, 1296))  # 3 panels (r_obs, r_fa, sum) of 3.6 x 3.8 inch

@@ -238,6 +238,7 @@ def reward_map(
         **m.reward_inputs(np.zeros(n)),  # at rest: no approach speed, no surge, no action change
         "action_change": np.zeros((n, 5)),
         "action_range": vessel.action_high - vessel.action_low,
+        "unsafe": np.zeros(n, dtype=bool),  # at rest a vessel clear of the walls can always stop
     }
     parts = reward_components(phase.reward, quantities, phase.harbour.speed_limit)
     land = m.l > 0.5
