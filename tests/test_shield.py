@@ -126,12 +126,17 @@ def test_a_shielded_phase_applies_the_shield_inside_the_step():
     sim = DockingSimulator(phase, 1)
     sim.reset(np.random.default_rng(0), states=np.array(TOWARDS_WEST_WALL))
     hard_turn = np.array([[1.0, 1.0, -1.0, -1.0]])
+    proposed = sim.physical_action(hard_turn)
     replaced = 0
     for _ in range(300):
         _, _, terminated, _, info = sim.step(hard_turn)
         assert not terminated[0]
-        replaced += info["r_shield"][0] < 0
-    assert replaced > 0 and not np.allclose(info["action"], sim.physical_action(hard_turn))
+        if info["r_shield"][0] < 0:  # the check failed: something else was applied
+            replaced += 1
+            assert not np.allclose(info["action"], proposed)
+        else:
+            np.testing.assert_allclose(info["action"], proposed)
+    assert replaced > 0
 
 
 def test_a_failing_action_is_replaced_by_a_safe_perturbation_of_it_or_else_by_stopping():

@@ -74,6 +74,16 @@ class ContactShield:
         """(3, 5): extended thrust of unit surge force, sway force and yaw moment (linear in tau)."""
         self.horizon_steps = max(1, round(horizon_s / vessel.time_step))
         self.candidates, self.perturbation = candidates, perturbation
+        used = np.zeros(5, dtype=bool)
+        used[simulator.action_indices] = True
+        allocator, scene = self.allocator, simulator.scene
+        self._kernel_constants = (
+            (self.damping_gain, self.unit_thrust, allocator.azimuth_high, allocator.azimuth_low),
+            (np.array(allocator.tunnel_range), vessel.action_low, vessel.action_high, used),
+            (vessel.thrust_matrix, vessel.velocity_matrix, vessel.force_matrix, vessel.time_step),
+            (scene.distance_map, scene.area_rows, simulator.phase.harbour.speed_limit, self.horizon_steps),
+        )
+        """Gains, limits, vessel and scene arrays of :func:`_stops_safely_vessels`."""
         self.rng = np.random.default_rng(seed)
         self.overrides = np.zeros(simulator.num_vessels, dtype=int)
 
@@ -91,37 +101,34 @@ class ContactShield:
     def stops_safely(self, action: np.ndarray, rows: np.ndarray | slice = ALL) -> np.ndarray:
         """``(M,)``: True where ``action`` ``(M, k)`` of vessels ``rows`` (default: all) for one step, then
         the stopping manoeuvre, predicts neither contact nor speeding in the speed zone."""
-        sim, vessel, allocator = self.simulator, self.simulator.vessel, self.allocator
-        first = thrust(vessel, sim.physical_action(action))
-        used = np.zeros(5, dtype=bool)
-        used[sim.action_indices] = True
+        sim = self.simulator
+        first = thrust(sim.vessel, sim.physical_action(action))
         safe = np.empty(len(first), dtype=bool)
-        _stops_safely_vessels(
-            (sim.eta[rows], sim.nu_r[rows], first, sim.current_speed[rows], sim.current_direction[rows]),
-            (self.damping_gain, self.unit_thrust, allocator.azimuth_high, allocator.azimuth_low),
-            (np.array(allocator.tunnel_range), vessel.action_low, vessel.action_high, used),
-            (vessel.thrust_matrix, vessel.velocity_matrix, vessel.force_matrix, vessel.time_step),
-            (sim.scene.distance_map, sim.scene.area_rows, sim.phase.harbour.speed_limit, self.horizon_steps),
-            safe,
-        )
+        state = (sim.eta[rows], sim.nu_r[rows], first, sim.current_speed[rows], sim.current_direction[rows])
+        _stops_safely_vessels(state, *self._kernel_constants, safe)
         return safe
 
     def __call__(self, action: np.ndarray, active: np.ndarray | None = None) -> np.ndarray:
-        """The actions to apply: ``action`` where it :meth:`stops_safely`, else the nearest safe
-        perturbation of it, else the stopping manoeuvre.
+        """The actions to apply (:meth:`filtered`)."""
+        return self.filtered(action, active)[0]
+
+    def filtered(self, action: np.ndarray, active: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+        """The actions to apply, ``action`` where it :meth:`stops_safely`, else the nearest safe
+        perturbation of it, else the stopping manoeuvre; and which ``(N,)`` failed the check.
 
         ``active`` ``(N,)`` marks the vessels whose overrides count (default: all).
         """
         action = np.asarray(action, dtype=float)
-        unsafe = np.flatnonzero(~self.stops_safely(action))
+        failed = ~self.stops_safely(action)
+        unsafe = np.flatnonzero(failed)
         if len(unsafe) == 0:
-            return action
+            return action, failed
         self.overrides[unsafe if active is None else unsafe[active[unsafe]]] += 1
         sim = self.simulator
         applied = action.copy()
         applied[unsafe] = self.stopping_action(sim.eta[unsafe], sim.nu_r[unsafe], unsafe)
         self._nearest_safe_perturbations(action, applied, unsafe)
-        return applied
+        return applied, failed
 
     def _nearest_safe_perturbations(self, action: np.ndarray, applied: np.ndarray, unsafe: np.ndarray) -> None:
         """Write into ``applied`` the safe perturbation of ``action`` nearest to it, for the ``unsafe`` rows."""

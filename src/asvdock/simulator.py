@@ -679,9 +679,11 @@ class DockingSimulator:
         ``info`` holds every reward component and the quantities named in the env docs.
         """
         action = self._checked(action)
-        unsafe = None if self._shield is None else ~self._shield.stops_safely(action)
-        if self.phase.shielded and unsafe.any():
-            action = np.where(unsafe[:, None], self._shield.stopping_action(self.eta, self.nu_r), action)
+        unsafe = None
+        if self.phase.shielded:
+            action, unsafe = self._shield.filtered(action)
+        elif self._shield is not None:
+            unsafe = ~self._shield.stops_safely(action)
         physical = np.empty((self.num_vessels, 5))
         state = (self.eta, self.nu_r, self.elapsed)
         current = (self.current_speed, self.current_direction)  # zero speed: no current
