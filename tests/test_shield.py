@@ -60,11 +60,13 @@ def test_the_stopping_manoeuvre_brakes_a_moving_ship():
     assert np.all(np.abs(sim.nu_r) < [0.05, 0.05, 0.002])
 
 
-def test_evaluation_reports_how_often_the_shield_stepped_in():
-    result = evaluate(constant_controller([1.0, 1.0, -1.0, -1.0]), "LP3", episodes=6, max_steps=120, shield=True)
+@pytest.mark.parametrize("shield", [True, {"candidates": 0}])
+def test_evaluation_reports_how_often_the_shield_stepped_in(shield):
+    result = evaluate(constant_controller([1.0, 1.0, -1.0, -1.0]), "LP3", episodes=6, max_steps=120, shield=shield)
     assert all("shield_steps" in r for r in result.records)
     assert result.summary["shielded_rate"] == np.mean([r["shield_steps"] > 0 for r in result.records])
-    assert result.settings["shield"] is True
+    assert result.summary["contact_rate"] == 0.0
+    assert result.settings["shield"] == shield
 
 
 def test_horizon_must_be_positive():

@@ -450,7 +450,7 @@ def evaluate(
     targets: np.ndarray | None = None,
     max_steps: int | None = None,
     sse: bool | str = False,
-    shield: bool = False,
+    shield: bool | dict[str, Any] = False,
     criteria: SuccessCriteria | None = None,
     keep: int = 0,
     chunk_size: int = DEFAULT_CHUNK,
@@ -464,8 +464,9 @@ def evaluate(
     [x, y, psi, u, v, r] (then ``targets`` default to :func:`closest_targets`). ``current`` is
     (speed [m/s], direction [rad]); ``max_steps`` defaults to the phase's episode length; ``sse``
     applies steady-state compensation to the observations (``True`` or ``"thesis"``: table 3.6;
-    ``"gated"``: see :data:`asvdock.envs.wrappers.SSE_MODES`); ``shield`` filters the actions with
-    :class:`asvdock.shield.ContactShield` and records its overrides per episode (``shield_steps``);
+    ``"gated"``: see :data:`asvdock.envs.wrappers.SSE_MODES`); ``shield`` (True, or keyword arguments
+    of :class:`asvdock.shield.ContactShield` such as ``{"candidates": 0}``) filters the actions with
+    the contact shield and records its overrides per episode (``shield_steps``);
     ``keep`` trajectories are returned.
     """
     phase_obj = phase if isinstance(phase, Phase) else load_phase(phase, harbour=harbour)
@@ -492,7 +493,7 @@ def evaluate(
         sim = build_simulator(phase_obj, n, harbour, current, vessel)
         mode = sse if isinstance(sse, str) else "thesis"
         integrator = compensator(mode, n, sim.vessel.time_step, phase_obj.near_field_column) if sse else None
-        safety = ContactShield(sim) if shield else None
+        safety = ContactShield(sim, **({} if shield is True else shield)) if shield else None
         trajectories = rollout(
             ctrl,
             sim,
@@ -566,7 +567,7 @@ def evaluate_thesis_starts(
     current: tuple[float, float] | None = None,
     max_steps: int | None = None,
     sse: bool | str = False,
-    shield: bool = False,
+    shield: bool | dict[str, Any] = False,
     criteria: SuccessCriteria | None = None,
     keep: int = 0,
     harbour: str | Path | Harbour | None = None,
