@@ -95,6 +95,8 @@ class Agent:
         self.obs_mean = tensors["obs_mean"].double().numpy()
         self.obs_var = tensors["obs_var"].double().numpy()
         self.log_std = tensors["log_std"].float() if "log_std" in tensors else None
+        self.squashed = bool(metadata.get("config", {}).get("squashed_gaussian", False))
+        """True if PPO sampled tanh of a Gaussian on the network's output before its tanh (``squashed_gaussian``)."""
         self._rng = np.random.default_rng()
 
     @property
@@ -130,7 +132,7 @@ class Agent:
         """
         if deterministic or self.log_std is None:
             return np.clip(self.raw_action(obs), -1.0, 1.0)
-        squashed = self.metadata.get("config", {}).get("squashed_gaussian", False)
+        squashed = self.squashed
         network = self.actor[:-1] if squashed else self.actor
         with torch.no_grad():
             mean = network(torch.as_tensor(self.normalise(obs), dtype=torch.float32)).double().numpy()
