@@ -132,12 +132,11 @@ class Agent:
         """
         if deterministic or self.log_std is None:
             return np.clip(self.raw_action(obs), -1.0, 1.0)
-        squashed = self.squashed
-        network = self.actor[:-1] if squashed else self.actor
+        network = self.actor[:-1] if self.squashed else self.actor
         with torch.no_grad():
             mean = network(torch.as_tensor(self.normalise(obs), dtype=torch.float32)).double().numpy()
         sample = mean + np.exp(self.log_std.double().numpy()) * self._rng.standard_normal(mean.shape)
-        return np.tanh(sample) if squashed else np.clip(sample, -1.0, 1.0)
+        return np.tanh(sample) if self.squashed else np.clip(sample, -1.0, 1.0)
 
     def __call__(self, obs: np.ndarray) -> np.ndarray:
         return self.act(obs)
