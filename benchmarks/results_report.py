@@ -270,9 +270,10 @@ def main() -> None:
         f"--episodes {args.episodes} --seed {args.seed}`); the classical controller of `asvdock.control` on the "
         "same starts. The '+ shield' rows (`--shield`; not in the thesis) run the same agent behind the contact "
         "shield of `asvdock.shield`: before each step it predicts, with the simulator's own model and current, "
-        "the agent's action followed by a stopping manoeuvre (velocity damping) for 120 s, and wherever that "
-        "prediction touches a wall or speeds inside the harbour applies instead the nearest safe one of 8 random "
-        "perturbations of the action, or the stopping manoeuvre. It is a safety filter around the "
+        "the agent's action followed by a backup manoeuvre for 120 s (velocity damping; under a current, station "
+        "keeping), and wherever that prediction touches a wall or speeds inside the harbour applies instead the "
+        "nearest safe one of 8 random perturbations of the action, or the backup manoeuvre; a ship held for 15 s "
+        "is moved 30 m off the wall before the agent takes over again. It is a safety filter around the "
         "agent, reported beside the plain agent and never in its place; its model is exact here, a vessel "
         "would need margins for model error.",
         "",

@@ -7,6 +7,7 @@ import pytest
 
 from asvdock.controllers import constant_controller
 from asvdock.evaluation import evaluate
+from asvdock.geometry import wrap_angle
 from asvdock.phases import load_phase
 from asvdock.shield import ContactShield
 from asvdock.simulator import DockingSimulator
@@ -102,21 +103,24 @@ def _reference_stops_safely(shield, action):
         return ~contact & ~(in_zone & (surge > sim.phase.harbour.speed_limit))
 
     eta, nu_r = euler_step(sim.vessel, sim.eta, sim.nu_r, thrust(sim.vessel, sim.physical_action(action)), current)
-    safe = allowed(eta, nu_r)
+    safe, hold = allowed(eta, nu_r), eta.copy()
     for _ in range(shield.horizon_steps):
-        stopping = sim.physical_action(shield.stopping_action(eta, nu_r))
-        eta, nu_r = euler_step(sim.vessel, eta, nu_r, thrust(sim.vessel, stopping), current)
+        backup = sim.physical_action(shield.backup_action(eta, nu_r, hold))
+        eta, nu_r = euler_step(sim.vessel, eta, nu_r, thrust(sim.vessel, backup), current)
         safe &= allowed(eta, nu_r)
     return safe
 
 
-@pytest.mark.parametrize(("name", "current"), [("LP3", None), ("LP4", (0.25, np.pi / 4)), ("LP5", None)])
-def test_the_compiled_prediction_is_the_numpy_one(name, current):
+@pytest.mark.parametrize(
+    ("name", "current", "station_keeping"),
+    [("LP3", None, True), ("LP4", (0.25, np.pi / 4), True), ("LP4", (0.25, np.pi / 4), False), ("LP5", None, True)],
+)
+def test_the_compiled_prediction_is_the_numpy_one(name, current, station_keeping):
     sim = DockingSimulator(load_phase(name), 400, current=current)
     rng = np.random.default_rng(3)
     sim.reset(rng)
     sim.nu_r[:] += rng.normal(0.0, [0.8, 0.3, 0.01], (400, 3))
-    shield = ContactShield(sim)
+    shield = ContactShield(sim, station_keeping=station_keeping)
     action = rng.uniform(-1.0, 1.0, (400, len(sim.action_indices)))
     safe = shield.stops_safely(action)
     assert 0.02 < safe.mean() < 0.98  # both outcomes occur
@@ -145,7 +149,8 @@ def test_a_failing_action_is_replaced_by_a_safe_perturbation_of_it_or_else_by_st
     sim = DockingSimulator(load_phase("LP3"), 1)
     sim.reset(np.random.default_rng(0), states=np.array(TOWARDS_WEST_WALL))
     hard_turn = np.array([[1.0, 1.0, -1.0, -1.0]])
-    plain, searching = ContactShield(sim, candidates=0), ContactShield(sim, candidates=8)
+    plain = ContactShield(sim, candidates=0, retreat_after_s=None)
+    searching = ContactShield(sim, candidates=8, retreat_after_s=None)
     perturbed = 0
     for _ in range(200):
         if not plain.stops_safely(hard_turn)[0]:
@@ -166,3 +171,55 @@ def test_a_failing_action_is_replaced_by_a_safe_perturbation_of_it_or_else_by_st
 def test_candidates_and_perturbation_are_checked():
     with pytest.raises(ValueError, match="candidates"):
         ContactShield(DockingSimulator(load_phase("LP4"), 1), candidates=-1)
+
+
+def test_station_keeping_holds_a_ship_at_any_heading_against_the_current():
+    headings = np.linspace(-np.pi, np.pi, 8, endpoint=False)
+    sim = DockingSimulator(load_phase("LP4"), len(headings), current=(0.25, np.pi / 4))
+    starts = np.zeros((len(headings), 6))
+    starts[:, :3] = np.column_stack([np.full(len(headings), 800.0), np.full(len(headings), 650.0), headings])
+    sim.reset(np.random.default_rng(0), states=starts)
+    shield, hold = ContactShield(sim), sim.eta.copy()
+    for _ in range(300):
+        sim.step(shield.holding_action(sim.eta, sim.nu_r, hold))
+    np.testing.assert_allclose(sim.eta[:, :2], hold[:, :2], atol=0.5)
+    np.testing.assert_allclose(wrap_angle(sim.eta[:, 2] - hold[:, 2]), 0.0, atol=0.01)
+
+
+BESIDE_EAST_WALL = [[800.0, 700.0, 0.0, 0.0, 0.0, 0.0]]
+"""At rest, the east wall some 15 m to starboard."""
+
+
+@pytest.mark.parametrize(("station_keeping", "touches"), [(False, True), (True, False)])
+def test_under_a_current_towards_a_wall_only_station_keeping_keeps_clear(station_keeping, touches):
+    adrift = constant_controller([0.0, 0.0, 0.0, 0.0, 0.0])
+    shield = {"station_keeping": station_keeping, "retreat_after_s": None}
+    starts, current = np.array(BESIDE_EAST_WALL), (0.25, np.pi / 2)
+    plain = evaluate(adrift, "LP4", starts=starts, max_steps=400, current=current).records[0]
+    shielded = evaluate(adrift, "LP4", starts=starts, max_steps=400, current=current, shield=shield).records[0]
+    assert plain["contact"]
+    assert shielded["contact"] == touches and shielded["shield_steps"] > 0
+
+
+BOW_ON_TO_WEST_WALL = [[650.0, 590.0, -np.pi / 2, 0.0, 0.0, 0.0]]
+"""At rest, heading west, 21 m of clearance to the west wall."""
+
+
+@pytest.mark.parametrize(("retreat_after_s", "moved_off"), [(None, False), (30.0, True)])
+def test_a_ship_held_against_a_wall_is_moved_off_it_before_its_policy_resumes(retreat_after_s, moved_off):
+    sim = DockingSimulator(load_phase("LP3"), 1)
+    sim.reset(np.random.default_rng(0), states=np.array(BOW_ON_TO_WEST_WALL))
+    shield = ContactShield(sim, candidates=0, retreat_after_s=retreat_after_s, retreat_m=20.0)
+    full_ahead = np.array([[1.0, 1.0, 0.0, 0.0]])
+    clearance = []
+    for _ in range(200):
+        _, _, terminated, _, _ = sim.step(shield(full_ahead))
+        assert not terminated[0]
+        clearance.append(sim.scene.clearance(sim.eta)[0])
+    assert min(clearance) < 0.5  # held against the wall
+    assert (max(clearance[40:]) > 15.0) == moved_off
+
+
+def test_retreat_settings_are_checked():
+    with pytest.raises(ValueError, match="retreat"):
+        ContactShield(DockingSimulator(load_phase("LP4"), 1), retreat_after_s=0.0)

@@ -7,9 +7,23 @@ evaluation counts a violation), the vessel applies instead the nearest of a few 
 perturbations of the action that passes the same check, or the stopping manoeuvre if none does.
 As long as the stopping manoeuvre from the start is safe, this keeps it safe at every step (the
 check is repeated from each new state), so a policy's contacts become stops or detours, and the
-policy takes over again as soon as its action passes the check. Where
-even stopping at once is not safe (a current pushing a ship beam-on against a wall harder than its
-thrusters can hold), the shield brakes all the same and cannot prevent the contact.
+policy takes over again as soon as its action passes the check. Where even stopping at once is not
+safe (a ship started too close to a wall for its speed), the shield brakes all the same and cannot
+prevent the contact.
+
+A policy that keeps asking for what fails the check (to turn into the wall it is held beside) holds
+its ship there for good. After ``retreat_after_s`` of consecutive overrides the shield moves the ship
+``retreat_m`` away from the nearest wall (station keeping at a pose that far up the gradient of the
+hull's clearance, at its heading, itself checked each step) and hands back to the policy when the
+ship rests there (or after the horizon, if it cannot get there); from there the policy can turn clear
+of the wall.
+
+Under a current, velocity damping holds no position: a ship at rest drifts with the current (0.25 m/s:
+30 m in the horizon), so stopping passes a check that the drift only fails later, too late for any
+action to keep clear. There the manoeuvre keeps station instead (``station_keeping``): the same damping
+plus the DP's proportional part at the same frequencies, ``tau = -K_d nu - K_p R^T (eta - eta_hold)``,
+holding the position and heading after the step; with the tunnel thruster it holds a ship at any
+heading within 0.1 m against 0.25 m/s (docs/evaluation.md).
 
 The stopping manoeuvre is velocity damping, the derivative part of the classical controller's DP
 (``tau = -K_d nu`` with ``nu`` over ground, ``asvdock.control.pid_matrices``), allocated to the
@@ -27,11 +41,13 @@ import numpy as np
 from numba import njit
 
 from asvdock.control import ControllerGains, ThrustAllocator, normalised_action, pid_matrices
+from asvdock.geometry import wrap_angle, wrap_scalar
 from asvdock.simulator import DockingSimulator, least_distances_of
 from asvdock.vessel import current_in_body_of, euler_step_of, thrust, thrust_of, velocity_over_ground
 
 STOPPING_GAINS = ControllerGains(omega=(0.2, 0.2, 0.3))
-"""Gains whose derivative part brakes the vessel (about three times the DP's natural frequencies)."""
+"""Gains whose derivative part brakes the vessel and whose proportional part keeps station (about
+three times the DP's natural frequencies)."""
 ALL = slice(None)
 """Every vessel."""
 DEFAULT_CANDIDATES = 8
@@ -39,6 +55,10 @@ DEFAULT_PERTURBATION = 0.8
 """Perturbations tried for a failing action, and their standard deviation (normalised actions): on 300
 validation starts the bundled LP5 behind the shield docks 98.0 % with these, 95.3 % with none
 (docs/evaluation.md)."""
+DEFAULT_RETREAT_AFTER_S = 15.0
+DEFAULT_RETREAT_M = 30.0
+"""[s], [m] A vessel the shield has overridden this long without a break is moved this far from the
+nearest wall before its policy takes over again (module doc)."""
 DEFAULT_HORIZON_S = 120.0
 """[s] Prediction horizon: full astern stops a ship from sea (2-3.5 m/s) in 75-85 s (benchmarks/sea_starts.py)."""
 
@@ -48,9 +68,11 @@ class ContactShield:
 
     An action that fails the check is replaced by the nearest (L1) of ``candidates`` Gaussian
     perturbations of it (standard deviation ``perturbation`` per normalised action, clipped; drawn
-    from a generator seeded with ``seed``) that passes, and by the stopping manoeuvre only if none
+    from a generator seeded with ``seed``) that passes, and by the backup manoeuvre only if none
     does: a ship the manoeuvre would hold beside a wall, its policy pushing on towards it, can still
-    move on. ``overrides`` counts, per vessel, the steps on which its action was replaced.
+    move on; one held ``retreat_after_s`` (None: never) is moved ``retreat_m`` off the wall.
+    ``station_keeping`` makes the backup under a current hold station rather than only brake.
+    ``overrides`` counts, per vessel, the steps on which its action was replaced.
     """
 
     def __init__(
@@ -60,14 +82,24 @@ class ContactShield:
         candidates: int = DEFAULT_CANDIDATES,
         perturbation: float = DEFAULT_PERTURBATION,
         seed: int = 0,
+        station_keeping: bool = True,
+        retreat_after_s: float | None = DEFAULT_RETREAT_AFTER_S,
+        retreat_m: float = DEFAULT_RETREAT_M,
     ) -> None:
         if horizon_s <= 0:
             raise ValueError(f"horizon_s must be positive, got {horizon_s}")
+        if retreat_after_s is not None and (retreat_after_s <= 0 or retreat_m <= 0):
+            raise ValueError(f"retreat_after_s and retreat_m must be positive, got {retreat_after_s} and {retreat_m}")
         if candidates < 0 or perturbation <= 0:
             raise ValueError(f"candidates must be >= 0 and perturbation > 0, got {candidates} and {perturbation}")
         self.simulator = simulator
         vessel = simulator.vessel
-        self.damping_gain = pid_matrices(STOPPING_GAINS, vessel.mass, vessel.damping)[2]
+        self.stiffness, _, self.damping_gain = pid_matrices(STOPPING_GAINS, vessel.mass, vessel.damping)
+        self.station_keeping = station_keeping
+        self.retreat_after_steps = None
+        if retreat_after_s is not None:
+            self.retreat_after_steps = max(1, round(retreat_after_s / vessel.time_step))
+        self.retreat_m = retreat_m
         self.allocator = ThrustAllocator(vessel, use_tunnel="f3" in simulator.phase.actions)
         weights = np.tile(self.allocator.inverse_weights, (3, 1))
         self.unit_thrust = self.allocator.solve(np.eye(3), weights)
@@ -78,7 +110,7 @@ class ContactShield:
         used[simulator.action_indices] = True
         allocator, scene = self.allocator, simulator.scene
         self._kernel_constants = (
-            (self.damping_gain, self.unit_thrust, allocator.azimuth_high, allocator.azimuth_low),
+            (self.damping_gain, self.stiffness, self.unit_thrust, allocator.azimuth_high, allocator.azimuth_low),
             (np.array(allocator.tunnel_range), vessel.action_low, vessel.action_high, used),
             (vessel.thrust_matrix, vessel.velocity_matrix, vessel.force_matrix, vessel.time_step),
             (scene.distance_map, scene.area_rows, simulator.phase.harbour.speed_limit, self.horizon_steps),
@@ -86,26 +118,106 @@ class ContactShield:
         """Gains, limits, vessel and scene arrays of :func:`_stops_safely_vessels`."""
         self.rng = np.random.default_rng(seed)
         self.overrides = np.zeros(simulator.num_vessels, dtype=int)
+        self._hold = np.zeros((simulator.num_vessels, 3))
+        """[m, m, rad] Per vessel, the pose that station keeping of the last passed check holds."""
+        self._hold_pending = np.ones(simulator.num_vessels, dtype=bool)
+        """Where the last applied action passed the check: it holds the pose that step reached."""
+        self._held_steps = np.zeros(simulator.num_vessels, dtype=int)
+        """Consecutive steps each vessel's proposed action failed the check."""
+        self._retreat = np.full((simulator.num_vessels, 3), np.nan)
+        """[m, m, rad] The pose a retreating vessel makes for (NaN: not retreating)."""
+        self._retreat_steps = np.zeros(simulator.num_vessels, dtype=int)
+        """Steps since each vessel's retreat began: it ends at the pose or after the horizon."""
 
-    def reset(self) -> None:
-        self.overrides[:] = 0
+    def reset(self, rows: np.ndarray | slice = ALL) -> None:
+        """Start the vessels ``rows`` afresh (their overrides counted from 0)."""
+        self.overrides[rows] = 0
+        self._hold_pending[rows] = True
+        self._held_steps[rows] = 0
+        self._retreat[rows] = np.nan
+        self._retreat_steps[rows] = 0
+
+    def retreat_poses(self, eta: np.ndarray) -> np.ndarray:
+        """``(M, 3)``: ``retreat_m`` from ``eta`` up the gradient of the hull's clearance (away from the
+        nearest wall), at the same heading."""
+        scene = self.simulator.scene
+        step = 1.0  # [m] central differences
+        gradient = np.empty((len(eta), 2))
+        for axis in range(2):
+            ahead, behind = eta.copy(), eta.copy()
+            ahead[:, axis] += step
+            behind[:, axis] -= step
+            gradient[:, axis] = scene.clearance(ahead) - scene.clearance(behind)
+        norm = np.maximum(np.hypot(gradient[:, 0], gradient[:, 1]), 1e-9)
+        pose = np.array(eta, dtype=float)
+        pose[:, :2] += self.retreat_m * gradient / norm[:, None]
+        return pose
+
+    def _retreating(self, action: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """``action`` with the retreat's station keeping for the vessels retreating (module doc), and which do."""
+        sim = self.simulator
+        stuck = np.flatnonzero(self._held_steps >= self.retreat_after_steps)
+        self._retreat[stuck] = self.retreat_poses(sim.eta[stuck])
+        self._held_steps[stuck], self._retreat_steps[stuck] = 0, 0
+        retreating = ~np.isnan(self._retreat[:, 0])
+        offset = np.hypot(*(sim.eta[:, :2] - self._retreat[:, :2]).T)
+        nu = velocity_over_ground(sim.nu_r, sim.eta[:, 2], (sim.current_speed, sim.current_direction))
+        arrived = (offset < 1.0) & (np.hypot(nu[:, 0], nu[:, 1]) < 0.1)
+        ended = retreating & (arrived | (self._retreat_steps >= self.horizon_steps))
+        self._retreat[ended] = np.nan
+        retreating &= ~ended
+        self._retreat_steps[retreating] += 1
+        rows = np.flatnonzero(retreating)
+        if len(rows):
+            action = action.copy()
+            action[rows] = self.holding_action(sim.eta[rows], sim.nu_r[rows], self._retreat[rows], rows)
+        return action, retreating
 
     def stopping_action(self, eta: np.ndarray, nu_r: np.ndarray, rows: np.ndarray | slice = ALL) -> np.ndarray:
         """Policy-style actions ``(M, k)`` in [-1, 1] of the stopping manoeuvre for vessels ``rows`` at these states."""
+        return self._manoeuvre_action(eta, nu_r, rows, hold=None)
+
+    def holding_action(
+        self, eta: np.ndarray, nu_r: np.ndarray, hold: np.ndarray, rows: np.ndarray | slice = ALL
+    ) -> np.ndarray:
+        """Policy-style actions ``(M, k)`` of station keeping at the poses ``hold`` ``(M, 3)`` [m, m, rad]."""
+        return self._manoeuvre_action(eta, nu_r, rows, hold=hold)
+
+    def backup_action(
+        self, eta: np.ndarray, nu_r: np.ndarray, hold: np.ndarray, rows: np.ndarray | slice = ALL
+    ) -> np.ndarray:
+        """The manoeuvre the check assumes, from these states: for vessels under a current (with
+        ``station_keeping``) station keeping at the poses ``hold`` ``(M, 3)``, else stopping."""
+        action = self.stopping_action(eta, nu_r, rows)
+        if self.station_keeping:
+            drifting = self.simulator.current_speed[rows] != 0.0
+            action[drifting] = self.holding_action(eta, nu_r, hold, rows)[drifting]
+        return action
+
+    def _manoeuvre_action(self, eta, nu_r, rows, hold) -> np.ndarray:
+        """Stopping (``hold`` None) or station keeping at ``hold``, allocated and normalised (see module doc)."""
         sim = self.simulator
-        nu = velocity_over_ground(nu_r, eta[:, 2], (sim.current_speed[rows], sim.current_direction[rows]))
-        extended, _ = self.allocator.saturate((-self.damping_gain * nu) @ self.unit_thrust)
+        psi = eta[:, 2]
+        current = (sim.current_speed[rows], sim.current_direction[rows])
+        tau = -self.damping_gain * velocity_over_ground(nu_r, psi, current)
+        if hold is not None:
+            c, s = np.cos(psi), np.sin(psi)
+            dx, dy = eta[:, 0] - hold[:, 0], eta[:, 1] - hold[:, 1]
+            error = np.stack([c * dx + s * dy, -s * dx + c * dy, wrap_angle(psi - hold[:, 2])], axis=1)
+            tau -= self.stiffness * error
+        extended, _ = self.allocator.saturate(tau @ self.unit_thrust)
         physical = self.allocator.physical(extended)
         return normalised_action(sim.vessel, physical, sim.action_indices)
 
     def stops_safely(self, action: np.ndarray, rows: np.ndarray | slice = ALL) -> np.ndarray:
         """``(M,)``: True where ``action`` ``(M, k)`` of vessels ``rows`` (default: all) for one step, then
-        the stopping manoeuvre, predicts neither contact nor speeding in the speed zone."""
+        the stopping manoeuvre (under a current with ``station_keeping``: station keeping at the pose
+        after the step), predicts neither contact nor speeding in the speed zone."""
         sim = self.simulator
         first = thrust(sim.vessel, sim.physical_action(action))
         safe = np.empty(len(first), dtype=bool)
         state = (sim.eta[rows], sim.nu_r[rows], first, sim.current_speed[rows], sim.current_direction[rows])
-        _stops_safely_vessels(state, *self._kernel_constants, safe)
+        _stops_safely_vessels(state, *self._kernel_constants, self.station_keeping, safe)
         return safe
 
     def __call__(self, action: np.ndarray, active: np.ndarray | None = None) -> np.ndarray:
@@ -113,22 +225,28 @@ class ContactShield:
         return self.filtered(action, active)[0]
 
     def filtered(self, action: np.ndarray, active: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
-        """The actions to apply, ``action`` where it :meth:`stops_safely`, else the nearest safe
-        perturbation of it, else the stopping manoeuvre; and which ``(N,)`` failed the check.
+        """The actions to apply, ``action`` (or a retreat's) where it :meth:`stops_safely`, else the
+        nearest safe perturbation of it, else the backup manoeuvre of the last passed check; and which
+        ``(N,)`` were replaced (their action failed the check, or they were retreating).
 
         ``active`` ``(N,)`` marks the vessels whose overrides count (default: all).
         """
-        action = np.asarray(action, dtype=float)
+        sim = self.simulator
+        self._hold[self._hold_pending] = sim.eta[self._hold_pending]
+        proposed = np.asarray(action, dtype=float)
+        action, retreating = self._retreating(proposed) if self.retreat_after_steps else (proposed, False)
         failed = ~self.stops_safely(action)
+        self._hold_pending = ~failed
+        self._held_steps = np.where(failed, self._held_steps + 1, 0)
+        replaced = np.flatnonzero(failed | retreating)
+        self.overrides[replaced if active is None else replaced[active[replaced]]] += 1
         unsafe = np.flatnonzero(failed)
         if len(unsafe) == 0:
-            return action, failed
-        self.overrides[unsafe if active is None else unsafe[active[unsafe]]] += 1
-        sim = self.simulator
+            return action, failed | retreating
         applied = action.copy()
-        applied[unsafe] = self.stopping_action(sim.eta[unsafe], sim.nu_r[unsafe], unsafe)
+        applied[unsafe] = self.backup_action(sim.eta[unsafe], sim.nu_r[unsafe], self._hold[unsafe], unsafe)
         self._nearest_safe_perturbations(action, applied, unsafe)
-        return applied, failed
+        return applied, failed | retreating
 
     def _nearest_safe_perturbations(self, action: np.ndarray, applied: np.ndarray, unsafe: np.ndarray) -> None:
         """Write into ``applied`` the safe perturbation of ``action`` nearest to it, for the ``unsafe`` rows."""
@@ -139,6 +257,7 @@ class ContactShield:
             distance = np.abs(candidate - action[unsafe]).sum(axis=1)
             better = (distance < nearest) & self.stops_safely(candidate, unsafe)
             applied[unsafe[better]] = candidate[better]
+            self._hold_pending[unsafe[better]] = True
             nearest[better] = distance[better]
 
 
@@ -154,9 +273,10 @@ def _azimuth_of(fx, fy, high, low):
 
 
 @njit(cache=True)
-def _stopping_thrust(pose, velocity, speed, direction, gains, limits, vessel):
-    """``tau`` of the stopping manoeuvre for one vessel: as :meth:`ContactShield.stopping_action`, then thrust."""
-    damping, unit, azimuth_high, azimuth_low = gains
+def _manoeuvre_thrust(pose, velocity, hold, speed, direction, gains, limits, vessel):
+    """``tau`` of one vessel's stopping manoeuvre (``hold[3]`` 0) or station keeping at ``hold[:3]``
+    (``hold[3]`` 1): as :meth:`ContactShield._manoeuvre_action`, then thrust."""
+    damping, stiffness, unit, azimuth_high, azimuth_low = gains
     tunnel_range, low, high, used = limits
     u, v, r = velocity
     if speed != 0.0:
@@ -164,6 +284,12 @@ def _stopping_thrust(pose, velocity, speed, direction, gains, limits, vessel):
         u += current_u
         v += current_v
     tx, ty, tn = -damping[0] * u, -damping[1] * v, -damping[2] * r
+    if hold[3] != 0.0:
+        c, s = np.cos(pose[2]), np.sin(pose[2])
+        dx, dy = pose[0] - hold[0], pose[1] - hold[1]
+        tx -= stiffness[0] * (c * dx + s * dy)
+        ty -= stiffness[1] * (-s * dx + c * dy)
+        tn -= stiffness[2] * wrap_scalar(pose[2] - hold[2])
     e = (
         tx * unit[0, 0] + ty * unit[1, 0] + tn * unit[2, 0],
         tx * unit[0, 1] + ty * unit[1, 1] + tn * unit[2, 1],
@@ -192,8 +318,9 @@ def _allowed_of(pose, velocity, speed, direction, scene) -> bool:
 
 
 @njit(cache=True)
-def _stops_safely_vessels(state, gains, limits, vessel, scene, safe) -> None:
-    """Fill ``safe`` (N,) with :meth:`ContactShield.stops_safely` of each vessel (one compiled pass)."""
+def _stops_safely_vessels(state, gains, limits, vessel, scene, station_keeping, safe) -> None:
+    """Fill ``safe`` (N,) with the check of each vessel: its first thrust for one step, then stopping,
+    or with ``station_keeping`` under a current holding the pose after the step (one compiled pass)."""
     eta, nu_r, first_thrust, speed, direction = state
     _, velocity_matrix, force_matrix, h = vessel
     steps = scene[3]
@@ -202,9 +329,11 @@ def _stops_safely_vessels(state, gains, limits, vessel, scene, safe) -> None:
         tau = (first_thrust[i, 0], first_thrust[i, 1], first_thrust[i, 2])
         pose, velocity = euler_step_of(pose, velocity, tau, speed[i], direction[i], velocity_matrix, force_matrix, h)
         ok = _allowed_of(pose, velocity, speed[i], direction[i], scene)
+        holding = station_keeping and speed[i] != 0.0
+        hold = (pose[0], pose[1], pose[2], 1.0 if holding else 0.0)
         step = 0
         while ok and step < steps:
-            tau = _stopping_thrust(pose, velocity, speed[i], direction[i], gains, limits, vessel)
+            tau = _manoeuvre_thrust(pose, velocity, hold, speed[i], direction[i], gains, limits, vessel)
             pose, velocity = euler_step_of(
                 pose, velocity, tau, speed[i], direction[i], velocity_matrix, force_matrix, h
             )

@@ -548,6 +548,8 @@ class DockingSimulator:
         self.action_change[indices] = 0.0
         self.elapsed[indices] = 0
         self.f_a_dot[indices] = 0.0
+        if self._shield is not None:
+            self._shield.reset(indices)
         self._has_current = bool(np.any(self.current_speed))
         self._update_measurements(indices if n < self.num_vessels else None)
         m = self.measurements
