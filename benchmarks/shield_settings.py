@@ -1,9 +1,13 @@
 """An agent behind the contact shield with other settings (docs/evaluation.md).
 
-    python benchmarks/shield_settings.py LP5 --settings candidates=0 perturbation=0.3 defaults
-    python benchmarks/shield_settings.py LP3 --settings retreat_after_s=none defaults retreat_m=10 retreat_m=30
+    python benchmarks/shield_settings.py LP3 --settings candidates=0,retreat_after_s=none \
+        retreat_after_s=none retreat_after_s=30,retreat_m=20 defaults
+    python benchmarks/shield_settings.py LP5 --settings candidates=0,retreat_after_s=none \
+        retreat_after_s=none retreat_after_s=30,retreat_m=20 defaults
     python benchmarks/shield_settings.py LP4 --current 0.25 45 --settings station_keeping=false,retreat_after_s=none \
-        retreat_after_s=none defaults
+        retreat_after_s=none retreat_after_s=30,retreat_m=20 defaults
+    python benchmarks/shield_settings.py LP5 --current 0.25 45 --settings station_keeping=false,retreat_after_s=none \
+        retreat_after_s=none retreat_after_s=30,retreat_m=20 defaults
 
 Each setting is a comma-separated list of ``ContactShield`` keywords (``candidates=0``: no perturbations,
 the backup manoeuvre alone; ``none``, ``true``, ``false`` as in Python), or ``defaults``. The agent runs
