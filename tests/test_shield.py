@@ -220,6 +220,19 @@ def test_a_ship_held_against_a_wall_is_moved_off_it_before_its_policy_resumes(re
     assert (max(clearance[40:]) > 15.0) == moved_off
 
 
+def test_a_retreat_that_cannot_get_clear_hands_back_after_the_horizon():
+    sim = DockingSimulator(load_phase("LP3"), 1)
+    sim.reset(np.random.default_rng(0), states=np.array(BOW_ON_TO_WEST_WALL))
+    shield = ContactShield(sim, horizon_s=20.0, candidates=0, retreat_after_s=5.0)
+    shield.stops_safely = lambda action, rows=None: np.zeros(len(action), dtype=bool)  # nothing passes
+    retreating = []
+    for _ in range(60):
+        shield.filtered(np.zeros((1, 4)))
+        retreating.append(shield.retreating[0])
+    # held 5 steps, then retreating for the 20-step horizon, held again 5, ...
+    assert retreating == ([False] * 5 + [True] * 20) * 2 + [False] * 5 + [True] * 5
+
+
 def test_retreat_settings_are_checked():
     with pytest.raises(ValueError, match="retreat"):
         ContactShield(DockingSimulator(load_phase("LP4"), 1), retreat_after_s=0.0)

@@ -123,7 +123,7 @@ class ContactShield:
         self._hold_pending = np.ones(simulator.num_vessels, dtype=bool)
         """Where the last applied action passed the check: it holds the pose that step reached."""
         self._held_steps = np.zeros(simulator.num_vessels, dtype=int)
-        """Consecutive steps each vessel's proposed action failed the check."""
+        """Consecutive steps each vessel's proposed action failed the check (0 while it retreats)."""
         self._retreat = np.full((simulator.num_vessels, 3), np.nan)
         """[m, m, rad] The pose a retreating vessel makes for (NaN: not retreating)."""
         self._retreat_steps = np.zeros(simulator.num_vessels, dtype=int)
@@ -136,6 +136,11 @@ class ContactShield:
         self._held_steps[rows] = 0
         self._retreat[rows] = np.nan
         self._retreat_steps[rows] = 0
+
+    @property
+    def retreating(self) -> np.ndarray:
+        """``(N,)``: the vessels the shield is moving off a wall now."""
+        return ~np.isnan(self._retreat[:, 0])
 
     def retreat_poses(self, eta: np.ndarray) -> np.ndarray:
         """``(M, 3)``: ``retreat_m`` from ``eta`` up the gradient of the hull's clearance (away from the
@@ -159,7 +164,7 @@ class ContactShield:
         stuck = np.flatnonzero(self._held_steps >= self.retreat_after_steps)
         self._retreat[stuck] = self.retreat_poses(sim.eta[stuck])
         self._held_steps[stuck], self._retreat_steps[stuck] = 0, 0
-        retreating = ~np.isnan(self._retreat[:, 0])
+        retreating = self.retreating
         offset = np.hypot(*(sim.eta[:, :2] - self._retreat[:, :2]).T)
         nu = velocity_over_ground(sim.nu_r, sim.eta[:, 2], (sim.current_speed, sim.current_direction))
         arrived = (offset < 1.0) & (np.hypot(nu[:, 0], nu[:, 1]) < 0.1)
@@ -237,7 +242,7 @@ class ContactShield:
         action, retreating = self._retreating(proposed) if self.retreat_after_steps else (proposed, False)
         failed = ~self.stops_safely(action)
         self._hold_pending = ~failed
-        self._held_steps = np.where(failed, self._held_steps + 1, 0)
+        self._held_steps = np.where(failed & ~retreating, self._held_steps + 1, 0)
         replaced = np.flatnonzero(failed | retreating)
         self.overrides[replaced if active is None else replaced[active[replaced]]] += 1
         unsafe = np.flatnonzero(failed)
