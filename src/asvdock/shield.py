@@ -1,15 +1,15 @@
 """A contact shield: a safety filter that keeps a way to stop without contact (not in the thesis).
 
 Before each step the shield predicts, for every vessel, the proposed action for one step followed
-by a stopping manoeuvre held for the horizon. If that prediction touches the docking area's edge,
-or runs faster than the harbour's speed limit inside the speed zone (surge u over ground, as the
-evaluation counts a violation), the vessel applies instead the nearest of a few random
-perturbations of the action that passes the same check, or the stopping manoeuvre if none does.
-As long as the stopping manoeuvre from the start is safe, this keeps it safe at every step (the
-check is repeated from each new state), so a policy's contacts become stops or detours, and the
-policy takes over again as soon as its action passes the check. Where even stopping at once is not
-safe (a ship started too close to a wall for its speed), the shield brakes all the same and cannot
-prevent the contact.
+by a backup manoeuvre held for the horizon (stopping; under a current, station keeping: below). If
+that prediction touches the docking area's edge, or runs faster than the harbour's speed limit
+inside the speed zone (surge u over ground, as the evaluation counts a violation), the vessel
+applies instead the nearest of a few random perturbations of the action that passes the same
+check, or the backup manoeuvre if none does. As long as the backup from the start is safe, this
+keeps it safe at every step (the check is repeated from each new state), so a policy's contacts
+become stops or detours, and the policy takes over again as soon as its action passes the check.
+Where even the backup at once is not safe (a ship started too close to a wall for its speed), the
+shield applies it all the same and cannot prevent the contact.
 
 A policy that keeps asking for what fails the check (to turn into the wall it is held beside) holds
 its ship there for good. After ``retreat_after_s`` of consecutive overrides the shield moves the ship
