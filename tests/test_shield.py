@@ -173,17 +173,22 @@ def test_candidates_and_perturbation_are_checked():
         ContactShield(DockingSimulator(load_phase("LP4"), 1), candidates=-1)
 
 
-def test_station_keeping_holds_a_ship_at_any_heading_against_the_current():
+@pytest.mark.parametrize(("name", "holds"), [("LP4", True), ("LP3", False)])
+def test_station_keeping_holds_a_ship_at_any_heading_against_the_current_with_the_tunnel_thruster(name, holds):
     headings = np.linspace(-np.pi, np.pi, 8, endpoint=False)
-    sim = DockingSimulator(load_phase("LP4"), len(headings), current=(0.25, np.pi / 4))
+    sim = DockingSimulator(load_phase(name), len(headings), current=(0.25, np.pi / 4))
     starts = np.zeros((len(headings), 6))
     starts[:, :3] = np.column_stack([np.full(len(headings), 800.0), np.full(len(headings), 650.0), headings])
     sim.reset(np.random.default_rng(0), states=starts)
     shield, hold = ContactShield(sim), sim.eta.copy()
     for _ in range(300):
         sim.step(shield.holding_action(sim.eta, sim.nu_r, hold))
-    np.testing.assert_allclose(sim.eta[:, :2], hold[:, :2], atol=0.5)
-    np.testing.assert_allclose(wrap_angle(sim.eta[:, 2] - hold[:, 2]), 0.0, atol=0.01)
+    drift = np.hypot(*(sim.eta[:, :2] - hold[:, :2]).T)
+    if holds:
+        assert drift.max() < 0.15
+        np.testing.assert_allclose(wrap_angle(sim.eta[:, 2] - hold[:, 2]), 0.0, atol=0.01)
+    else:  # azimuths alone (LP3): held at some headings, carried off at others
+        assert drift.min() < 0.15 and drift.max() > 10.0
 
 
 BESIDE_EAST_WALL = [[800.0, 700.0, 0.0, 0.0, 0.0, 0.0]]

@@ -100,6 +100,15 @@ def rotation_2d(psi: np.ndarray) -> np.ndarray:
     return np.stack([np.stack([c, -s], axis=-1), np.stack([s, c], axis=-1)], axis=-2)
 
 
+def ned_to_body(vector: np.ndarray, c: np.ndarray, s: np.ndarray) -> np.ndarray:
+    """``R(psi)^T`` applied to NED pose vectors ``(N, 3)`` [x, y, psi], with ``c, s = cos, sin(psi)``."""
+    out = np.empty_like(vector)
+    out[:, 0] = c * vector[:, 0] + s * vector[:, 1]
+    out[:, 1] = -s * vector[:, 0] + c * vector[:, 1]
+    out[:, 2] = vector[:, 2]
+    return out
+
+
 def body_to_world(local: np.ndarray, eta: np.ndarray) -> np.ndarray:
     """Body-frame points ``(K, 2)`` placed at poses ``eta`` ``(N, 3)``: world points ``(N, K, 2)``."""
     c, s = np.cos(eta[:, 2])[:, None], np.sin(eta[:, 2])[:, None]

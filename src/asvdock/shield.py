@@ -23,7 +23,7 @@ Under a current, velocity damping holds no position: a ship at rest drifts with 
 action to keep clear. There the manoeuvre keeps station instead (``station_keeping``): the same damping
 plus the DP's proportional part at the same frequencies, ``tau = -K_d nu - K_p R^T (eta - eta_hold)``,
 holding the position and heading after the step; with the tunnel thruster it holds a ship at any
-heading within 0.1 m against 0.25 m/s (docs/evaluation.md).
+heading within 0.15 m against 0.25 m/s (docs/evaluation.md).
 
 The stopping manoeuvre is velocity damping, the derivative part of the classical controller's DP
 (``tau = -K_d nu`` with ``nu`` over ground, ``asvdock.control.pid_matrices``), allocated to the
@@ -41,7 +41,7 @@ import numpy as np
 from numba import njit
 
 from asvdock.control import ControllerGains, ThrustAllocator, normalised_action, pid_matrices
-from asvdock.geometry import wrap_angle, wrap_scalar
+from asvdock.geometry import ned_to_body, wrap_angle, wrap_scalar
 from asvdock.simulator import DockingSimulator, least_distances_of
 from asvdock.vessel import current_in_body_of, euler_step_of, thrust, thrust_of, velocity_over_ground
 
@@ -162,6 +162,8 @@ class ContactShield:
         """``action`` with the retreat's station keeping for the vessels retreating (module doc), and which do."""
         sim = self.simulator
         stuck = np.flatnonzero(self._held_steps >= self.retreat_after_steps)
+        if len(stuck) == 0 and not self.retreating.any():
+            return action, np.zeros(len(action), dtype=bool)
         self._retreat[stuck] = self.retreat_poses(sim.eta[stuck])
         self._held_steps[stuck], self._retreat_steps[stuck] = 0, 0
         retreating = self.retreating
@@ -170,6 +172,7 @@ class ContactShield:
         arrived = (offset < 1.0) & (np.hypot(nu[:, 0], nu[:, 1]) < 0.1)
         ended = retreating & (arrived | (self._retreat_steps >= self.horizon_steps))
         self._retreat[ended] = np.nan
+        self._retreat_steps[ended] = 0
         retreating &= ~ended
         self._retreat_steps[retreating] += 1
         rows = np.flatnonzero(retreating)
@@ -206,10 +209,9 @@ class ContactShield:
         current = (sim.current_speed[rows], sim.current_direction[rows])
         tau = -self.damping_gain * velocity_over_ground(nu_r, psi, current)
         if hold is not None:
-            c, s = np.cos(psi), np.sin(psi)
-            dx, dy = eta[:, 0] - hold[:, 0], eta[:, 1] - hold[:, 1]
-            error = np.stack([c * dx + s * dy, -s * dx + c * dy, wrap_angle(psi - hold[:, 2])], axis=1)
-            tau -= self.stiffness * error
+            error = eta - hold
+            error[:, 2] = wrap_angle(error[:, 2])
+            tau -= self.stiffness * ned_to_body(error, np.cos(psi), np.sin(psi))
         extended, _ = self.allocator.saturate(tau @ self.unit_thrust)
         physical = self.allocator.physical(extended)
         return normalised_action(sim.vessel, physical, sim.action_indices)
@@ -239,7 +241,10 @@ class ContactShield:
         sim = self.simulator
         self._hold[self._hold_pending] = sim.eta[self._hold_pending]
         proposed = np.asarray(action, dtype=float)
-        action, retreating = self._retreating(proposed) if self.retreat_after_steps else (proposed, False)
+        if self.retreat_after_steps:
+            action, retreating = self._retreating(proposed)
+        else:
+            action, retreating = proposed, np.zeros(len(proposed), dtype=bool)
         failed = ~self.stops_safely(action)
         self._hold_pending = ~failed
         self._held_steps = np.where(failed & ~retreating, self._held_steps + 1, 0)

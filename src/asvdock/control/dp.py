@@ -14,7 +14,7 @@ from __future__ import annotations
 import numpy as np
 
 from asvdock.control.gains import ControllerGains, pid_matrices
-from asvdock.geometry import wrap_angle
+from asvdock.geometry import ned_to_body, wrap_angle
 from asvdock.vessel import VesselParams
 
 
@@ -90,16 +90,7 @@ class DynamicPositioning:
         nu_d[:, 0] = c * velocity_d[:, 0] + s * velocity_d[:, 1]
         nu_d[:, 1] = np.clip(-s * velocity_d[:, 0] + c * velocity_d[:, 1], -g.max_sway_speed, g.max_sway_speed)
         nu_d[:, 2] = r_d
-        body_error = _to_body(error, c, s)
-        body_integral = _to_body(self.integral, c, s)
+        body_error = ned_to_body(error, c, s)
+        body_integral = ned_to_body(self.integral, c, s)
         feedforward = nu_d @ self.vessel.damping.T
         return feedforward + self.kp * body_error + self.ki * body_integral + self.kd * (nu_d - nu)
-
-
-def _to_body(vector: np.ndarray, c: np.ndarray, s: np.ndarray) -> np.ndarray:
-    """``R(psi)^T`` applied to NED vectors ``(N, 3)`` [x, y, psi]."""
-    out = np.empty_like(vector)
-    out[:, 0] = c * vector[:, 0] + s * vector[:, 1]
-    out[:, 1] = -s * vector[:, 0] + c * vector[:, 1]
-    out[:, 2] = vector[:, 2]
-    return out
