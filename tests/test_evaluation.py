@@ -24,7 +24,7 @@ from asvdock.evaluation import (
     thesis_starts,
     wilson_interval,
 )
-from asvdock.phases import load_phase
+from asvdock.phases import load_phase, replay_states
 
 TARGET = np.array([700.0, 529.5, -np.pi / 27])
 
@@ -236,6 +236,17 @@ def test_metrics_files_are_written_without_nan(tmp_path):
     assert len(lines) == 4 and lines[0].startswith("episode,phase,steps")
 
 
+def test_failed_starts_file_holds_the_failed_episodes_as_replay_states(tmp_path):
+    result = evaluate(constant_controller([0, 0, 0, 0, 0]), "LP4", episodes=4, max_steps=10)
+    result.records[1]["success"] = True  # a 10 s episode never docks: pretend one did
+    path = result.write_failed_starts(tmp_path / "starts" / "failed.csv")
+    states = replay_states(path)
+    kept = [r for r in result.records if not r["success"]]
+    assert len(states) == 3
+    np.testing.assert_allclose(states[:, 0], [r["start_x"] for r in kept])
+    np.testing.assert_allclose(states[:, 3], [r["start_u"] for r in kept])
+
+
 @pytest.fixture
 def user_module(tmp_path, monkeypatch):
     (tmp_path / "my_controllers.py").write_text(
@@ -256,6 +267,15 @@ def test_cli_evaluate_writes_metrics_and_prints_a_table(tmp_path, user_module):
     data = json.loads((out / "metrics.json").read_text())
     assert data["summary"]["episodes"] == 4 and data["settings"]["max_steps"] == 30
     assert (out / "metrics.csv").exists()
+
+
+def test_cli_evaluate_writes_the_failed_starts_on_request(tmp_path, user_module):
+    out, failed = tmp_path / "eval", tmp_path / "failed.csv"
+    args = ["evaluate", user_module, "--phase", "LP4", "--episodes", "3", "--max-steps", "20", "--out", str(out)]
+    result = CliRunner().invoke(app, [*args, "--failed-starts", str(failed)])
+    assert result.exit_code == 0, result.output
+    assert f"wrote {failed}" in result.output
+    assert len(replay_states(failed)) == 3  # nothing docks in 20 s
 
 
 def test_cli_evaluate_thesis_states_with_current(tmp_path, user_module):

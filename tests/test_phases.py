@@ -93,6 +93,8 @@ def test_user_phase_extends_a_bundled_one(tmp_path):
         ('extends = "LP5"\n[start]\nharbour_keep = 0.0', "harbour_keep: a share in"),
         ('extends = "LP3"\n[start]\nopen_keep = 0.0', "open_keep: a share in"),
         ('extends = "LP3"\n[start]\nopen_clearance = -1.0', "open_clearance: -1.0 is outside"),
+        ('extends = "LP3"\n[start]\nreplay_fraction = 0.3', "replay_fraction: needs replay_file"),
+        ('extends = "LP3"\n[start]\nreplay_file = "absent.csv"', "replay_file: no file absent.csv"),
         ('extends = "LP4"\n[target]\nberth = 3', "target.berth: index 3"),
         ('extends = "LP4"\nepisode_steps = 0', "episode_steps"),
         ('extends = "LP4"\nharbour = "atlantis"', "atlantis"),
@@ -178,6 +180,43 @@ def test_open_keep_trades_open_water_starts_for_starts_beside_the_walls(tmp_path
     assert near[1].mean() > 1.8 * near[0].mean()
     assert np.all(clearances[1] >= 0)
     assert abs(np.median(clearances[1][near[1]]) - np.median(clearances[0][near[0]])) < 3.0  # the same kind
+
+
+REPLAY_HEADER = "start_x,start_y,start_psi,start_u,start_v,start_r,success\n"
+
+
+def test_replayed_starts_are_the_failed_rows_jittered_and_leave_the_other_draws_unchanged(tmp_path):
+    (tmp_path / "failed.csv").write_text(
+        REPLAY_HEADER + "620.0,700.0,0.5,0.3,0.0,0.0,False\n300.0,900.0,0.0,0.1,0.0,0.0,True\n"
+    )
+    path = tmp_path / "LP3-replay.toml"
+    path.write_text(f'extends = "LP3"\n[start]\nreplay_file = "{tmp_path / "failed.csv"}"\nreplay_fraction = 0.4')
+    phase = load_phase(path)
+    assert phase.start.replay_states == ((620.0, 700.0, 0.5, 0.3, 0.0, 0.0),)  # the successful row is left out
+    eta, nu_r, *_ = DockingSimulator(phase, 1000).sample_starts(np.random.default_rng(8), 1000)
+    replayed = np.all(np.abs(eta[:, :2] - [620.0, 700.0]) <= 5.0, axis=1) & (np.abs(eta[:, 2] - 0.5) <= 0.1)
+    assert 0.4 < replayed.mean() < 0.9  # 40 % of the draws, more of the starts (far draws are redrawn)
+    np.testing.assert_array_equal(nu_r[replayed], np.tile([0.3, 0.0, 0.0], (int(replayed.sum()), 1)))
+    assert np.ptp(eta[replayed, 0]) > 8.0 and np.ptp(eta[replayed, 2]) > 0.16  # jittered, not one state
+    plain_eta, *_ = DockingSimulator(cached_phase("LP3"), 1000).sample_starts(np.random.default_rng(8), 1000)
+    assert np.mean(np.all(np.abs(plain_eta[:, :2] - [620.0, 700.0]) <= 5.0, axis=1)) < 0.01
+
+
+@pytest.mark.parametrize(
+    ("rows", "message"),
+    [
+        ("start_x,start_y\n1.0,2.0\n", "no column start_psi, start_u, start_v, start_r"),
+        (REPLAY_HEADER + "1.0,2.0,0.0,0.0,0.0,0.0,True\n", "no start states"),
+        (REPLAY_HEADER + "1.0,oops,0.0,0.0,0.0,0.0,False\n", "could not convert"),
+        (REPLAY_HEADER + "1.0,inf,0.0,0.0,0.0,0.0,False\n", "must be finite"),
+    ],
+)
+def test_bad_replay_files_raise_config_error(tmp_path, rows, message):
+    (tmp_path / "starts.csv").write_text(rows)
+    path = tmp_path / "LP3-replay.toml"
+    path.write_text(f'extends = "LP3"\n[start]\nreplay_file = "{tmp_path / "starts.csv"}"\nreplay_fraction = 0.4')
+    with pytest.raises(ConfigError, match=message):
+        load_phase(path)
 
 
 def test_lp5_sea_starts_arrive_fast_and_can_brake(vessel):

@@ -145,6 +145,9 @@ def evaluate(
     figures: Annotated[
         bool, typer.Option(help="Also write the summary figure and the first episode's figures")
     ] = False,
+    failed_starts: Annotated[
+        str | None, typer.Option(help="Also write the failed episodes' rows to this CSV (a phase's replay_file)")
+    ] = None,
 ) -> None:
     """Evaluate a controller over seeded episodes (batched); write metrics.json and metrics.csv and print a table."""
     from asvdock.config import ConfigError
@@ -167,6 +170,8 @@ def evaluate(
         typer.echo(f"error: {error}", err=True)
         raise typer.Exit(2) from error
     paths = list(result.write(out))
+    if failed_starts is not None:
+        paths.append(result.write_failed_starts(failed_starts))
     if figures:
         paths += _evaluation_figures(result, phase_obj.harbour, out)
     _print_evaluation(result)

@@ -406,13 +406,26 @@ class Evaluation:
         directory.mkdir(parents=True, exist_ok=True)
         json_path, csv_path = directory / "metrics.json", directory / "metrics.csv"
         json_path.write_text(json.dumps(self.to_json(), indent=2, allow_nan=False))
-        with csv_path.open("w", newline="") as handle:
-            names = list(self.records[0]) if self.records else []
-            writer = csv.DictWriter(handle, fieldnames=names)
-            writer.writeheader()
-            for record in self.records:
-                writer.writerow({k: "" if isinstance(v, float) and math.isnan(v) else v for k, v in record.items()})
+        _write_csv(csv_path, self.records)
         return json_path, csv_path
+
+    def write_failed_starts(self, path: str | Path) -> Path:
+        """Write the metrics.csv rows of the failed episodes to ``path`` (start states that a training
+        phase can practise again: ``replay_file`` of :class:`asvdock.phases.StartConfig`)."""
+        path = Path(path)
+        path.parent.mkdir(parents=True, exist_ok=True)
+        _write_csv(path, [record for record in self.records if not record["success"]])
+        return path
+
+
+def _write_csv(path: Path, records: list[dict[str, Any]]) -> None:
+    """One row per record (NaN written as an empty field)."""
+    with path.open("w", newline="") as handle:
+        names = list(records[0]) if records else []
+        writer = csv.DictWriter(handle, fieldnames=names)
+        writer.writeheader()
+        for record in records:
+            writer.writerow({k: "" if isinstance(v, float) and math.isnan(v) else v for k, v in record.items()})
 
 
 def _json_ready(value: Any) -> Any:

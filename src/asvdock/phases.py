@@ -13,6 +13,7 @@ thesis phases are bundled in ``asvdock/data/phases``; a user's own file may
 
 from __future__ import annotations
 
+import csv
 import itertools
 from dataclasses import dataclass, field, fields, replace
 from pathlib import Path
@@ -186,6 +187,16 @@ class StartConfig:
     area's edges, the rest redrawn (variants: more practice beside the walls)."""
     open_clearance: float = 30.0
     """[m] Clearance beyond which a start counts as in open water for ``open_keep``."""
+    replay_file: str | None = None
+    """CSV of start states to practise again (variants): the ``metrics.csv`` of ``asvdock evaluate``, or
+    the file its ``--failed-starts`` writes; where it has a ``success`` column only the failed rows count."""
+    replay_states: tuple[tuple[float, ...], ...] = ()
+    """The [x, y, psi, u, v, r] rows read from ``replay_file``."""
+    replay_fraction: float = 0.0
+    """Share of draws that replay one of ``replay_states`` (its target and current drawn as usual); as with
+    ``near_fraction``, the share of starts is larger where other draws are often redrawn."""
+    replay_jitter: tuple[float, float] = (5.0, 0.1)
+    """Half-widths of the uniform offsets added to a replayed x and y [m] and psi [rad]."""
 
 
 @dataclass(frozen=True)
@@ -399,5 +410,52 @@ def _start(table: dict[str, Any], where: str) -> StartConfig:
         harbour_keep=_harbour_keep(table, where, "sea_surge" in optional),
         open_keep=_share(table, "open_keep", where),
         open_clearance=as_float(table.get("open_clearance", 30.0), f"{where}.open_clearance", 0.0),
+        **_replay(table, where),
         **optional,
     )
+
+
+REPLAY_COLUMNS = ("start_x", "start_y", "start_psi", "start_u", "start_v", "start_r")
+"""The columns of ``asvdock evaluate``'s metrics.csv that hold a start state."""
+
+
+def _replay(table: dict[str, Any], where: str) -> dict[str, Any]:
+    fraction = as_float(table.get("replay_fraction", 0.0), f"{where}.replay_fraction", 0.0, 1.0)
+    if "replay_file" not in table:
+        if fraction > 0.0:
+            raise ConfigError(f"{where}.replay_fraction: needs replay_file, the start states to replay")
+        return {}
+    path = str(table["replay_file"])
+    jitter = as_array(table.get("replay_jitter", [5.0, 0.1]), f"{where}.replay_jitter", (2,))
+    if np.any(jitter < 0):
+        raise ConfigError(f"{where}.replay_jitter: two non-negative half-widths [m, rad], got {list(jitter)}")
+    states = replay_states(path)
+    return {
+        "replay_file": path,
+        "replay_states": tuple(tuple(float(v) for v in row) for row in states),
+        "replay_fraction": fraction,
+        "replay_jitter": (float(jitter[0]), float(jitter[1])),
+    }
+
+
+def replay_states(path: str | Path) -> np.ndarray:
+    """The start states ``(R, 6)`` [x, y, psi, u, v, r] of a CSV with :data:`REPLAY_COLUMNS`; where the CSV
+    has a ``success`` column (an evaluation's metrics.csv), those of the failed episodes only."""
+    path = Path(path)
+    if not path.is_file():
+        raise ConfigError(f"replay_file: no file {path}")
+    with path.open(newline="") as handle:
+        rows = list(csv.DictReader(handle))
+    missing = [name for name in REPLAY_COLUMNS if rows and name not in rows[0]]
+    if missing:
+        raise ConfigError(f"replay_file {path}: no column {', '.join(missing)}")
+    rows = [row for row in rows if row.get("success", "False") == "False"]
+    if not rows:
+        raise ConfigError(f"replay_file {path}: no start states (failed episodes) to replay")
+    try:
+        states = np.array([[float(row[name]) for name in REPLAY_COLUMNS] for row in rows])
+    except ValueError as error:
+        raise ConfigError(f"replay_file {path}: {error}") from error
+    if not np.all(np.isfinite(states)):
+        raise ConfigError(f"replay_file {path}: start states must be finite")
+    return states

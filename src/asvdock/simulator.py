@@ -609,7 +609,19 @@ class DockingSimulator:
         ahead = np.cos(eta[:, 2]) * (target[:, 0] - eta[:, 0]) + np.sin(eta[:, 2]) * (target[:, 1] - eta[:, 1])
         nu_r = np.zeros((n, 3))
         nu_r[:, 0] = np.where((ahead >= 0) | at_sea, speed, -speed)  # ships from sea move ahead (spec 7)
+        if start.replay_fraction > 0:
+            self._replay(rng, eta, nu_r)
         return eta, nu_r
+
+    def _replay(self, rng: np.random.Generator, eta: np.ndarray, nu_r: np.ndarray) -> None:
+        """Replace a ``replay_fraction`` of the draws by jittered rows of the phase's ``replay_states``."""
+        start = self.phase.start
+        chosen = np.flatnonzero(rng.random(len(eta)) < start.replay_fraction)
+        states = np.asarray(start.replay_states)[rng.integers(len(start.replay_states), size=len(chosen))]
+        position, heading = start.replay_jitter
+        eta[chosen, :2] = states[:, :2] + rng.uniform(-position, position, size=(len(chosen), 2))
+        eta[chosen, 2] = wrap_angle(states[:, 2] + rng.uniform(-heading, heading, size=len(chosen)))
+        nu_r[chosen] = states[:, 3:]
 
     def _valid_starts(
         self, eta: np.ndarray, nu_r: np.ndarray, speed: np.ndarray, direction: np.ndarray, rng: np.random.Generator
