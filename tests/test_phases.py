@@ -94,6 +94,7 @@ def test_user_phase_extends_a_bundled_one(tmp_path):
         ('extends = "LP3"\n[start]\nopen_keep = 0.0', "open_keep: a share in"),
         ('extends = "LP3"\n[start]\nopen_clearance = -1.0', "open_clearance: -1.0 is outside"),
         ('extends = "LP3"\n[start]\nreplay_fraction = 0.3', "replay_fraction: needs replay_file"),
+        ('extends = "LP3"\n[start]\nreplay_jitter = [1.0, 0.1]', "replay_jitter: needs replay_file"),
         ('extends = "LP3"\n[start]\nreplay_file = "absent.csv"', "replay_file: no file absent.csv"),
         ('extends = "LP4"\n[target]\nberth = 3', "target.berth: index 3"),
         ('extends = "LP4"\nepisode_steps = 0', "episode_steps"),

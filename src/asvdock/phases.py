@@ -188,8 +188,9 @@ class StartConfig:
     open_clearance: float = 30.0
     """[m] Clearance beyond which a start counts as in open water for ``open_keep``."""
     replay_file: str | None = None
-    """CSV of start states to practise again (variants): the ``metrics.csv`` of ``asvdock evaluate``, or
-    the file its ``--failed-starts`` writes; where it has a ``success`` column only the failed rows count."""
+    """CSV of start states to practise again (variants; a path from the working directory): the
+    ``metrics.csv`` of ``asvdock evaluate``, or the file its ``--failed-starts`` writes; where it has a
+    ``success`` column only the failed rows count."""
     replay_states: tuple[tuple[float, ...], ...] = ()
     """The [x, y, psi, u, v, r] rows read from ``replay_file``."""
     replay_fraction: float = 0.0
@@ -422,8 +423,9 @@ REPLAY_COLUMNS = ("start_x", "start_y", "start_psi", "start_u", "start_v", "star
 def _replay(table: dict[str, Any], where: str) -> dict[str, Any]:
     fraction = as_float(table.get("replay_fraction", 0.0), f"{where}.replay_fraction", 0.0, 1.0)
     if "replay_file" not in table:
-        if fraction > 0.0:
-            raise ConfigError(f"{where}.replay_fraction: needs replay_file, the start states to replay")
+        for key in ("replay_fraction", "replay_jitter"):
+            if key in table:
+                raise ConfigError(f"{where}.{key}: needs replay_file, the start states to replay")
         return {}
     path = str(table["replay_file"])
     jitter = as_array(table.get("replay_jitter", [5.0, 0.1]), f"{where}.replay_jitter", (2,))
