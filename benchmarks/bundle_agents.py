@@ -26,7 +26,7 @@ BUNDLE = {
     "LP2-a-thesis": ("bundle/LP2-a/agent.safetensors", None),
     "LP2-eta": ("lp4-precise-fine/agent.safetensors", "LP2-eta"),
     "LP2-eta-thesis": ("bundle/LP2-eta/agent.safetensors", None),
-    "LP3": ("lp3-near-field-replay-2/agent.safetensors", "LP3"),
+    "LP3": ("lp3-near-field-replay-3/agent.safetensors", "LP3"),
     "LP3-thesis": ("bundle/LP3/agent.safetensors", None),
     "LP3-precise": ("bundle/LP3-precise/agent.safetensors", "LP3"),
     "LP4": ("lp4-brake/agent.safetensors", "LP4"),
@@ -35,7 +35,7 @@ BUNDLE = {
     "LP4-penalty": ("lp4-penalty-strong/agent.safetensors", "LP4-penalty"),
     "LP4-penalty-thesis": ("bundle/LP4-penalty/agent.safetensors", None),
     "LP4-extended": ("lp4-extended-precise/agent.safetensors", "LP4-extended"),
-    "LP5": ("lp5-brake-replay-2/agent.safetensors", "LP5"),
+    "LP5": ("lp5-brake-replay-3/agent.safetensors", "LP5"),
     "LP5-precise": ("lp5-precise-3M.safetensors", "LP5"),
     "LP5-thesis": ("bundle/LP5/agent.safetensors", None),
 }
@@ -61,17 +61,15 @@ Every run comes from a committed config (the first line of each names its comman
   --config configs/<run name>.toml --out runs/<run name>``;
 - from ``configs/experiments/`` the same way: ``runs/lp3-near-field`` (from ``runs/lp3-precise-sdd1-lr1e-4``,
   then ``--resume --steps 4000000``, ``6000000`` and ``8000000``), then ``runs/lp3-near-field-replay`` from
-  it (then ``--resume --steps 40000000``), then ``runs/lp3-near-field-replay-2`` from that (the replayed
-  starts, ``configs/experiments/lp3-failed-starts*.csv``, come from the evaluations their configs name),
-  bundled as LP3; ``runs/lp4-near-field`` (from
-  ``runs/lp4-precise-fine``), then
+  it (then ``--resume --steps 40000000``), then ``runs/lp3-near-field-replay-2`` and ``-replay-3`` in turn
+  (the replayed starts, ``configs/experiments/lp3-failed-starts*.csv``, come from the evaluations their
+  configs name), bundled as LP3; ``runs/lp4-near-field`` (from ``runs/lp4-precise-fine``), then
   ``runs/lp4-near-field-sdd2`` (then ``--resume --steps 4000000``) and ``runs/lp4-brake`` from it, bundled
   as LP4; ``runs/lp5-near-field`` (from ``runs/lp5-precise-seed2``), then ``runs/lp5-brake`` from it
   (then ``--resume --steps 5000000``), then ``runs/lp5-brake-bounded-explore`` from that (then
-  ``--resume --steps 6000000``), then ``runs/lp5-brake-replay`` from that and ``runs/lp5-brake-replay-2``
-  from it (the replayed starts, ``configs/experiments/lp5-failed-starts*.csv``, were failed by
-  ``runs/lp5-brake-big-batch`` at 40 M, ``lp5-brake-big-batch-40M.safetensors``, in the evaluations the
-  configs name), bundled as LP5; the LP5 agent bundled before these is kept as LP5-precise.
+  ``--resume --steps 6000000``), then ``runs/lp5-brake-replay`` from that, ``runs/lp5-brake-replay-2``
+  and ``-replay-3`` in turn (the replayed starts, ``configs/experiments/lp5-failed-starts*.csv``, come
+  from the evaluations the configs name), bundled as LP5; the LP5 agent bundled before these is kept as LP5-precise.
 """
 
 
