@@ -504,6 +504,7 @@ class DockingSimulator:
         self._action_shape = (n, len(self.action_indices))
         self._rate_penalty = "rate" in phase.reward.terms
         self._shield = None
+        self._replay_states = np.asarray(phase.start.replay_states).reshape(-1, 6)
         if "shield" in phase.reward.terms or phase.shielded:
             from asvdock.shield import ContactShield  # the shield predicts with this simulator
 
@@ -617,7 +618,7 @@ class DockingSimulator:
         """Replace a ``replay_fraction`` of the draws by jittered rows of the phase's ``replay_states``."""
         start = self.phase.start
         chosen = np.flatnonzero(rng.random(len(eta)) < start.replay_fraction)
-        states = np.asarray(start.replay_states)[rng.integers(len(start.replay_states), size=len(chosen))]
+        states = self._replay_states[rng.integers(len(self._replay_states), size=len(chosen))]
         position, heading = start.replay_jitter
         eta[chosen, :2] = states[:, :2] + rng.uniform(-position, position, size=(len(chosen), 2))
         eta[chosen, 2] = wrap_angle(states[:, 2] + rng.uniform(-heading, heading, size=len(chosen)))
