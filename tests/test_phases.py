@@ -95,6 +95,7 @@ def test_user_phase_extends_a_bundled_one(tmp_path):
         ('extends = "LP3"\n[start]\nopen_clearance = -1.0', "open_clearance: -1.0 is outside"),
         ('extends = "LP3"\n[start]\nreplay_fraction = 0.3', "replay_fraction: needs replay_file"),
         ('extends = "LP3"\n[start]\nreplay_jitter = [1.0, 0.1]', "replay_jitter: needs replay_file"),
+        ('extends = "LP3"\n[start]\nreplay_current = true', "replay_current: needs replay_file"),
         ('extends = "LP3"\n[start]\nreplay_file = "absent.csv"', "replay_file: no file absent.csv"),
         ('extends = "LP4"\n[target]\nberth = 3', "target.berth: index 3"),
         ('extends = "LP4"\nepisode_steps = 0', "episode_steps"),
@@ -220,6 +221,49 @@ def test_bad_replay_files_raise_config_error(tmp_path, rows, message):
         load_phase(path)
 
 
+CURRENT_HEADER = "start_x,start_y,start_psi,start_u,start_v,start_r,current_speed_m_s,current_direction_rad,success\n"
+
+
+def _current_replay_phase(tmp_path, rows: str, keep: str = "true"):
+    (tmp_path / "failed.csv").write_text(rows)
+    path = tmp_path / "LP4-brake-replay.toml"
+    path.write_text(
+        f'extends = "LP4-brake"\n[start]\nreplay_file = "{tmp_path / "failed.csv"}"\n'
+        f"replay_fraction = 0.4\nreplay_current = {keep}"
+    )
+    return load_phase(path)
+
+
+def test_replayed_starts_keep_their_recorded_current_where_the_phase_asks(tmp_path):
+    phase = _current_replay_phase(tmp_path, CURRENT_HEADER + "620.0,700.0,0.5,0.3,0.0,0.0,0.25,0.785,False\n")
+    assert phase.start.replay_currents == ((0.25, 0.785),)
+    assert phase.start.current_speed[1] > 0  # LP4-brake draws a random current for the other starts
+    eta, _, _, speed, direction = DockingSimulator(phase, 1000).sample_starts(np.random.default_rng(8), 1000)
+    replayed = np.all(np.abs(eta[:, :2] - [620.0, 700.0]) <= 5.0, axis=1) & (np.abs(eta[:, 2] - 0.5) <= 0.1)
+    assert replayed.mean() > 0.3
+    np.testing.assert_array_equal(speed[replayed], 0.25)
+    np.testing.assert_array_equal(direction[replayed], 0.785)
+    assert np.ptp(speed[~replayed]) > 0.1  # drawn as usual
+    fixed = DockingSimulator(phase, 1000, current=(0.1, 0.0)).sample_starts(np.random.default_rng(8), 1000)
+    np.testing.assert_array_equal(fixed[3], 0.1)  # a current fixed by the caller wins
+    plain = _current_replay_phase(tmp_path, CURRENT_HEADER + "620.0,700.0,0.5,0.3,0.0,0.0,0.25,0.785,False\n", "false")
+    assert plain.start.replay_currents == ()
+
+
+@pytest.mark.parametrize(
+    ("rows", "keep", "message"),
+    [
+        (REPLAY_HEADER + "1.0,2.0,0.0,0.0,0.0,0.0,False\n", "true", "no column current_speed_m_s"),
+        (CURRENT_HEADER + "1.0,2.0,0.0,0.0,0.0,0.0,-0.1,0.0,False\n", "true", "current speeds must be non-negative"),
+        (CURRENT_HEADER + "1.0,2.0,0.0,0.0,0.0,0.0,0.1,nan,False\n", "true", "currents must be finite"),
+        (CURRENT_HEADER + "1.0,2.0,0.0,0.0,0.0,0.0,0.1,0.0,False\n", '"yes"', "replay_current: must be true or false"),
+    ],
+)
+def test_bad_replayed_currents_raise_config_error(tmp_path, rows, keep, message):
+    with pytest.raises(ConfigError, match=message):
+        _current_replay_phase(tmp_path, rows, keep)
+
+
 def test_lp5_sea_starts_arrive_fast_and_can_brake(vessel):
     phase = cached_phase("LP5")
     sim = DockingSimulator(phase, 300)
@@ -236,7 +280,7 @@ def test_lp5_sea_starts_arrive_fast_and_can_brake(vessel):
     assert np.mean(fast[in_zone]) < 0.1
     assert np.all(sim.brakes_safely(eta, nu_r, speed, direction))
     # braking really is needed: some raw draws fail the test (spec 7: about one in six)
-    raw_eta, raw_nu = sim._draw(np.random.default_rng(3), target)
+    raw_eta, raw_nu, *_ = sim._draw(np.random.default_rng(3), target, (speed, direction))
     _, raw_zone = sim.scene.contact_and_zone_at(raw_eta)
     fine = sim.brakes_safely(raw_eta, raw_nu, speed, direction) | sim.scene.contact(raw_eta)
     assert not np.all(fine[~raw_zone])

@@ -65,6 +65,13 @@ def as_float(value: Any, field: str, low: float = -np.inf, high: float = np.inf)
     return number
 
 
+def as_bool(value: Any, field: str) -> bool:
+    """``value`` if it is ``true`` or ``false`` (TOML booleans only: ``"false"`` is an error, not true)."""
+    if not isinstance(value, bool):
+        raise ConfigError(f"{field}: must be true or false, got {value!r}")
+    return value
+
+
 def as_range(value: Any, field: str) -> tuple[float, float]:
     """A ``[low, high]`` pair with ``low <= high``."""
     low, high = as_array(value, field, (2,))

@@ -22,7 +22,7 @@ from typing import Any
 import numpy as np
 from numba import njit
 
-from asvdock.config import ConfigError, as_array, as_float, as_range, data_path, deep_merge, read_toml, require
+from asvdock.config import ConfigError, as_array, as_bool, as_float, as_range, data_path, deep_merge, read_toml, require
 from asvdock.harbour import Harbour, load_harbour
 from asvdock.vessel import ACTION_NAMES
 
@@ -193,8 +193,11 @@ class StartConfig:
     ``success`` column only the failed rows count."""
     replay_states: tuple[tuple[float, ...], ...] = ()
     """The [x, y, psi, u, v, r] rows read from ``replay_file``."""
+    replay_currents: tuple[tuple[float, float], ...] = ()
+    """With ``replay_current = true``: the recorded current (speed [m/s], direction [rad]) of each row of
+    ``replay_states``, which a replayed start then keeps; empty: its current is drawn as usual."""
     replay_fraction: float = 0.0
-    """Share of draws that replay one of ``replay_states`` (its target and current drawn as usual); as with
+    """Share of draws that replay one of ``replay_states`` (its target drawn as usual); as with
     ``near_fraction``, the share of starts is larger where other draws are often redrawn."""
     replay_jitter: tuple[float, float] = (5.0, 0.1)
     """Half-widths of the uniform offsets added to a replayed x and y [m] and psi [rad]."""
@@ -418,12 +421,14 @@ def _start(table: dict[str, Any], where: str) -> StartConfig:
 
 REPLAY_COLUMNS = ("start_x", "start_y", "start_psi", "start_u", "start_v", "start_r")
 """The columns of ``asvdock evaluate``'s metrics.csv that hold a start state."""
+REPLAY_CURRENT_COLUMNS = ("current_speed_m_s", "current_direction_rad")
+"""The columns of ``asvdock evaluate``'s metrics.csv that hold an episode's current."""
 
 
 def _replay(table: dict[str, Any], where: str) -> dict[str, Any]:
     fraction = as_float(table.get("replay_fraction", 0.0), f"{where}.replay_fraction", 0.0, 1.0)
     if "replay_file" not in table:
-        for key in ("replay_fraction", "replay_jitter"):
+        for key in ("replay_fraction", "replay_jitter", "replay_current"):
             if key in table:
                 raise ConfigError(f"{where}.{key}: needs replay_file, the start states to replay")
         return {}
@@ -432,9 +437,12 @@ def _replay(table: dict[str, Any], where: str) -> dict[str, Any]:
     if np.any(jitter < 0):
         raise ConfigError(f"{where}.replay_jitter: two non-negative half-widths [m, rad], got {list(jitter)}")
     states = replay_states(path)
+    keeps_current = as_bool(table.get("replay_current", False), f"{where}.replay_current")
+    currents = replay_currents(path) if keeps_current else ()
     return {
         "replay_file": path,
         "replay_states": tuple(tuple(float(v) for v in row) for row in states),
+        "replay_currents": tuple((float(speed), float(direction)) for speed, direction in currents),
         "replay_fraction": fraction,
         "replay_jitter": (float(jitter[0]), float(jitter[1])),
     }
@@ -443,21 +451,33 @@ def _replay(table: dict[str, Any], where: str) -> dict[str, Any]:
 def replay_states(path: str | Path) -> np.ndarray:
     """The start states ``(R, 6)`` [x, y, psi, u, v, r] of a CSV with :data:`REPLAY_COLUMNS`; where the CSV
     has a ``success`` column (an evaluation's metrics.csv), those of the failed episodes only."""
+    return _failed_rows(path, REPLAY_COLUMNS, "start states")
+
+
+def replay_currents(path: str | Path) -> np.ndarray:
+    """The currents ``(R, 2)`` (speed [m/s], direction [rad]) of the rows that :func:`replay_states` reads."""
+    currents = _failed_rows(path, REPLAY_CURRENT_COLUMNS, "currents")
+    if np.any(currents[:, 0] < 0):
+        raise ConfigError(f"replay_file {path}: current speeds must be non-negative")
+    return currents
+
+
+def _failed_rows(path: str | Path, columns: tuple[str, ...], what: str) -> np.ndarray:
     path = Path(path)
     if not path.is_file():
         raise ConfigError(f"replay_file: no file {path}")
     with path.open(newline="") as handle:
         rows = list(csv.DictReader(handle))
-    missing = [name for name in REPLAY_COLUMNS if rows and name not in rows[0]]
+    missing = [name for name in columns if rows and name not in rows[0]]
     if missing:
         raise ConfigError(f"replay_file {path}: no column {', '.join(missing)}")
     rows = [row for row in rows if row.get("success", "False") == "False"]
     if not rows:
         raise ConfigError(f"replay_file {path}: no start states (failed episodes) to replay")
     try:
-        states = np.array([[float(row[name]) for name in REPLAY_COLUMNS] for row in rows])
+        values = np.array([[float(row[name]) for name in columns] for row in rows])
     except ValueError as error:
         raise ConfigError(f"replay_file {path}: {error}") from error
-    if not np.all(np.isfinite(states)):
-        raise ConfigError(f"replay_file {path}: start states must be finite")
-    return states
+    if not np.all(np.isfinite(values)):
+        raise ConfigError(f"replay_file {path}: {what} must be finite")
+    return values

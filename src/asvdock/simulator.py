@@ -505,6 +505,7 @@ class DockingSimulator:
         self._rate_penalty = "rate" in phase.reward.terms
         self._shield = None
         self._replay_states = np.asarray(phase.start.replay_states).reshape(-1, 6)
+        self._replay_currents = np.asarray(phase.start.replay_currents).reshape(-1, 2)
         if "shield" in phase.reward.terms or phase.shielded:
             from asvdock.shield import ContactShield  # the shield predicts with this simulator
 
@@ -581,17 +582,22 @@ class DockingSimulator:
         """
         eta, nu_r = np.zeros((n, 3)), np.zeros((n, 3))
         target = self._targets(rng, n) if targets is None else np.array(targets, dtype=float)
-        speed, direction = self._currents(rng, n)
+        drawn_speed, drawn_direction = self._currents(rng, n)
+        speed, direction = drawn_speed.copy(), drawn_direction.copy()
         pending = np.arange(n)
         for _ in range(MAX_REDRAWS):
-            eta[pending], nu_r[pending] = self._draw(rng, target[pending])
+            current = (drawn_speed[pending], drawn_direction[pending])
+            eta[pending], nu_r[pending], speed[pending], direction[pending] = self._draw(rng, target[pending], current)
             valid = self._valid_starts(eta[pending], nu_r[pending], speed[pending], direction[pending], rng)
             pending = pending[~valid]
             if len(pending) == 0:
                 return eta, nu_r, target, speed, direction
         raise RuntimeError(f"phase {self.phase.name}: no valid start found in {MAX_REDRAWS} draws; check [start]")
 
-    def _draw(self, rng: np.random.Generator, target: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    def _draw(
+        self, rng: np.random.Generator, target: np.ndarray, current: tuple[np.ndarray, np.ndarray]
+    ) -> tuple[np.ndarray, ...]:
+        """One draw of ``eta, nu_r, current_speed, current_direction`` for each target (``current`` as drawn)."""
         start, n = self.phase.start, len(target)
         eta = np.empty((n, 3))
         eta[:, 0] = target[:, 0] + rng.uniform(*start.x, size=n)
@@ -610,19 +616,26 @@ class DockingSimulator:
         ahead = np.cos(eta[:, 2]) * (target[:, 0] - eta[:, 0]) + np.sin(eta[:, 2]) * (target[:, 1] - eta[:, 1])
         nu_r = np.zeros((n, 3))
         nu_r[:, 0] = np.where((ahead >= 0) | at_sea, speed, -speed)  # ships from sea move ahead (spec 7)
+        speed, direction = current[0].copy(), current[1].copy()
         if start.replay_fraction > 0:
-            self._replay(rng, eta, nu_r)
-        return eta, nu_r
+            self._replay(rng, eta, nu_r, speed, direction)
+        return eta, nu_r, speed, direction
 
-    def _replay(self, rng: np.random.Generator, eta: np.ndarray, nu_r: np.ndarray) -> None:
-        """Replace a ``replay_fraction`` of the draws by jittered rows of the phase's ``replay_states``."""
+    def _replay(
+        self, rng: np.random.Generator, eta: np.ndarray, nu_r: np.ndarray, speed: np.ndarray, direction: np.ndarray
+    ) -> None:
+        """Replace a ``replay_fraction`` of the draws by jittered rows of the phase's ``replay_states``, and
+        their current by the recorded one where the phase keeps it (unless the simulator fixes the current)."""
         start = self.phase.start
         chosen = np.flatnonzero(rng.random(len(eta)) < start.replay_fraction)
-        states = self._replay_states[rng.integers(len(self._replay_states), size=len(chosen))]
+        rows = rng.integers(len(self._replay_states), size=len(chosen))
+        states = self._replay_states[rows]
         position, heading = start.replay_jitter
         eta[chosen, :2] = states[:, :2] + rng.uniform(-position, position, size=(len(chosen), 2))
         eta[chosen, 2] = wrap_angle(states[:, 2] + rng.uniform(-heading, heading, size=len(chosen)))
         nu_r[chosen] = states[:, 3:]
+        if len(self._replay_currents) and self.fixed_current is None:
+            speed[chosen], direction[chosen] = self._replay_currents[rows].T
 
     def _valid_starts(
         self, eta: np.ndarray, nu_r: np.ndarray, speed: np.ndarray, direction: np.ndarray, rng: np.random.Generator
