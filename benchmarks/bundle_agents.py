@@ -22,9 +22,9 @@ BUNDLE = {
     "LP1-eta": ("lp1-eta-precise/agent.safetensors", "LP1-eta"),
     "LP1-eta-smooth": ("lp1-eta-precise-smooth/agent.safetensors", "LP1-eta"),
     "LP1-eta-thesis": ("bundle/LP1-eta/agent.safetensors", None),
-    "LP2-a": ("lp2-a-precise/agent.safetensors", "LP2-a"),
+    "LP2-a": ("lp2-a-precise-replay/agent.safetensors", "LP2-a"),
     "LP2-a-thesis": ("bundle/LP2-a/agent.safetensors", None),
-    "LP2-eta": ("lp4-precise-fine/agent.safetensors", "LP2-eta"),
+    "LP2-eta": ("lp2-eta-precise-replay/agent.safetensors", "LP2-eta"),
     "LP2-eta-thesis": ("bundle/LP2-eta/agent.safetensors", None),
     "LP3": ("lp3-near-field-replay-3/agent.safetensors", "LP3"),
     "LP3-thesis": ("bundle/LP3/agent.safetensors", None),
@@ -50,14 +50,16 @@ Every run comes from a committed config (the first line of each names its comman
   ``lp5-precise-3M.safetensors`` is the agent the LP5 run wrote at its configured 3 M steps, copied
   aside before the run was continued (``--resume --steps 6000000``), which scored lower on 200
   seeded starts (84.0 % against 85.5 %);
-- ``runs/lp4-precise-fine`` (bundled as LP2-eta: it berths from the LP2 starts better than any
-  agent trained on LP2-eta, and than LP4-brake), ``runs/lp4-penalty-strong``, ``runs/lp4-extended-precise``
+- ``runs/lp4-precise-fine`` (it berths from the LP2 starts better than any agent trained on LP2-eta
+  before start replay, and than LP4-brake; ``runs/lp2-eta-precise-replay`` from it, with the starts
+  it failed replayed, is bundled as LP2-eta), ``runs/lp4-penalty-strong``, ``runs/lp4-extended-precise``
   (then ``--resume --steps 6000000``),
   ``runs/lp1-eta-precise`` (then ``--resume --steps 6000000``), ``runs/lp1-eta-precise-smooth``,
   ``runs/lp1-a-precise``, then ``runs/lp1-a-precise-sdd1`` (from it, bundled as LP1-a),
   ``runs/lp3-precise-sdd2-lr1e-4`` (from ``runs/bundle/LP3-precise``), then ``runs/lp3-precise-sdd1-lr1e-4``
   (from it),
-  ``runs/lp1-a-precise-smooth`` and ``runs/lp2-a-precise``: ``asvdock train
+  ``runs/lp1-a-precise-smooth`` and ``runs/lp2-a-precise`` (then ``runs/lp2-a-precise-replay`` from it,
+  from ``configs/experiments/``, bundled as LP2-a): ``asvdock train
   --config configs/<run name>.toml --out runs/<run name>``;
 - from ``configs/experiments/`` the same way: ``runs/lp3-near-field`` (from ``runs/lp3-precise-sdd1-lr1e-4``,
   then ``--resume --steps 4000000``, ``6000000`` and ``8000000``), then ``runs/lp3-near-field-replay`` from

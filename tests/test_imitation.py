@@ -1,4 +1,5 @@
-"""Behaviour cloning of the classical controller (asvdock.imitation) and its use in training runs."""
+"""Behaviour cloning of the classical controller and shield distillation (asvdock.imitation), and their use in
+training runs."""
 
 from __future__ import annotations
 
@@ -9,7 +10,15 @@ import torch
 from asvdock.agents import load_agent
 from asvdock.config import ConfigError
 from asvdock.control import ClassicalController
-from asvdock.imitation import FrozenActor, ImitationSettings, _Actor, collect
+from asvdock.imitation import (
+    FrozenActor,
+    ImitationSettings,
+    _Actor,
+    collect,
+    controller_labels,
+    distil_shield,
+    shield_labels,
+)
 from asvdock.simulator import DockingSimulator
 from asvdock.training import build_env, build_model, config_phase, resolved_settings, train
 from conftest import cached_phase
@@ -20,7 +29,7 @@ SMALL = {"rounds": 1, "vessels": 8, "episode_steps": 60, "epochs": 30, "batch_si
 
 def test_collect_pairs_states_with_the_controller_action():
     phase = cached_phase("LP4")
-    obs, labels = collect(phase, 4, 30, np.random.default_rng(0))
+    obs, labels = collect(phase, 4, 30, np.random.default_rng(0), controller_labels(phase))
     assert obs.shape[1] == len(phase.observation_names) and labels.shape[1] == 5
     assert len(obs) == len(labels) <= 4 * 30
     assert np.all(np.abs(labels) <= 1.0)
@@ -36,7 +45,7 @@ def test_cloned_actor_reproduces_the_controller_far_better_than_a_fresh_one(tmp_
     config = tiny_config(phase="LP4", steps=256, imitate="classical", imitation=SMALL, critic_warmup=10_000)
     settings = resolved_settings(config)
     phase = config_phase(config)
-    held_out = collect(phase, 8, 60, np.random.default_rng(123))
+    held_out = collect(phase, 8, 60, np.random.default_rng(123), controller_labels(phase))
 
     def error(model, venv) -> float:
         return float(np.mean((_Actor(model, venv)(held_out[0]) - held_out[1]) ** 2))
@@ -64,10 +73,52 @@ def test_frozen_actor_holds_the_actor_and_trains_the_critic(tmp_path):
     assert not all(torch.equal(a, b) for a, b in zip(critic_before, model.policy.value_net.parameters(), strict=True))
 
 
+def _full_ahead_model(config):
+    """A PPO model whose actor asks for +1 on every actuator wherever it is (its output layer zeroed)."""
+    settings = resolved_settings(config)
+    venv = build_env(config, settings, None)
+    model = build_model(config, settings, venv, None, seed=0)
+    with torch.no_grad():
+        model.policy.action_net.weight.zero_()
+        model.policy.action_net.bias.fill_(1.0)
+    return model, venv
+
+
+def test_shield_labels_are_the_policy_action_where_it_is_safe_and_the_shields_elsewhere():
+    config = tiny_config(phase="LP4")
+    model, venv = _full_ahead_model(config)
+    phase, teacher = config_phase(config), _Actor(model, venv)
+    obs, labels = collect(phase, 8, 150, np.random.default_rng(0), shield_labels(teacher))
+    changed = np.any(labels != teacher(obs), axis=1)
+    assert 0 < changed.mean() < 1  # full ahead is safe in open water, not towards a wall
+    np.testing.assert_array_equal(labels[~changed], 1.0)
+    assert len(obs) == 8 * 150  # driven by the shielded policy, no vessel touched
+
+
+def test_distilling_the_shield_moves_the_actor_towards_the_shielded_actions():
+    config = tiny_config(phase="LP4")
+    model, venv = _full_ahead_model(config)
+    phase = config_phase(config)
+    teacher = _Actor(model, venv).frozen_copy()
+    obs, labels = collect(phase, 8, 150, np.random.default_rng(0), shield_labels(teacher))  # distil_shield's round 0
+    changed = np.any(labels != teacher(obs), axis=1)
+    settings = ImitationSettings(rounds=1, vessels=8, episode_steps=150, epochs=30, override_weight=10.0)
+    errors = distil_shield(model, venv, phase, settings, seed=0, log=lambda _: None)
+    assert len(errors) == 2
+    student = _Actor(model, venv)
+    before = np.mean((teacher(obs[changed]) - labels[changed]) ** 2)
+    after = np.mean((student(obs[changed]) - labels[changed]) ** 2)
+    assert after < 0.5 * before, (after, before)
+    np.testing.assert_array_equal(teacher(obs), 1.0)  # the teacher is a frozen copy
+
+
 @pytest.mark.parametrize(
     ("overrides", "message"),
     [
         ({"imitate": "expert"}, "imitate"),
+        ({"imitate": "shield"}, "distils the init_from agent"),
+        ({"imitate": "shield", "init_from": "runs/x", "algo": "sac"}, "distils the init_from agent"),
+        ({"imitate": "shield", "init_from": "runs/x", "imitation": {"override_weight": 0.0}}, "override_weight"),
         ({"imitate": "classical", "init_from": "runs/x"}, "fresh PPO run"),
         ({"imitate": "classical", "algo": "sac"}, "fresh PPO run"),
         ({"imitation": {"rounds": 2}}, "imitate is not set"),

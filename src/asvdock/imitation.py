@@ -1,13 +1,23 @@
-"""Behaviour cloning of the classical controller as a warm start for PPO (not in the thesis).
+"""Behaviour cloning as a warm start for PPO (not in the thesis): of the classical controller, or
+of an agent behind the contact shield.
 
-A PPO actor is fitted by least squares to the normalised actions of
-:class:`asvdock.control.ClassicalController` on the states it visits (DAgger, Ross et al.
-2011: the first round follows the controller; every further round follows the cloned policy,
-still labelled by the controller running alongside, so that the data covers the states the
-policy itself reaches). The observation normalisation of the run is set from the collected
-observations, the policy's exploration noise to ``log_std``, and PPO then trains on the phase's
-reward as usual; :class:`FrozenActor` (the run's ``critic_warmup``) holds the actor still for
-the first interactions so that the untrained critic does not steer the first policy updates.
+A PPO actor is fitted by least squares to a teacher's normalised actions on the states it visits
+(DAgger, Ross et al. 2011: the first round follows the teacher; every further round follows the
+cloned policy, still labelled by the teacher running alongside, so that the data covers the states
+the policy itself reaches). Two teachers:
+
+- ``imitate = "classical"`` (:func:`clone_controller`): :class:`asvdock.control.ClassicalController`,
+  cloned into a fresh run; the observation normalisation of the run is set from the collected
+  observations and the policy's exploration noise to ``log_std``.
+- ``imitate = "shield"`` (:func:`distil_shield`): the run's ``init_from`` agent with its actions
+  filtered by :class:`asvdock.shield.ContactShield`, distilled into that same agent, so that the
+  policy learns the shield's brakes and detours and needs no model of the vessel to run. The
+  transferred normalisation and noise are kept; ``override_weight`` weights the pairs whose label the
+  shield changed, a small share of all.
+
+PPO then trains on the phase's reward as usual; :class:`FrozenActor` (the run's ``critic_warmup``)
+holds the actor still for the first interactions so that the untrained critic does not steer the
+first policy updates.
 
 The rollouts use the batched simulator without autoreset: one episode per vessel and round, a
 vessel's data ending at its first contact. Stable-Baselines3 has no imitation learning; the
@@ -18,6 +28,7 @@ regression of one network on a few hundred thousand pairs.
 from __future__ import annotations
 
 from collections.abc import Callable
+from copy import deepcopy
 from dataclasses import dataclass, fields
 from typing import Any
 
@@ -49,7 +60,9 @@ class ImitationSettings:
     batch_size: int = 4096
     learning_rate: float = 1e-3
     log_std: float = -1.5
-    """The PPO policy's log standard deviation after cloning (exploration of the fine-tuning)."""
+    """The PPO policy's log standard deviation after cloning the controller (exploration of the fine-tuning)."""
+    override_weight: float = 1.0
+    """``imitate = "shield"``: weight in the fit of the pairs whose label the shield changed (the others: 1)."""
 
     @classmethod
     def from_table(cls, table: dict[str, Any]) -> ImitationSettings:
@@ -63,9 +76,36 @@ class ImitationSettings:
                 raise ConfigError(f"imitation.{name}: must be positive, got {getattr(settings, name)}")
         if settings.rounds < 0:
             raise ConfigError(f"imitation.rounds: must be zero or positive, got {settings.rounds}")
+        if not settings.override_weight > 0:
+            raise ConfigError(f"imitation.override_weight: must be positive, got {settings.override_weight}")
         if settings.episode_steps is not None and settings.episode_steps < 1:
             raise ConfigError(f"imitation.episode_steps: must be positive, got {settings.episode_steps}")
         return settings
+
+
+Labeller = Callable[[DockingSimulator], Callable[[np.ndarray], np.ndarray]]
+"""Builds, for one simulator, the teacher: raw observations ``(N, d)`` -> normalised actions ``(N, k)``."""
+
+
+def controller_labels(phase: Phase) -> Labeller:
+    """The classical controller as teacher (it reads the simulator's state, not the observations)."""
+
+    def teacher_of(sim: DockingSimulator) -> Callable[[np.ndarray], np.ndarray]:
+        controller = ClassicalController(phase, sim.vessel)
+        return lambda obs: controller.act_state(sim.eta, sim.measurements.nu, sim.target)
+
+    return teacher_of
+
+
+def shield_labels(policy: Callable[[np.ndarray], np.ndarray]) -> Labeller:
+    """``policy`` behind a :class:`~asvdock.shield.ContactShield` on the simulator as teacher."""
+    from asvdock.shield import ContactShield  # the shield imports the simulator
+
+    def teacher_of(sim: DockingSimulator) -> Callable[[np.ndarray], np.ndarray]:
+        shield = ContactShield(sim)
+        return lambda obs: shield(policy(obs))
+
+    return teacher_of
 
 
 def collect(
@@ -73,20 +113,22 @@ def collect(
     vessels: int,
     steps: int,
     rng: np.random.Generator,
+    teacher: Labeller,
     policy: Callable[[np.ndarray], np.ndarray] | None = None,
 ) -> tuple[np.ndarray, np.ndarray]:
-    """Raw observations ``(M, d)`` and the controller's normalised actions ``(M, k)`` along rollouts.
+    """Raw observations ``(M, d)`` and the teacher's normalised actions ``(M, k)`` along rollouts.
 
     One episode per vessel from the phase's start distribution, driven by ``policy`` (raw
-    observations -> actions in [-1, 1]) or, if None, by the controller itself.
+    observations -> actions in [-1, 1]) or, if None, by the teacher itself; a vessel's data ends at
+    its first contact.
     """
     sim = DockingSimulator(phase, vessels)
-    controller = ClassicalController(phase, sim.vessel)
+    label_of = teacher(sim)
     obs = sim.reset(rng)
     alive = np.ones(vessels, dtype=bool)
     seen, labels = [], []
     for _ in range(steps):
-        label = controller.act_state(sim.eta, sim.measurements.nu, sim.target)
+        label = label_of(obs)
         seen.append(obs[alive].astype(np.float32))
         labels.append(label[alive].astype(np.float32))
         obs, _, terminated, _, _ = sim.step(label if policy is None else policy(obs))
@@ -108,6 +150,12 @@ class _Actor:
         self.policy, self.venv = model.policy, venv
         self.parameters = actor_parameters(model)
 
+    def frozen_copy(self) -> _Actor:
+        """An actor with this one's weights now, which later fits do not change."""
+        copy = object.__new__(_Actor)
+        copy.policy, copy.venv, copy.parameters = deepcopy(self.policy), self.venv, []
+        return copy
+
     def mean(self, normalised: torch.Tensor) -> torch.Tensor:
         return self.policy.get_distribution(normalised).distribution.mean
 
@@ -117,10 +165,19 @@ class _Actor:
             return np.clip(self.mean(normalised).numpy(), -1.0, 1.0)
 
 
-def _fit(actor: _Actor, obs: np.ndarray, labels: np.ndarray, settings: ImitationSettings, seed: int) -> float:
-    """Least-squares fit of the actor's mean to ``labels``; returns the last epoch's mean squared error."""
+def _fit(
+    actor: _Actor,
+    obs: np.ndarray,
+    labels: np.ndarray,
+    settings: ImitationSettings,
+    seed: int,
+    weights: np.ndarray | None = None,
+) -> float:
+    """Least-squares fit of the actor's mean to ``labels`` (each pair weighted by ``weights``, default 1);
+    returns the last epoch's mean squared error."""
     inputs = torch.as_tensor(actor.venv.normalize_obs(obs), dtype=torch.float32)
     targets = torch.as_tensor(labels)
+    pair_weights = torch.ones(len(inputs)) if weights is None else torch.as_tensor(weights, dtype=torch.float32)
     optimiser = torch.optim.Adam(actor.parameters, lr=settings.learning_rate)
     generator = torch.Generator().manual_seed(seed)
     loss_sum = 0.0
@@ -129,7 +186,8 @@ def _fit(actor: _Actor, obs: np.ndarray, labels: np.ndarray, settings: Imitation
         loss_sum = 0.0
         for start in range(0, len(inputs), settings.batch_size):
             batch = order[start : start + settings.batch_size]
-            loss = torch.nn.functional.mse_loss(actor.mean(inputs[batch]), targets[batch])
+            squared = ((actor.mean(inputs[batch]) - targets[batch]) ** 2).mean(dim=1)
+            loss = (pair_weights[batch] * squared).sum() / pair_weights[batch].sum()
             optimiser.zero_grad()
             loss.backward()
             optimiser.step()
@@ -147,7 +205,8 @@ def clone_controller(
     """
     rng = np.random.default_rng(seed)
     steps = settings.episode_steps or phase.episode_steps
-    obs, labels = collect(phase, settings.vessels, steps, rng)
+    teacher = controller_labels(phase)
+    obs, labels = collect(phase, settings.vessels, steps, rng, teacher)
     venv.obs_rms.mean = obs.mean(axis=0).astype(np.float64)
     venv.obs_rms.var = obs.var(axis=0).astype(np.float64)
     venv.obs_rms.count = float(len(obs))
@@ -155,12 +214,38 @@ def clone_controller(
     errors = [_fit(actor, obs, labels, settings, seed)]
     log(f"imitation round 0 (controller): {len(obs):,} pairs, mean squared error {errors[-1]:.4f}")
     for round_ in range(1, settings.rounds + 1):
-        more_obs, more_labels = collect(phase, settings.vessels, steps, rng, policy=actor)
+        more_obs, more_labels = collect(phase, settings.vessels, steps, rng, teacher, policy=actor)
         obs, labels = np.concatenate([obs, more_obs]), np.concatenate([labels, more_labels])
         errors.append(_fit(actor, obs, labels, settings, seed + round_))
         log(f"imitation round {round_} (cloned policy): {len(obs):,} pairs, mean squared error {errors[-1]:.4f}")
     with torch.no_grad():
         model.policy.log_std.fill_(settings.log_std)
+    return errors
+
+
+def distil_shield(
+    model: PPO, venv: VecNormalize, phase: Phase, settings: ImitationSettings, seed: int, log=print
+) -> list[float]:
+    """Fit ``model``'s actor to itself behind the contact shield on ``phase`` (DAgger; module doc); returns
+    the error per round. The teacher is the actor as it is when called, frozen."""
+    rng = np.random.default_rng(seed)
+    steps = settings.episode_steps or phase.episode_steps
+    actor = _Actor(model, venv)
+    proposer = actor.frozen_copy()
+    teacher = shield_labels(proposer)
+    obs, labels, weights, errors = [], [], [], []
+    for round_ in range(settings.rounds + 1):
+        more_obs, more_labels = collect(phase, settings.vessels, steps, rng, teacher, None if round_ == 0 else actor)
+        changed = np.any(np.abs(more_labels - proposer(more_obs)) > 1e-6, axis=1)
+        obs, labels = [*obs, more_obs], [*labels, more_labels]
+        weights.append(np.where(changed, settings.override_weight, 1.0))
+        pairs = (np.concatenate(obs), np.concatenate(labels))
+        errors.append(_fit(actor, *pairs, settings, seed + round_, np.concatenate(weights)))
+        driver = "the shielded agent" if round_ == 0 else "distilled policy"
+        log(
+            f"distillation round {round_} ({driver}): {len(pairs[0]):,} pairs, {changed.mean():.2%} of this "
+            f"round's changed by the shield, mean squared error {errors[-1]:.5f}"
+        )
     return errors
 
 

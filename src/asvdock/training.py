@@ -86,7 +86,8 @@ class TrainConfig:
     init_from: str | None = None
     """Run directory whose final weights and normalisation start this run (curriculum transfer)."""
     imitate: str | None = None
-    """``"classical"``: start PPO from a clone of the classical controller (asvdock.imitation)."""
+    """``"classical"``: start PPO from a clone of the classical controller; ``"shield"``: from the
+    ``init_from`` agent distilled with its actions behind the contact shield (asvdock.imitation)."""
     imitation: dict[str, Any] = field(default_factory=dict)
     """Settings of the cloning (:class:`asvdock.imitation.ImitationSettings`)."""
     critic_warmup: int = 0
@@ -130,10 +131,12 @@ class TrainConfig:
                 f"exploration_std: a value in (0, 2] for a PPO run with init_from, got {self.exploration_std}"
             )
         if self.imitate is not None:
-            if self.imitate != "classical":
-                raise ConfigError(f"imitate: '{self.imitate}' is not 'classical'")
-            if self.algo != "ppo" or self.init_from:
+            if self.imitate not in ("classical", "shield"):
+                raise ConfigError(f"imitate: '{self.imitate}' is not 'classical' or 'shield'")
+            if self.imitate == "classical" and (self.algo != "ppo" or self.init_from):
                 raise ConfigError("imitate: clones the controller into a fresh PPO run (algo = 'ppo', no init_from)")
+            if self.imitate == "shield" and (self.algo != "ppo" or not self.init_from):
+                raise ConfigError("imitate = 'shield': distils the init_from agent (algo = 'ppo' and init_from)")
             from asvdock.imitation import ImitationSettings
 
             ImitationSettings.from_table(self.imitation)
@@ -495,10 +498,11 @@ def _run_segment(
     run_callback = RunCallback(venv, run_dir, config, state, progress)
     callback: BaseCallback = run_callback
     if config.imitate and checkpoint is None:
-        from asvdock.imitation import ImitationSettings, clone_controller
+        from asvdock.imitation import ImitationSettings, clone_controller, distil_shield
 
         imitation = ImitationSettings.from_table(config.imitation)
-        state["imitation_errors"] = clone_controller(model, venv, config_phase(config), imitation, config.seed, _stderr)
+        clone = clone_controller if config.imitate == "classical" else distil_shield
+        state["imitation_errors"] = clone(model, venv, config_phase(config), imitation, config.seed, _stderr)
     if config.critic_warmup:
         from asvdock.imitation import FrozenActor
 
