@@ -28,7 +28,7 @@ regression of one network on a few hundred thousand pairs.
 from __future__ import annotations
 
 from collections.abc import Callable
-from copy import deepcopy
+from copy import copy, deepcopy
 from dataclasses import dataclass, fields
 from typing import Any
 
@@ -152,9 +152,9 @@ class _Actor:
 
     def frozen_copy(self) -> _Actor:
         """An actor with this one's weights now, which later fits do not change."""
-        copy = object.__new__(_Actor)
-        copy.policy, copy.venv, copy.parameters = deepcopy(self.policy), self.venv, []
-        return copy
+        frozen = copy(self)
+        frozen.policy, frozen.parameters = deepcopy(self.policy), []
+        return frozen
 
     def mean(self, normalised: torch.Tensor) -> torch.Tensor:
         return self.policy.get_distribution(normalised).distribution.mean

@@ -616,13 +616,18 @@ class DockingSimulator:
         ahead = np.cos(eta[:, 2]) * (target[:, 0] - eta[:, 0]) + np.sin(eta[:, 2]) * (target[:, 1] - eta[:, 1])
         nu_r = np.zeros((n, 3))
         nu_r[:, 0] = np.where((ahead >= 0) | at_sea, speed, -speed)  # ships from sea move ahead (spec 7)
-        speed, direction = current[0].copy(), current[1].copy()
+        current_speed, current_direction = current[0].copy(), current[1].copy()
         if start.replay_fraction > 0:
-            self._replay(rng, eta, nu_r, speed, direction)
-        return eta, nu_r, speed, direction
+            self._replay(rng, eta, nu_r, current_speed, current_direction)
+        return eta, nu_r, current_speed, current_direction
 
     def _replay(
-        self, rng: np.random.Generator, eta: np.ndarray, nu_r: np.ndarray, speed: np.ndarray, direction: np.ndarray
+        self,
+        rng: np.random.Generator,
+        eta: np.ndarray,
+        nu_r: np.ndarray,
+        current_speed: np.ndarray,
+        current_direction: np.ndarray,
     ) -> None:
         """Replace a ``replay_fraction`` of the draws by jittered rows of the phase's ``replay_states``, and
         their current by the recorded one where the phase keeps it (unless the simulator fixes the current)."""
@@ -635,7 +640,7 @@ class DockingSimulator:
         eta[chosen, 2] = wrap_angle(states[:, 2] + rng.uniform(-heading, heading, size=len(chosen)))
         nu_r[chosen] = states[:, 3:]
         if len(self._replay_currents) and self.fixed_current is None:
-            speed[chosen], direction[chosen] = self._replay_currents[rows].T
+            current_speed[chosen], current_direction[chosen] = self._replay_currents[rows].T
 
     def _valid_starts(
         self, eta: np.ndarray, nu_r: np.ndarray, speed: np.ndarray, direction: np.ndarray, rng: np.random.Generator
