@@ -83,6 +83,11 @@ class ImitationSettings:
         return settings
 
 
+CHANGE_TOLERANCE = 1e-5
+"""A label differs from the proposed action by more than this where the shield changed it; the proposal
+recomputed on the stored float32 observations in one large batch matched the rollout's exactly on
+LP3 (76,800 pairs), so the tolerance only guards against rounding."""
+
 Labeller = Callable[[DockingSimulator], Callable[[np.ndarray], np.ndarray]]
 """Builds, for one simulator, the teacher: raw observations ``(N, d)`` -> normalised actions ``(N, k)``."""
 
@@ -128,10 +133,11 @@ def collect(
     alive = np.ones(vessels, dtype=bool)
     seen, labels = [], []
     for _ in range(steps):
-        label = label_of(obs)
-        seen.append(obs[alive].astype(np.float32))
+        stored = obs.astype(np.float32)  # teacher and policy see the observations exactly as they are kept
+        label = label_of(stored)
+        seen.append(stored[alive])
         labels.append(label[alive].astype(np.float32))
-        obs, _, terminated, _, _ = sim.step(label if policy is None else policy(obs))
+        obs, _, terminated, _, _ = sim.step(label if policy is None else policy(stored))
         alive &= ~terminated
         if not alive.any():
             break
@@ -236,7 +242,7 @@ def distil_shield(
     obs, labels, weights, errors = [], [], [], []
     for round_ in range(settings.rounds + 1):
         more_obs, more_labels = collect(phase, settings.vessels, steps, rng, teacher, None if round_ == 0 else actor)
-        changed = np.any(np.abs(more_labels - proposer(more_obs)) > 1e-6, axis=1)
+        changed = np.any(np.abs(more_labels - proposer(more_obs)) > CHANGE_TOLERANCE, axis=1)
         obs, labels = [*obs, more_obs], [*labels, more_labels]
         weights.append(np.where(changed, settings.override_weight, 1.0))
         pairs = (np.concatenate(obs), np.concatenate(labels))
