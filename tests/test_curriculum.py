@@ -226,3 +226,77 @@ def test_a_wider_network_starts_as_the_source(lp4_run):
 def test_a_narrower_network_cannot_take_the_weights(lp4_run):
     with pytest.raises(ConfigError, match="may grow, not shrink"):
         _target_model_with(lp4_run, net_arch={"pi": [8, 16], "vf": [16, 16]})
+
+
+def _target_model_from_agent(source, phase="LP4", **overrides):
+    from asvdock.curriculum import transfer_initial_weights
+
+    config = tiny_config(phase=phase, init_from=str(source), **overrides)
+    settings = resolved_settings(config)
+    venv = build_env(config, settings, None)
+    model = build_model(config, settings, venv, None, seed=1)
+    transfer_initial_weights(model, venv, str(source), config_phase(config))
+    return model, venv
+
+
+def test_an_agent_file_starts_the_actor_and_keeps_a_fresh_critic(lp4_run):
+    from asvdock.agents import load_agent
+
+    agent = load_agent(lp4_run / "agent.safetensors")
+    target, target_env = _target_model_from_agent(lp4_run / "agent.safetensors", "LP5")
+    fresh, _ = _target_model_with(lp4_run, phase="LP5")
+    obs = _lp4_observations()
+    with_h = np.hstack([obs, np.ones((len(obs), 1))])
+    mean, value = _policy_outputs(target, target_env, with_h)
+    np.testing.assert_allclose(mean, agent.raw_action(obs), atol=1e-5)
+    np.testing.assert_allclose(target.policy.log_std.detach().numpy(), agent.log_std.numpy())
+    _, transferred_value = _policy_outputs(fresh, target_env, with_h)
+    assert np.abs(value - transferred_value).max() > 1e-3  # the critic is not the source run's
+    assert target_env.obs_rms.count == agent.metadata["trained_steps"]
+    np.testing.assert_allclose(target_env.obs_rms.mean[:-1], agent.obs_mean)
+    assert 0.0 < target_env.obs_rms.mean[-1] < 1.0  # h, new to the agent: its share of starts in the harbour
+
+
+@pytest.mark.parametrize(
+    ("name", "phase", "overrides"),
+    [("LP4", "LP4-brake", {}), ("LP5", "LP5-brake-zone", {"bounded_mean": True})],
+)
+def test_a_bundled_agent_name_starts_a_run_as_the_agent(name, phase, overrides):
+    from asvdock.agents import load_agent
+
+    agent = load_agent(name)
+    arch = {"pi": [64, 64], "vf": [64, 64]}
+    target, target_env = _target_model_from_agent(name, phase, net_arch=arch, **overrides)
+    obs = np.random.default_rng(2).normal(0, 20, size=(16, agent.observation_dim))
+    names = load_phase(phase).observation_names
+    extended = np.zeros((len(obs), len(names)))
+    extended[:, [names.index(n) for n in agent.observation_names]] = obs
+    extended[:, len(agent.observation_names) :] = 150.0  # zone_gap, new: zero input weights
+    mean, _ = _policy_outputs(target, target_env, extended)
+    np.testing.assert_allclose(mean, agent.raw_action(obs), atol=1e-5)
+
+
+@pytest.mark.parametrize(
+    ("source", "overrides", "message"),
+    [
+        ("no-such-agent", {}, "not a run directory, and not an agent"),
+        ("LP4", {"net_arch": {"pi": [64, 64, 64], "vf": [64]}}, "hidden layers"),
+        ("LP4", {"net_arch": {"pi": [64, 64], "vf": [64]}, "activation": "relu"}, "activation"),
+    ],
+)
+def test_init_from_an_unsuitable_agent_is_refused(source, overrides, message):
+    with pytest.raises(ConfigError, match=message):
+        _target_model_from_agent(source, "LP4-brake", **overrides)
+
+
+def test_training_from_a_bundled_agent_records_it_and_exports_a_fitting_agent(tmp_path):
+    from asvdock.agents import load_agent
+
+    config = tiny_config(
+        phase="LP4-brake", init_from="LP4", critic_warmup=256, steps=512, net_arch={"pi": [64, 64], "vf": [64, 64]}
+    )
+    agent_path = train(config, tmp_path / "run", progress=False)
+    record = json.loads((tmp_path / "run" / "config.json").read_text())
+    assert record["config"]["init_from"] == "LP4"
+    agent = load_agent(agent_path)
+    assert agent.observation_names == load_agent("LP4").observation_names

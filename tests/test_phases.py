@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import numpy as np
 import pytest
 
@@ -302,3 +304,22 @@ def test_observing_switches_on_the_speed_log_alone_or_with_the_near_field_inputs
     both = observing(lp4, cached_phase("LP4-brake-log").observation_names)
     assert both.speed_log and both.near_field and both.near_field_column == 9
     assert both.observation_names[-2:] == SPEED_LOG_OBSERVATIONS
+
+
+def test_observing_switches_on_the_zone_input_and_keeps_the_speed_log_last():
+    lp5 = cached_phase("LP5")
+    zone = cached_phase("LP5-brake-zone")
+    seen = observing(lp5, zone.observation_names)
+    assert seen.zone_input and seen.near_field and not seen.speed_log and seen.start == lp5.start
+    assert seen.observation_names[-3:] == (*NEAR_FIELD_OBSERVATIONS, "zone_gap")
+    everything = replace(zone, speed_log=True)
+    assert everything.observation_names[-3:] == ("zone_gap", *SPEED_LOG_OBSERVATIONS)
+    assert everything.zone_column == len(everything.observation_names) - 3
+    assert zone.needs_zone_gap and replace(cached_phase("LP4"), zone_input=True).needs_zone_gap
+
+
+def test_zone_input_must_be_a_boolean(tmp_path):
+    path = tmp_path / "bad.toml"
+    path.write_text('extends = "LP5-brake"\nname = "bad"\nzone_input = "yes"\n')
+    with pytest.raises(ConfigError, match="zone_input"):
+        load_phase(path)

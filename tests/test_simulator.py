@@ -283,3 +283,22 @@ def test_step_advances_as_the_public_thrust_and_euler_functions(phase_name):
         normalised = (physical - sim.vessel.action_mean) / sim.vessel.action_scale
         np.testing.assert_allclose(sim.last_action, normalised)
     np.testing.assert_allclose(sim.action_change, normalised - previous)
+
+
+def test_zone_input_is_the_distance_into_the_speed_zone_saturated():
+    phase = cached_phase("LP5-brake-zone")
+    states = np.array(
+        [[700.0, 600.0, 0.0, 1.0, 0.0, 0.0], [400.0, 800.0, -0.5, 3.0, 0.0, 0.0], [500.0, 3000.0, -0.5, 3.0, 0.0, 0.0]]
+    )
+    sim = DockingSimulator(phase, 3)
+    obs = sim.reset(np.random.default_rng(0), states=states)
+    plain = DockingSimulator(replace(phase, zone_input=False), 3).reset(np.random.default_rng(0), states=states)
+    column = phase.zone_column
+    assert phase.observation_names[column] == "zone_gap" and column == plain.shape[1]
+    np.testing.assert_allclose(obs[:, :column], plain)
+    _, zone = sim.scene._least_distances(states[:, :3])
+    np.testing.assert_allclose(obs[:, column], np.minimum(np.maximum(-zone, 0.0), 200.0))
+    h = obs[:, phase.observation_names.index("h")]
+    assert h[0] == 1.0 and obs[0, column] == 0.0
+    assert h[1] == 0.0 and 0.0 < obs[1, column] < 200.0
+    assert obs[2, column] == 200.0

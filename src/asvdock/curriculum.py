@@ -19,6 +19,10 @@ action head maps action rows, so both are matched **by name**:
 
 The transferred network's outputs on the shared inputs therefore equal the
 source's exactly (tested).
+
+``init_from`` may also name an agent file or a bundled agent (:func:`transfer_from_agent`): an agent
+file holds the actor and the observation statistics but no critic, so the actor is transferred as
+above and the value network keeps its fresh initialisation (train it first with ``critic_warmup``).
 """
 
 from __future__ import annotations
@@ -34,9 +38,12 @@ from stable_baselines3 import PPO
 from stable_baselines3.common.base_class import BaseAlgorithm
 from stable_baselines3.common.save_util import load_from_zip_file
 from stable_baselines3.common.vec_env import VecNormalize
+from torch import nn
 
+from asvdock.agents import ACTIVATIONS, Agent, AgentFileError, load_agent
 from asvdock.config import ConfigError, read_toml
 from asvdock.phases import Phase
+from asvdock.simulator import DockingSimulator
 from asvdock.training import TrainConfig, latest_checkpoint, restore_normalisation, train
 
 DEFAULT_CHAIN: tuple[tuple[str, str | None], ...] = (
@@ -49,6 +56,9 @@ DEFAULT_CHAIN: tuple[tuple[str, str | None], ...] = (
 """(phase, phase whose final weights start it)."""
 
 INPUT_LAYERS = ("mlp_extractor.policy_net.0.weight", "mlp_extractor.value_net.0.weight")
+CRITIC_PREFIXES = ("mlp_extractor.value_net.", "value_net.")
+START_SAMPLES = 1024
+"""Starts drawn to set the statistics of inputs an agent file lacks (:func:`transfer_from_agent`)."""
 ACTION_ROWS = ("action_net.weight", "action_net.bias", "log_std")
 
 
@@ -110,14 +120,93 @@ def _match_rows(weights, template, source_names, target_names) -> torch.Tensor:
     return rows
 
 
-def transfer_normalisation(state: dict, source_names: list[str], target_names: list[str], venv: VecNormalize) -> None:
-    """Copy running observation statistics by name; new observations get mean 0, variance 1."""
+def transfer_normalisation(
+    state: dict,
+    source_names: list[str],
+    target_names: list[str],
+    venv: VecNormalize,
+    samples: np.ndarray | None = None,
+) -> None:
+    """Copy running observation statistics by name; new observations get mean 0, variance 1, or with
+    ``samples`` (raw observations, ``(M, len(target_names))``) their mean and variance there."""
     mean, var = np.zeros(len(target_names)), np.ones(len(target_names))
+    if samples is not None:
+        mean, var = samples.mean(axis=0), np.maximum(samples.var(axis=0), 1e-6)
     for index, name in enumerate(target_names):
         if name in source_names:
             mean[index] = state["obs_mean"][source_names.index(name)]
             var[index] = state["obs_var"][source_names.index(name)]
     restore_normalisation(venv, {**state, "obs_mean": mean, "obs_var": var})
+
+
+def transfer_initial_weights(model: BaseAlgorithm, venv: VecNormalize, source: str, phase: Phase) -> None:
+    """``init_from``: start ``model`` from a run directory's final checkpoint (:func:`transfer_from_run`),
+    else from an agent file or a bundled agent's name (:func:`transfer_from_agent`)."""
+    if Path(source).is_dir():
+        transfer_from_run(model, venv, Path(source), phase)
+        return
+    try:
+        agent = load_agent(source)
+    except AgentFileError as error:
+        raise ConfigError(f"init_from: '{source}' is not a run directory, and not an agent: {error}") from error
+    transfer_from_agent(model, venv, agent, phase)
+
+
+def transfer_from_agent(model: BaseAlgorithm, venv: VecNormalize, agent: Agent, phase: Phase) -> None:
+    """Start ``model`` (a fresh PPO for ``phase``) from a PPO agent's actor and observation statistics.
+
+    The actor and log-std are matched by name as in :func:`transfer_state_dict`; the critic keeps its
+    fresh weights, and the return statistics start afresh. The observation statistics count as many
+    samples as the agent was trained on, so that they move as slowly as they would in its own run; an
+    input the agent lacks gets the mean and variance of ``START_SAMPLES`` starts of ``phase`` (with
+    mean 0 and variance 1, as in a run transfer, a 200 m input such as ``zone_gap`` would sit at the
+    clip for as long as those statistics take to move).
+    """
+    if agent.algorithm != "ppo" or not isinstance(model, PPO):
+        raise ConfigError(f"init_from: transfer from an agent file needs PPO on both sides, got {agent.algorithm}")
+    hidden = [m for m in model.policy.mlp_extractor.policy_net if isinstance(m, nn.Linear)]
+    if len(agent.layout.sizes) - 2 != len(hidden):
+        raise ConfigError(
+            f"init_from: the agent has {len(agent.layout.sizes) - 2} hidden layers, this run's actor "
+            f"{len(hidden)}; transfer keeps the depth"
+        )
+    if ACTIVATIONS[agent.layout.activation] is not model.policy.activation_fn:
+        raise ConfigError(f"init_from: the agent's activation is {agent.layout.activation}, not this run's")
+    if (agent.clip_obs, agent.epsilon) != (venv.clip_obs, venv.epsilon):
+        raise ConfigError("init_from: the agent normalised its observations with other clip_obs/epsilon")
+    target = model.policy.state_dict()
+    source = {**target, **_policy_parameters(agent)}
+    state = transfer_state_dict(
+        source,
+        target,
+        list(agent.observation_names),
+        list(phase.observation_names),
+        list(agent.action_names),
+        list(phase.actions),
+    )
+    state.update({name: weights for name, weights in target.items() if name.startswith(CRITIC_PREFIXES)})
+    model.policy.load_state_dict(state, strict=True)
+    statistics = {
+        "obs_mean": agent.obs_mean,
+        "obs_var": agent.obs_var,
+        "obs_count": float(agent.metadata.get("trained_steps") or 1),
+        "ret_mean": venv.ret_rms.mean,
+        "ret_var": venv.ret_rms.var,
+        "ret_count": venv.ret_rms.count,
+    }
+    samples = DockingSimulator(phase, START_SAMPLES).reset(np.random.default_rng(0))
+    transfer_normalisation(statistics, list(agent.observation_names), list(phase.observation_names), venv, samples)
+
+
+def _policy_parameters(agent: Agent) -> dict[str, torch.Tensor]:
+    """The agent's actor under the names of SB3's PPO policy (``mlp_extractor.policy_net.*``, ``action_net``)."""
+    layers = [module for module in agent.actor if isinstance(module, nn.Linear)]
+    parameters = {}
+    for index, layer in enumerate(layers):
+        name = "action_net" if index == len(layers) - 1 else f"mlp_extractor.policy_net.{2 * index}"
+        parameters[f"{name}.weight"], parameters[f"{name}.bias"] = layer.weight.detach(), layer.bias.detach()
+    parameters["log_std"] = agent.log_std
+    return parameters
 
 
 def transfer_from_run(model: BaseAlgorithm, venv: VecNormalize, source_run: Path, phase: Phase) -> None:

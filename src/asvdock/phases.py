@@ -45,6 +45,12 @@ SPEED_LOG_OBSERVATIONS = ("u_r", "v_r")
 """Inputs a phase with ``speed_log = true`` appends last (not in the thesis): surge and sway through the
 water [m/s], as a ship's speed log measures them; with ``u, v`` over ground (GNSS) they show the current."""
 NEAR_FIELD_SCALE = 5.0
+ZONE_OBSERVATIONS = ("zone_gap",)
+"""Input a phase with ``zone_input = true`` appends after the near-field inputs (not in the thesis): how
+far [m] the hull still has to go to be inside the speed zone, 0 there (h = 1), saturated at ``ZONE_RANGE``:
+the distance to a speed-restricted area an electronic chart shows, which r_u and the limit act on."""
+ZONE_RANGE = 200.0
+"""[m] Saturation of ``zone_gap``: beyond full astern's stopping distance from sea (75-85 s, under 200 m)."""
 """[m] Distance below which x_near, y_near follow x~, y~; beyond it they tend to 5 m x the bearing's
 cosine and sine, so that their running normalisation keeps metres readable at the berth."""
 
@@ -96,6 +102,7 @@ VARIANT_PHASES = (
     "LP5-precise",
     "LP5-near-field",
     "LP5-brake",
+    "LP5-brake-zone",
     "LP5-shield",
     "LP5-shielded",
 )
@@ -223,6 +230,8 @@ class Phase:
     """Default episode length [steps of h seconds]."""
     near_field: bool = False
     """True if the state vector is followed by :data:`NEAR_FIELD_OBSERVATIONS` (variants)."""
+    zone_input: bool = False
+    """True if :data:`ZONE_OBSERVATIONS` follow the state vector and near-field inputs (variants)."""
     speed_log: bool = False
     """True if the observations end with :data:`SPEED_LOG_OBSERVATIONS` (variants)."""
     shielded: bool = False
@@ -234,12 +243,21 @@ class Phase:
     @property
     def observation_names(self) -> tuple[str, ...]:
         near_field = NEAR_FIELD_OBSERVATIONS if self.near_field else ()
-        return STATE_VECTORS[self.state_vector] + near_field + (SPEED_LOG_OBSERVATIONS if self.speed_log else ())
+        zone = ZONE_OBSERVATIONS if self.zone_input else ()
+        speed_log = SPEED_LOG_OBSERVATIONS if self.speed_log else ()
+        return STATE_VECTORS[self.state_vector] + near_field + zone + speed_log
 
     @property
     def near_field_column(self) -> int | None:
         """Column of x_near in the observations (y_near follows), None without the near-field inputs."""
         return len(STATE_VECTORS[self.state_vector]) if self.near_field else None
+
+    @property
+    def zone_column(self) -> int | None:
+        """Column of zone_gap in the observations, None without the zone input."""
+        if not self.zone_input:
+            return None
+        return len(STATE_VECTORS[self.state_vector]) + (len(NEAR_FIELD_OBSERVATIONS) if self.near_field else 0)
 
     @property
     def action_indices(self) -> np.ndarray:
@@ -253,18 +271,19 @@ class Phase:
 
     @property
     def needs_zone_gap(self) -> bool:
-        """True if the distance outside the harbour must be computed (the r_u term)."""
-        return "u" in self.reward.terms
+        """True if the distance outside the harbour must be computed (the r_u term or the zone input)."""
+        return "u" in self.reward.terms or self.zone_input
 
 
 def observing(phase: Phase, observation_names: tuple[str, ...] | None) -> Phase:
-    """``phase``, with ``near_field`` and ``speed_log`` switched on where ``observation_names`` read those
-    inputs: an agent of a ``*-near-field`` or speed-log variant judged on the phase it varies (the same
-    starts, dynamics and success; more inputs)."""
+    """``phase``, with ``near_field``, ``zone_input`` and ``speed_log`` switched on where
+    ``observation_names`` read those inputs: an agent of a ``*-near-field``, zone or speed-log variant
+    judged on the phase it varies (the same starts, dynamics and success; more inputs)."""
     if observation_names is None or tuple(observation_names) == phase.observation_names:
         return phase
-    for near_field, speed_log in itertools.product((phase.near_field, True), (phase.speed_log, True)):
-        candidate = replace(phase, near_field=near_field, speed_log=speed_log)
+    flags = ((phase.near_field, True), (phase.zone_input, True), (phase.speed_log, True))
+    for near_field, zone_input, speed_log in itertools.product(*flags):
+        candidate = replace(phase, near_field=near_field, zone_input=zone_input, speed_log=speed_log)
         if candidate.observation_names == tuple(observation_names):
             return candidate
     return phase
@@ -354,6 +373,7 @@ def phase_from_table(table: dict[str, Any], where: str, harbour: str | Path | Ha
         position_only=bool(target.get("position_only", False)),
         episode_steps=steps,
         near_field=bool(table.get("near_field", False)),
+        zone_input=as_bool(table.get("zone_input", False), f"{where}: zone_input"),
         speed_log=bool(table.get("speed_log", False)),
         shielded=bool(table.get("shielded", False)),
         source=where,

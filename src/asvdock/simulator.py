@@ -19,7 +19,7 @@ import numpy as np
 from numba import njit
 
 from asvdock.geometry import body_to_world, polygon_area, wrap_angle, wrap_scalar
-from asvdock.phases import Phase, near_field_of
+from asvdock.phases import ZONE_RANGE, Phase, near_field_of
 from asvdock.rewards import PhaseReward
 from asvdock.vessel import VesselParams, euler_step, euler_step_of, load_vessel, thrust, thrust_of, velocity_over_ground
 
@@ -781,7 +781,7 @@ class DockingSimulator:
         """Raw observations ``(N, d)`` in the order of the phase's state vector (spec table 4)."""
         m = self.measurements
         vector = self.phase.state_vector
-        if vector == "SV1" and not self.phase.speed_log:
+        if vector == "SV1" and not (self.phase.speed_log or self.phase.zone_input):
             return np.ascontiguousarray(m.table[: NEAR_FIELD_ROWS.stop if self.phase.near_field else SV1_ROWS].T)
         obs = np.empty((len(self.observation_names), self.num_vessels))
         obs[:SV1_ROWS] = m.table[:SV1_ROWS]
@@ -795,6 +795,8 @@ class DockingSimulator:
         column = self.phase.near_field_column
         if column is not None:
             obs[column : column + 2] = m.table[NEAR_FIELD_ROWS]
+        if self.phase.zone_input:
+            obs[self.phase.zone_column] = np.minimum(m.zone_gap, ZONE_RANGE)
         if self.phase.speed_log:
             obs[-2:] = self.nu_r[:, :2].T
         return np.ascontiguousarray(obs.T)

@@ -84,7 +84,8 @@ class TrainConfig:
     activation: str | None = None
     normalize_reward: bool | None = None
     init_from: str | None = None
-    """Run directory whose final weights and normalisation start this run (curriculum transfer)."""
+    """Run directory whose final weights and normalisation start this run (curriculum transfer), or a
+    PPO agent file or bundled agent name whose actor starts it (the critic starts fresh)."""
     imitate: str | None = None
     """``"classical"``: start PPO from a clone of the classical controller; ``"shield"``: from the
     ``init_from`` agent distilled with its actions behind the contact shield (asvdock.imitation)."""
@@ -489,9 +490,9 @@ def _run_segment(
             load_replay_buffer(model, checkpoint / "replay_buffer.npz")
         model.num_timesteps = int(state["num_timesteps"])
     elif config.init_from:
-        from asvdock.curriculum import transfer_from_run
+        from asvdock.curriculum import transfer_initial_weights
 
-        transfer_from_run(model, venv, Path(config.init_from), config_phase(config))
+        transfer_initial_weights(model, venv, config.init_from, config_phase(config))
         if config.exploration_std is not None:
             with torch.no_grad():
                 model.policy.log_std.fill_(float(np.log(config.exploration_std)))
