@@ -318,8 +318,19 @@ def test_observing_switches_on_the_zone_input_and_keeps_the_speed_log_last():
     assert zone.needs_zone_gap and replace(cached_phase("LP4"), zone_input=True).needs_zone_gap
 
 
-def test_zone_input_must_be_a_boolean(tmp_path):
+@pytest.mark.parametrize(
+    ("setting", "field"),
+    [
+        ('zone_input = "yes"', "zone_input"),
+        ('near_field = "false"', "near_field"),
+        ("speed_log = 1", "speed_log"),
+        ('shielded = "no"', "shielded"),
+        ('[start]\nadmissible_braking = "false"', "admissible_braking"),
+        ('[target]\nposition_only = "true"', "position_only"),
+    ],
+)
+def test_phase_switches_must_be_toml_booleans(tmp_path, setting, field):
     path = tmp_path / "bad.toml"
-    path.write_text('extends = "LP5-brake"\nname = "bad"\nzone_input = "yes"\n')
-    with pytest.raises(ConfigError, match="zone_input"):
+    path.write_text(f'extends = "LP5-brake"\nname = "bad"\n{setting}\n')
+    with pytest.raises(ConfigError, match=f"{field}: must be true or false"):
         load_phase(path)
