@@ -146,6 +146,17 @@ def test_speed_margin_extends_the_speed_term_outside_the_harbour():
     np.testing.assert_array_equal(reward_components(early, q, 2.5)["r_u"], [-5.0, -5.0, 0.0, 0.0])
 
 
+def test_speed_limit_margin_penalises_surge_just_under_the_limit_inside_the_harbour_only():
+    """With a 0.2 m/s margin, 2.4 m/s inside S_h costs C_u (the thesis: only above 2.5 m/s)."""
+    thesis = cached_phase("LP5").reward
+    margin = replace(thesis, speed_limit_margin=0.2)
+    gap, surge = np.array([0.0, 0.0, 0.0, 60.0]), np.array([2.4, 2.25, 2.6, 2.4])
+    q = {name: np.zeros(4) for name in ("l", "d_obs", "d_d", "psi_tilde", "d_d_dot")}
+    q.update(zone_gap=gap, u=surge)
+    np.testing.assert_array_equal(reward_components(thesis, q, 2.5)["r_u"], [0.0, 0.0, -5.0, 0.0])
+    np.testing.assert_array_equal(reward_components(margin, q, 2.5)["r_u"], [-5.0, 0.0, -5.0, 0.0])
+
+
 def test_braking_term_penalises_closing_faster_than_the_vessel_can_stop():
     """closing^2 > 2 a d_obs with a = 0.04 m/s^2: 2 m/s straight at a wall 40 m off is too fast, 60 m is not."""
     w = replace(cached_phase("LP5").reward, terms=("brake",))
@@ -166,6 +177,7 @@ def test_shield_term_pays_its_weight_where_the_action_failed_the_check():
     np.testing.assert_array_equal(reward_components(w, q, 2.5)["r_shield"], [-2.0, 0.0, -2.0])
 
 
-def test_negative_speed_margin_is_rejected():
-    with pytest.raises(ConfigError, match="speed_margin"):
-        load_phase("LP5", overrides={"reward": {"speed_margin": -1.0}})
+@pytest.mark.parametrize("margin", ["speed_margin", "speed_limit_margin"])
+def test_negative_speed_margins_are_rejected(margin):
+    with pytest.raises(ConfigError, match=margin):
+        load_phase("LP5", overrides={"reward": {margin: -1.0}})

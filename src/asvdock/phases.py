@@ -143,6 +143,10 @@ class RewardConfig:
     speed_margin: float = 0.0
     """r_u also applies this far [m] outside the harbour (0: inside only, the thesis). Thesis 5.3
     proposes penalising speed already while the vessel gets closer to the harbour."""
+    speed_limit_margin: float = 0.0
+    """[m/s] r_u already applies to surge above the harbour's limit less this (variants; not in the
+    thesis): a margin below the limit the agent is judged on, as a pilot keeps, so that a small overshoot
+    of its target speed stays legal. The evaluation's speed violation keeps the harbour's own limit."""
     C_f: float = -0.15
     """Rate penalty per unit of |f_dot| / f_range (thesis 4.7)."""
     C_a: float = -0.15
@@ -393,8 +397,9 @@ def _reward(table: dict[str, Any], where: str) -> RewardConfig:
     for width in ("s_obs", "s_dd", "s_psi", "s_fa", "ddot_saturation", "brake_deceleration"):
         if weights.get(width, 1.0) <= 0:
             raise ConfigError(f"{where}.{width}: must be positive")
-    if weights.get("speed_margin", 0.0) < 0:
-        raise ConfigError(f"{where}.speed_margin: must be zero or positive")
+    for margin in ("speed_margin", "speed_limit_margin"):
+        if weights.get(margin, 0.0) < 0:
+            raise ConfigError(f"{where}.{margin}: must be zero or positive")
     return RewardConfig(terms=terms, **weights)
 
 

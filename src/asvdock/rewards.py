@@ -147,7 +147,8 @@ class PhaseReward:
     ``f_a``, ``action_change`` (of the physical actions, ``(N, 5)``), ``action_range`` ``(5,)``, the
     sway ``v`` [m/s], ``psi_tilde_obs`` [rad] and ``unsafe`` (bool: the step's action failed the contact
     shield's check).
-    One compiled pass over the vessels evaluates every term; ``speed_limit`` is in m/s.
+    One compiled pass over the vessels evaluates every term; ``speed_limit`` is in m/s (r_u acts above it
+    less the phase's ``speed_limit_margin``).
     """
 
     def __init__(self, w: RewardConfig, speed_limit: float) -> None:
@@ -157,7 +158,7 @@ class PhaseReward:
         self.weights = np.array(
             [
                 *(w.C_obsT, w.C_obs, w.s_obs, w.C_dd, w.s_dd, w.C_psi, w.s_psi, w.C_fa, w.s_fa, w.C_ddot),
-                *(w.ddot_saturation, float(speed_limit), w.C_u, w.speed_margin, w.C_f, w.C_a),
+                *(w.ddot_saturation, float(speed_limit) - w.speed_limit_margin, w.C_u, w.speed_margin, w.C_f, w.C_a),
                 *(w.C_brake, w.brake_deceleration, w.C_shield),
             ]
         )
