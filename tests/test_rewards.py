@@ -157,6 +157,15 @@ def test_speed_limit_margin_penalises_surge_just_under_the_limit_inside_the_harb
     np.testing.assert_array_equal(reward_components(margin, q, 2.5)["r_u"], [-5.0, 0.0, -5.0, 0.0])
 
 
+def test_zone_deceleration_penalises_approaching_the_zone_too_fast_to_slow_to_the_limit():
+    """a = 0.04 m/s^2: 3.09 m/s is too fast 34 m outside (3.09^2 > 2.5^2 + 2 0.04 34), not 50 m outside."""
+    w = replace(cached_phase("LP5").reward, zone_deceleration=0.04)
+    gap, surge = np.array([34.0, 50.0, 34.0, 0.0, 500.0]), np.array([3.09, 3.09, 2.4, 2.6, 3.5])
+    q = {name: np.zeros(5) for name in ("l", "d_obs", "d_d", "psi_tilde", "d_d_dot")}
+    q.update(zone_gap=gap, u=surge)
+    np.testing.assert_array_equal(reward_components(w, q, 2.5)["r_u"], [-5.0, 0.0, 0.0, -5.0, 0.0])
+
+
 def test_braking_term_penalises_closing_faster_than_the_vessel_can_stop():
     """closing^2 > 2 a d_obs with a = 0.04 m/s^2: 2 m/s straight at a wall 40 m off is too fast, 60 m is not."""
     w = replace(cached_phase("LP5").reward, terms=("brake",))
@@ -177,7 +186,7 @@ def test_shield_term_pays_its_weight_where_the_action_failed_the_check():
     np.testing.assert_array_equal(reward_components(w, q, 2.5)["r_shield"], [-2.0, 0.0, -2.0])
 
 
-@pytest.mark.parametrize("margin", ["speed_margin", "speed_limit_margin"])
+@pytest.mark.parametrize("margin", ["speed_margin", "speed_limit_margin", "zone_deceleration"])
 def test_negative_speed_margins_are_rejected(margin):
     with pytest.raises(ConfigError, match=margin):
         load_phase("LP5", overrides={"reward": {margin: -1.0}})

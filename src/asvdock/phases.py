@@ -143,6 +143,10 @@ class RewardConfig:
     speed_margin: float = 0.0
     """r_u also applies this far [m] outside the harbour (0: inside only, the thesis). Thesis 5.3
     proposes penalising speed already while the vessel gets closer to the harbour."""
+    zone_deceleration: float = 0.0
+    """[m/s^2] With a > 0, r_u also applies outside the harbour wherever slowing down at a could no longer
+    bring the surge to the limit by the zone's edge, u^2 > limit^2 + 2 a zone_gap (variants; not in the
+    thesis): the braking term's test for a wall, applied to the speed zone. 0: off."""
     speed_limit_margin: float = 0.0
     """[m/s] r_u already applies to surge above the harbour's limit less this (variants; not in the
     thesis): a margin below the limit the agent is judged on, as a pilot keeps, so that a small overshoot
@@ -397,7 +401,7 @@ def _reward(table: dict[str, Any], where: str) -> RewardConfig:
     for width in ("s_obs", "s_dd", "s_psi", "s_fa", "ddot_saturation", "brake_deceleration"):
         if weights.get(width, 1.0) <= 0:
             raise ConfigError(f"{where}.{width}: must be positive")
-    for margin in ("speed_margin", "speed_limit_margin"):
+    for margin in ("speed_margin", "speed_limit_margin", "zone_deceleration"):
         if weights.get(margin, 0.0) < 0:
             raise ConfigError(f"{where}.{margin}: must be zero or positive")
     return RewardConfig(terms=terms, **weights)

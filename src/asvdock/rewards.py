@@ -78,13 +78,22 @@ def r_ddot(d_d_dot: float, psi_tilde: float, C_ddot: float, saturation: float) -
 
 
 @njit(cache=True)
-def r_u(zone_gap: float, surge: float, speed_limit: float, C_u: float, speed_margin: float) -> float:
+def r_u(
+    zone_gap: float, surge: float, speed_limit: float, C_u: float, speed_margin: float, zone_deceleration: float
+) -> float:
     """Speed-limit term (eq. 3.26): C_u each step the surge [m/s] exceeds the limit inside S_h.
 
     ``zone_gap`` [m] is how far the hull is outside S_h (0 inside); with ``speed_margin > 0``
-    the term also applies within that distance of the harbour (thesis 5.3).
+    the term also applies within that distance of the harbour (thesis 5.3); with
+    ``zone_deceleration`` a > 0 [m/s^2] (not in the thesis) also outside it wherever slowing down at a
+    could no longer bring the surge to the limit by the zone's edge, ``u^2 > limit^2 + 2 a zone_gap``.
     """
-    return C_u if zone_gap <= speed_margin and surge > speed_limit else 0.0
+    if surge <= speed_limit:
+        return 0.0
+    if zone_gap <= speed_margin:
+        return C_u
+    too_fast = surge * surge > speed_limit * speed_limit + 2.0 * zone_deceleration * zone_gap
+    return C_u if zone_deceleration > 0.0 and too_fast else 0.0
 
 
 @njit(cache=True)
@@ -127,7 +136,7 @@ def _components(
             r_psi(contact, psi_tilde[i], distance, k[5], k[6], k[3]) if on[2] else 0.0,
             r_fa(contact, f_a[i], psi_tilde[i], k[7], k[8]) if on[3] else 0.0,
             r_ddot(d_d_dot[i], psi_tilde[i], k[9], k[10]) if on[4] else 0.0,
-            r_u(zone_gap[i], u[i], k[11], k[12], k[13]) if on[5] else 0.0,
+            r_u(zone_gap[i], u[i], k[11], k[12], k[13], k[19]) if on[5] else 0.0,
             r_rate(change[i], action_range, k[14], k[15]) if on[6] else 0.0,
             r_brake(d_obs[i], psi_tilde_obs[i], u[i], v[i], k[16], k[17]) if on[7] else 0.0,
             r_shield(unsafe[i], k[18]) if on[8] else 0.0,
@@ -159,7 +168,7 @@ class PhaseReward:
             [
                 *(w.C_obsT, w.C_obs, w.s_obs, w.C_dd, w.s_dd, w.C_psi, w.s_psi, w.C_fa, w.s_fa, w.C_ddot),
                 *(w.ddot_saturation, float(speed_limit) - w.speed_limit_margin, w.C_u, w.speed_margin, w.C_f, w.C_a),
-                *(w.C_brake, w.brake_deceleration, w.C_shield),
+                *(w.C_brake, w.brake_deceleration, w.C_shield, w.zone_deceleration),
             ]
         )
         """The weights in the order :func:`_components` reads them."""
