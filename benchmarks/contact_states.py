@@ -1,0 +1,97 @@
+"""How an agent's contacts happen: the hull vertex that touches, and how it moves, one step before.
+
+    asvdock evaluate LP3 --episodes 500 --seed 1 --out /tmp/lp3
+    python benchmarks/contact_states.py LP3 /tmp/lp3/metrics.csv
+
+Replays the agent (deterministic, as the evaluation) from the start of every episode of the
+``metrics.csv`` that ended in contact, on the evaluation's phase and current (``--phase``,
+``--current SPEED DIRECTION`` [m/s, degrees towards], as ``asvdock evaluate``). At the last step
+before the contact it takes the safety-hull vertex closest to a docking-area edge and prints the
+ship's surge u and sway v [m/s], where that vertex is (bow, stern or side, by its body-frame x), its
+gap [m], the ship's heading relative to that edge [deg] and the vertex's speed towards the edge
+[m/s], split into the part of the ship's translation and the part of its yaw rate (r x the vertex's
+lever arm). Then counts the contacts by vertex. Used in docs/results.md.
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+
+import numpy as np
+
+from asvdock.agents import load_agent
+from asvdock.evaluation import evaluate
+from asvdock.phases import load_phase, observing
+from asvdock.simulator import DockingSimulator
+
+
+def contact_rows(path: str) -> list[dict[str, str]]:
+    with open(path) as handle:
+        return [row for row in csv.DictReader(handle) if row["contact"] == "True"]
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("agent")
+    parser.add_argument("metrics", help="metrics.csv of asvdock evaluate")
+    parser.add_argument("--phase", help="the evaluation's phase (default: the agent's evaluation phase)")
+    parser.add_argument("--current", nargs=2, type=float, metavar=("SPEED", "DIRECTION"))
+    args = parser.parse_args()
+    rows = contact_rows(args.metrics)
+    if not rows:
+        parser.error(f"{args.metrics} has no episode that ended in contact")
+    agent = load_agent(args.agent)
+    phase = observing(load_phase(args.phase or agent.evaluation_phase), agent.observation_names)
+    current = None if args.current is None else (args.current[0], float(np.deg2rad(args.current[1])))
+    starts = np.array([[float(r[f"start_{k}"]) for k in ("x", "y", "psi", "u", "v", "r")] for r in rows])
+    targets = np.array([[float(r[f"target_{k}"]) for k in ("x", "y", "psi")] for r in rows])
+    run = evaluate(agent, phase, starts=starts, targets=targets, current=current, keep=len(rows))
+    scene = DockingSimulator(phase, 1, current=current).scene
+    counts = {"bow": 0, "side": 0, "stern": 0}
+    print("episode | contact [s] | u, v [m/s] | vertex | gap [m] | heading to edge [deg] | towards: translation + yaw")
+    for row, trajectory in zip(rows, run.trajectories, strict=True):
+        before = max(int(np.argmax(trajectory.l > 0.5)) - 1, 0)
+        eta, nu = trajectory.eta[before], trajectory.nu[before].astype(float)
+        line, vertex, gap = closest_vertex(scene, eta)
+        translation, yaw = vertex_speed_towards(scene, eta, nu, line, vertex)
+        where = vertex_kind(scene, vertex)
+        counts[where] += 1
+        normal = scene.lines_A[line] / np.linalg.norm(scene.lines_A[line])
+        edge_heading = np.arctan2(-normal[0], normal[1])  # the edge's direction, the area on its left
+        relative = np.rad2deg(np.angle(np.exp(1j * (eta[2] - edge_heading))))
+        print(
+            f"{row['episode']} | {before + 1} | {nu[0]:.2f}, {nu[1]:.2f} | {where} | {gap:.2f} | {relative:.0f} | "
+            f"{translation:.2f} + {yaw:.2f}"
+        )
+    print(", ".join(f"{count} at the {kind}" for kind, count in counts.items()))
+
+
+def closest_vertex(scene, eta: np.ndarray) -> tuple[int, int, float]:
+    """(docking-area line, safety-hull vertex, signed gap [m]) of the vertex closest to an edge."""
+    features = np.array([1.0, eta[0], eta[1], np.cos(eta[2]), np.sin(eta[2])])
+    distances = features @ scene.distance_map[:, : scene.area_rows]
+    row = int(np.argmin(distances))
+    return row // scene.vertices, row % scene.vertices, float(distances[row])
+
+
+def vertex_speed_towards(scene, eta, nu, line: int, vertex: int) -> tuple[float, float]:
+    """Speed [m/s] of ``vertex`` towards the outside of ``line``: from the translation, and from yaw."""
+    normal = scene.lines_A[line] / np.linalg.norm(scene.lines_A[line])
+    lever_x, lever_y = scene.hull_x[vertex], scene.hull_y[vertex]
+    cos, sin = np.cos(eta[2]), np.sin(eta[2])
+
+    def towards(body_x: float, body_y: float) -> float:
+        return float(normal @ [cos * body_x - sin * body_y, sin * body_x + cos * body_y])
+
+    return towards(nu[0], nu[1]), towards(-nu[2] * lever_y, nu[2] * lever_x)
+
+
+def vertex_kind(scene, vertex: int) -> str:
+    """``bow`` or ``stern`` for the vertices at the ends of the hull (a third of its length), else ``side``."""
+    x, reach = scene.hull_x[vertex], np.abs(scene.hull_x).max()
+    return "bow" if x > reach / 3 else "stern" if x < -reach / 3 else "side"
+
+
+if __name__ == "__main__":
+    main()
