@@ -10,7 +10,8 @@ before the contact it takes the safety-hull vertex closest to a docking-area edg
 ship's surge u and sway v [m/s], where that vertex is (bow, stern or side, by its body-frame x), its
 gap [m], the ship's heading relative to that edge [deg] and the vertex's speed towards the edge
 [m/s], split into the part of the ship's translation and the part of its yaw rate (r x the vertex's
-lever arm). Then counts the contacts by vertex. Used in docs/results.md.
+lever arm), and how many seconds before that the safety hull had spent within 2 m of an edge. Then
+counts the contacts by vertex. Used in docs/results.md.
 """
 
 from __future__ import annotations
@@ -24,6 +25,9 @@ from asvdock.agents import load_agent
 from asvdock.evaluation import evaluate
 from asvdock.phases import load_phase, observing
 from asvdock.simulator import DockingSimulator
+
+CLOSE = 2.0
+"""[m] Clearance below which a step counts as close to an edge."""
 
 
 def contact_rows(path: str) -> list[dict[str, str]]:
@@ -49,7 +53,8 @@ def main() -> None:
     run = evaluate(agent, phase, starts=starts, targets=targets, current=current, keep=len(rows))
     scene = DockingSimulator(phase, 1, current=current).scene
     counts = {"bow": 0, "side": 0, "stern": 0}
-    print("episode | contact [s] | u, v [m/s] | vertex | gap [m] | heading to edge [deg] | towards: translation + yaw")
+    columns = ("episode", "contact [s]", "u, v [m/s]", "vertex", "gap [m]", "heading to edge [deg]")
+    print(" | ".join((*columns, "towards: translation + yaw [m/s]", "s within 2 m")))
     for row, trajectory in zip(rows, run.trajectories, strict=True):
         before = max(int(np.argmax(trajectory.l > 0.5)) - 1, 0)
         eta, nu = trajectory.eta[before], trajectory.nu[before].astype(float)
@@ -60,9 +65,10 @@ def main() -> None:
         normal = scene.lines_A[line] / np.linalg.norm(scene.lines_A[line])
         edge_heading = np.arctan2(-normal[0], normal[1])  # the edge's direction, the area on its left
         relative = np.rad2deg(np.angle(np.exp(1j * (eta[2] - edge_heading))))
+        close = int((trajectory.d_obs[:before] < CLOSE).sum())
         print(
             f"{row['episode']} | {before + 1} | {nu[0]:.2f}, {nu[1]:.2f} | {where} | {gap:.2f} | {relative:.0f} | "
-            f"{translation:.2f} + {yaw:.2f}"
+            f"{translation:.2f} + {yaw:.2f} | {close}"
         )
     print(", ".join(f"{count} at the {kind}" for kind, count in counts.items()))
 
