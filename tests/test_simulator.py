@@ -302,3 +302,19 @@ def test_zone_input_is_the_distance_into_the_speed_zone_saturated():
     assert h[0] == 1.0 and obs[0, column] == 0.0
     assert h[1] == 0.0 and 0.0 < obs[1, column] < 200.0
     assert obs[2, column] == 200.0
+
+
+def test_hull_closing_is_the_rate_at_which_the_closest_vertex_nears_its_edge_yaw_included():
+    scene = DockingSimulator(cached_phase("LP4"), 1).scene
+    rng = np.random.default_rng(3)
+    eta = np.array([[600.0, 552.0, -0.116]] * 6)
+    nu = np.column_stack([rng.uniform(-1, 1, 6), rng.uniform(-0.3, 0.3, 6), rng.uniform(-0.01, 0.01, 6)])
+    nu[0] = [0.0, 0.0, 0.01]  # pure yaw: a corner swings towards or away from the quay
+    closing = scene.measure(eta, nu, np.array([[700.0, 529.5, -0.116]] * 6)).hull_closing
+    dt = 1e-4
+    cos, sin = np.cos(eta[:, 2]), np.sin(eta[:, 2])
+    moved = eta + dt * np.column_stack([cos * nu[:, 0] - sin * nu[:, 1], sin * nu[:, 0] + cos * nu[:, 1], nu[:, 2]])
+    before, after = scene.clearance(eta), scene.clearance(moved)
+    assert np.all(before > 0)
+    np.testing.assert_allclose(closing, (before - after) / dt, atol=1e-5)
+    assert abs(closing[0]) > 0.1  # 0.01 rad/s on a lever of tens of metres

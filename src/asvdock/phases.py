@@ -76,7 +76,7 @@ def near_field(x_tilde: np.ndarray, y_tilde: np.ndarray) -> np.ndarray:
     return out
 
 
-REWARD_TERMS = ("obs", "dd", "psi", "fa", "ddot", "u", "rate", "brake", "shield")
+REWARD_TERMS = ("obs", "dd", "psi", "fa", "ddot", "u", "rate", "brake", "shield", "brake_hull")
 """Reward components of spec section 6, by the suffix of their name (``r_obs`` ...)."""
 
 BUNDLED_PHASES = ("LP1-a", "LP1-eta", "LP2-a", "LP2-eta", "LP3", "LP4", "LP4-penalty", "LP4-extended", "LP5")
@@ -95,6 +95,7 @@ VARIANT_PHASES = (
     "LP4-near-field",
     "LP4-brake",
     "LP4-brake-log",
+    "LP4-brake-hull",
     "LP4-shield",
     "LP4-penalty-precise",
     "LP4-extended-precise",
@@ -159,7 +160,8 @@ class RewardConfig:
     """Reward per step while the vessel closes on the closest obstacle too fast to stop before it
     (variants; not in the thesis)."""
     brake_deceleration: float = 0.04
-    """[m/s^2] Deceleration the braking term assumes: too fast is closing speed^2 > 2 a d_obs."""
+    """[m/s^2] Deceleration the braking terms assume: too fast is closing speed^2 > 2 a d_obs (r_brake,
+    and r_brake_hull with C_brake for the closing speed of the hull's closest vertex)."""
     C_shield: float = -1.0
     """Reward each step whose action leaves no safe way to stop: one step of it, then the contact
     shield's stopping manoeuvre, predicts a contact or speeding in the zone (asvdock.shield; variants)."""

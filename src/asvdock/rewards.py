@@ -20,6 +20,7 @@ _OPTIONAL_INPUTS = {
     "v": "brake",
     "psi_tilde_obs": "brake",
     "unsafe": "shield",
+    "hull_closing": "brake_hull",
 }
 """Inputs read only by one term: input name -> term."""
 _PLACEHOLDERS = {
@@ -30,6 +31,7 @@ _PLACEHOLDERS = {
     "v": np.zeros(0),
     "psi_tilde_obs": np.zeros(0),
     "unsafe": np.zeros(0, dtype=bool),
+    "hull_closing": np.zeros(0),
 }
 """Empty arrays passed for the inputs no term of the phase reads."""
 
@@ -117,6 +119,13 @@ def r_brake(d_obs: float, psi_tilde_obs: float, u: float, v: float, C_brake: flo
 
 
 @njit(cache=True)
+def r_brake_hull(d_obs: float, hull_closing: float, C_brake: float, deceleration: float) -> float:
+    """Hull braking term (not in the thesis): r_brake with the closing speed [m/s] of the safety hull's
+    vertex closest to the obstacle, yaw included, so that a stern swinging towards a wall counts."""
+    return C_brake if hull_closing > 0 and hull_closing * hull_closing > 2.0 * deceleration * d_obs else 0.0
+
+
+@njit(cache=True)
 def r_shield(unsafe: bool, C_shield: float) -> float:
     """Shield term (not in the thesis): C_shield each step whose action fails the contact shield's check."""
     return C_shield if unsafe else 0.0
@@ -124,9 +133,25 @@ def r_shield(unsafe: bool, C_shield: float) -> float:
 
 @njit(cache=True)
 def _components(
-    on, k, land, d_obs, d_d, psi_tilde, d_d_dot, u, zone_gap, f_a, change, action_range, v, psi_tilde_obs, unsafe, out
+    on,
+    k,
+    land,
+    d_obs,
+    d_d,
+    psi_tilde,
+    d_d_dot,
+    u,
+    zone_gap,
+    f_a,
+    change,
+    action_range,
+    v,
+    psi_tilde_obs,
+    unsafe,
+    hull_closing,
+    out,
 ):
-    """Fill ``out`` (1 + 9, N): the total, then each term of REWARD_TERMS in that order (0 where off), per vessel."""
+    """Fill ``out`` (1 + 10, N): the total, then each term of REWARD_TERMS in that order (0 where off), per vessel."""
     for i in range(land.shape[0]):
         contact = land[i] > 0.5
         distance = r_dd(contact, d_d[i], psi_tilde[i], k[3], k[4])
@@ -140,9 +165,10 @@ def _components(
             r_rate(change[i], action_range, k[14], k[15]) if on[6] else 0.0,
             r_brake(d_obs[i], psi_tilde_obs[i], u[i], v[i], k[16], k[17]) if on[7] else 0.0,
             r_shield(unsafe[i], k[18]) if on[8] else 0.0,
+            r_brake_hull(d_obs[i], hull_closing[i], k[16], k[17]) if on[9] else 0.0,
         )
         total = 0.0
-        for term in range(9):
+        for term in range(10):
             out[1 + term, i] = terms[term]
             total += terms[term]
         out[0, i] = total
@@ -198,10 +224,11 @@ class PhaseReward:
         v: np.ndarray | None = None,
         psi_tilde_obs: np.ndarray | None = None,
         unsafe: np.ndarray | None = None,
+        hull_closing: np.ndarray | None = None,
     ) -> tuple[np.ndarray, dict[str, np.ndarray]]:
         """:meth:`__call__` with the quantities as arguments (``land`` is l); inputs no term reads may be None."""
         values = np.empty((1 + len(REWARD_TERMS), len(land)))
-        optional = (zone_gap, f_a, action_change, action_range, v, psi_tilde_obs, unsafe)
+        optional = (zone_gap, f_a, action_change, action_range, v, psi_tilde_obs, unsafe, hull_closing)
         placeholders = self.placeholders
         _components(
             self.on,

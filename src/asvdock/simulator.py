@@ -47,6 +47,9 @@ class Measurements:
     """How far [m] the safety hull is outside the harbour S_h (0 when h = 1): the largest
     distance of a hull vertex beyond a harbour line (at most that vertex's distance to S_h).
     Computed only for phases with the r_u term."""
+    hull_closing: np.ndarray | None = None
+    """Speed [m/s] at which the safety-hull vertex closest to an obstacle (the one of d_obs) moves towards
+    that docking-area edge, yaw included (negative: away); read by r_brake_hull."""
     table: np.ndarray | None = None
     """(rows of ``_MEASURED``, N): the array the fields other than ``nu`` and ``f_a`` are rows of."""
 
@@ -64,6 +67,7 @@ class Measurements:
             "f_a": self.f_a,
             "v": self.nu[:, 1],
             "psi_tilde_obs": self.psi_tilde_obs,
+            "hull_closing": self.hull_closing,
         }
 
 
@@ -173,6 +177,7 @@ class Scene:
             psi_tilde_obs=table[8],
             f_a=self.overlap(eta, table[14], table[15], target) if self.phase.needs_overlap else None,
             zone_gap=table[13] if self.phase.needs_zone_gap else None,
+            hull_closing=table[16],
             table=table,
         )
 
@@ -205,11 +210,11 @@ class Scene:
 
 _MEASURED = (
     *("x_tilde", "y_tilde", "psi_tilde", "u", "v", "r", "l", "d_obs", "psi_tilde_obs"),
-    *("x_near", "y_near", "d_d", "h", "zone_gap", "cos", "sin"),
+    *("x_near", "y_near", "d_d", "h", "zone_gap", "cos", "sin", "hull_closing"),
 )
 """Rows of the array :func:`_measure_vessels` fills, named as in :class:`Measurements`; the first nine are
 the SV1 observations in the order of spec table 4 (``u, v, r`` a copy of ``nu``), the next two the
-near-field inputs (``Phase.near_field``)."""
+near-field inputs (``Phase.near_field``); ``hull_closing`` is :attr:`Measurements.hull_closing`."""
 SV1_ROWS = 9
 NEAR_FIELD_ROWS = slice(9, 11)
 
@@ -306,6 +311,11 @@ def _measure_vessels(eta, nu, target, distance_map, area_lines, vertices, lines_
         out[11, i] = np.hypot(x_tilde, y_tilde)
         out[12, i] = 1.0 if zone[i] >= 0.0 else 0.0
         out[13, i] = max(-zone[i], 0.0)
+        # The closest vertex's velocity over ground, (u - r y_k, v + r x_k) in the body frame, on the line's
+        # outward normal a_j (unit): how fast that corner closes on the edge, yaw included.
+        yaw = nu[i, 2]
+        along, across = nu[i, 0] - yaw * hull_y[vertex], nu[i, 1] + yaw * hull_x[vertex]
+        out[16, i] = nx * (c * along - s * across) + ny * (s * along + c * across)
 
 
 @njit(cache=True)
@@ -741,7 +751,7 @@ class DockingSimulator:
         change = self.action_change * self.vessel.action_scale if self._rate_penalty else None
         reward, parts = self.reward.evaluate(
             *(m.l, m.d_obs, m.d_d, m.psi_tilde, d_d_dot, m.nu[:, 0], m.zone_gap, m.f_a, change, self.action_range),
-            *(m.nu[:, 1], m.psi_tilde_obs, unsafe),
+            *(m.nu[:, 1], m.psi_tilde_obs, unsafe, m.hull_closing),
         )
         info = {
             **parts,
