@@ -56,10 +56,10 @@ DEFAULT_CHAIN: tuple[tuple[str, str | None], ...] = (
 """(phase, phase whose final weights start it)."""
 
 INPUT_LAYERS = ("mlp_extractor.policy_net.0.weight", "mlp_extractor.value_net.0.weight")
+ACTION_ROWS = ("action_net.weight", "action_net.bias", "log_std")
 CRITIC_PREFIXES = ("mlp_extractor.value_net.", "value_net.")
 START_SAMPLES = 1024
 """Starts drawn to set the statistics of inputs an agent file lacks (:func:`transfer_from_agent`)."""
-ACTION_ROWS = ("action_net.weight", "action_net.bias", "log_std")
 
 
 def transfer_state_dict(

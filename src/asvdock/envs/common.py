@@ -9,11 +9,11 @@ import numpy as np
 from gymnasium import spaces
 
 from asvdock.harbour import Harbour, load_harbour
-from asvdock.phases import Phase, load_phase
+from asvdock.phases import ZONE_RANGE, Phase, load_phase
 from asvdock.simulator import DockingSimulator
 from asvdock.vessel import VesselParams, load_vessel
 
-BOUNDED_OBSERVATIONS = {"l": (0.0, 1.0), "h": (0.0, 1.0), "f_a": (0.0, 1.0)}
+BOUNDED_OBSERVATIONS = {"l": (0.0, 1.0), "h": (0.0, 1.0), "f_a": (0.0, 1.0), "zone_gap": (0.0, ZONE_RANGE)}
 
 
 def build_simulator(
@@ -39,7 +39,7 @@ def build_simulator(
 
 
 def observation_space(names: tuple[str, ...]) -> spaces.Box:
-    """Box of raw observations: l, h and f_a in [0, 1], everything else unbounded."""
+    """Box of raw observations: l, h and f_a in [0, 1], zone_gap in [0, ZONE_RANGE] m, everything else unbounded."""
     low = np.array([BOUNDED_OBSERVATIONS.get(n, (-np.inf, np.inf))[0] for n in names], dtype=np.float32)
     high = np.array([BOUNDED_OBSERVATIONS.get(n, (-np.inf, np.inf))[1] for n in names], dtype=np.float32)
     return spaces.Box(low, high, dtype=np.float32)
