@@ -180,8 +180,8 @@ class PhaseReward:
     ``q`` holds float arrays ``l``, ``d_obs``, ``d_d``, ``psi_tilde``, ``d_d_dot``, ``u`` ``(N,)`` and,
     if the phase needs them, ``zone_gap`` (how far the hull is outside the harbour [m], 0 inside),
     ``f_a``, ``action_change`` (of the physical actions, ``(N, 5)``), ``action_range`` ``(5,)``, the
-    sway ``v`` [m/s], ``psi_tilde_obs`` [rad] and ``unsafe`` (bool: the step's action failed the contact
-    shield's check).
+    sway ``v`` [m/s], ``psi_tilde_obs`` [rad], ``unsafe`` (bool: the step's action failed the contact
+    shield's check) and ``hull_closing`` [m/s] (``Measurements.hull_closing``).
     One compiled pass over the vessels evaluates every term; ``speed_limit`` is in m/s (r_u acts above it
     less the phase's ``speed_limit_margin``).
     """
