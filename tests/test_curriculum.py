@@ -300,3 +300,26 @@ def test_training_from_a_bundled_agent_records_it_and_exports_a_fitting_agent(tm
     assert record["config"]["init_from"] == "LP4"
     agent = load_agent(agent_path)
     assert agent.observation_names == load_agent("LP4").observation_names
+
+
+@pytest.mark.parametrize("frozen", [True, False])
+def test_freeze_obs_statistics_keeps_the_source_agent_normalisation(tmp_path, frozen):
+    from asvdock.agents import load_agent
+
+    config = tiny_config(
+        phase="LP4-brake",
+        init_from="LP4",
+        critic_warmup=256,
+        steps=1024,
+        net_arch={"pi": [64, 64], "vf": [64, 64]},
+        freeze_obs_statistics=frozen,
+    )
+    agent = load_agent(train(config, tmp_path / "run", progress=False))
+    source = load_agent("LP4")
+    same = np.array_equal(agent.obs_mean, source.obs_mean) and np.array_equal(agent.obs_var, source.obs_var)
+    assert same == frozen
+
+
+def test_freeze_obs_statistics_needs_a_source():
+    with pytest.raises(ConfigError, match="freeze_obs_statistics"):
+        tiny_config(freeze_obs_statistics=True).validate()

@@ -38,6 +38,7 @@ from stable_baselines3.common.noise import NormalActionNoise
 from stable_baselines3.common.off_policy_algorithm import OffPolicyAlgorithm
 from stable_baselines3.common.policies import ActorCriticPolicy
 from stable_baselines3.common.preprocessing import get_action_dim
+from stable_baselines3.common.running_mean_std import RunningMeanStd
 from stable_baselines3.common.vec_env import VecMonitor, VecNormalize
 from torch import nn
 
@@ -100,6 +101,10 @@ class TrainConfig:
     squashed_gaussian: bool = False
     """PPO only: actions are tanh of a Gaussian sample, with the tanh's Jacobian in the log-likelihood
     (:class:`SquashedGaussianPolicy`, SAC's distribution), instead of a Gaussian clipped to the range."""
+    freeze_obs_statistics: bool = False
+    """With init_from only: keep the observation normalisation statistics the run starts with (the
+    source's, by name) instead of updating them with its own data, so that the transferred actor keeps
+    seeing its inputs as its source did."""
     exploration_std: float | None = None
     """PPO with init_from only: set the transferred policy's action standard deviation (in units of the
     [-1, 1] action range) to this value, for every action, before training; None keeps the source's."""
@@ -121,6 +126,8 @@ class TrainConfig:
         preset(self.preset, self.algo)
         if self.critic_warmup < 0 or (self.critic_warmup and self.algo != "ppo"):
             raise ConfigError(f"critic_warmup: a non-negative number of PPO interactions, got {self.critic_warmup}")
+        if self.freeze_obs_statistics and not self.init_from:
+            raise ConfigError("freeze_obs_statistics: keeps the statistics of an init_from source; this run has none")
         if self.bounded_mean and self.algo != "ppo":
             raise ConfigError("bounded_mean: a PPO option (the other algorithms' actors end in tanh already)")
         if self.squashed_gaussian and (self.algo != "ppo" or self.bounded_mean):
@@ -181,7 +188,18 @@ def build_env(config: TrainConfig, settings: dict[str, Any], monitor_file: Path 
     )
     venv = VecMonitor(SB3VecEnv(vector), filename=str(monitor_file) if monitor_file else None)
     gamma = settings["kwargs"].get("gamma", 0.99)
-    return VecNormalize(venv, norm_obs=True, norm_reward=bool(settings["normalize_reward"]), gamma=gamma)
+    normalised = VecNormalize(venv, norm_obs=True, norm_reward=bool(settings["normalize_reward"]), gamma=gamma)
+    if config.freeze_obs_statistics:
+        normalised.obs_rms = FrozenStatistics(shape=normalised.obs_rms.mean.shape)
+    return normalised
+
+
+class FrozenStatistics(RunningMeanStd):
+    """Running mean and variance that ignore new data (``freeze_obs_statistics``): set once, by the
+    transfer or a checkpoint, then fixed."""
+
+    def update(self, arr: np.ndarray) -> None:
+        """Keep the statistics as they are."""
 
 
 class BoundedMeanPolicy(ActorCriticPolicy):
