@@ -125,3 +125,17 @@ def test_bad_config_is_rejected_with_the_field_named(tmp_path):
         load_train_config(path)
     with pytest.raises(ConfigError, match="algo"):
         tiny_config(algo="ppo", steps=10).__class__(algo="a2c").validate()
+
+
+def test_a_checkpoint_exports_as_the_agent_of_that_point(tmp_path):
+    from asvdock.agents import load_agent
+    from asvdock.training import export_checkpoint, latest_checkpoint
+
+    run = tmp_path / "run"
+    final = load_agent(train(tiny_config(steps=1024), run, progress=False))
+    exported = load_agent(export_checkpoint(latest_checkpoint(run), tmp_path / "at.safetensors"))
+    assert exported.metadata["trained_steps"] == final.metadata["trained_steps"]
+    obs = np.random.default_rng(0).normal(0, 10, size=(8, final.observation_dim))
+    np.testing.assert_array_equal(exported.raw_action(obs), final.raw_action(obs))
+    with pytest.raises(FileNotFoundError, match="not a checkpoint"):
+        export_checkpoint(tmp_path, tmp_path / "none.safetensors")

@@ -45,14 +45,14 @@ SPEED_LOG_OBSERVATIONS = ("u_r", "v_r")
 """Inputs a phase with ``speed_log = true`` appends last (not in the thesis): surge and sway through the
 water [m/s], as a ship's speed log measures them; with ``u, v`` over ground (GNSS) they show the current."""
 NEAR_FIELD_SCALE = 5.0
+"""[m] Distance below which x_near, y_near follow x~, y~; beyond it they tend to 5 m x the bearing's
+cosine and sine, so that their running normalisation keeps metres readable at the berth."""
 ZONE_OBSERVATIONS = ("zone_gap",)
 """Input a phase with ``zone_input = true`` appends after the near-field inputs (not in the thesis): how
 far [m] the hull still has to go to be inside the speed zone, 0 there (h = 1), saturated at ``ZONE_RANGE``:
 the distance to a speed-restricted area an electronic chart shows, which r_u and the limit act on."""
 ZONE_RANGE = 200.0
 """[m] Saturation of ``zone_gap``: beyond full astern's stopping distance from sea (75-85 s, under 200 m)."""
-"""[m] Distance below which x_near, y_near follow x~, y~; beyond it they tend to 5 m x the bearing's
-cosine and sine, so that their running normalisation keeps metres readable at the berth."""
 
 
 @njit(cache=True)
@@ -265,9 +265,7 @@ class Phase:
     @property
     def zone_column(self) -> int | None:
         """Column of zone_gap in the observations, None without the zone input."""
-        if not self.zone_input:
-            return None
-        return len(STATE_VECTORS[self.state_vector]) + (len(NEAR_FIELD_OBSERVATIONS) if self.near_field else 0)
+        return self.observation_names.index(ZONE_OBSERVATIONS[0]) if self.zone_input else None
 
     @property
     def action_indices(self) -> np.ndarray:
@@ -403,9 +401,9 @@ def _reward(table: dict[str, Any], where: str) -> RewardConfig:
     for width in ("s_obs", "s_dd", "s_psi", "s_fa", "ddot_saturation", "brake_deceleration"):
         if weights.get(width, 1.0) <= 0:
             raise ConfigError(f"{where}.{width}: must be positive")
-    for margin in ("speed_margin", "speed_limit_margin", "zone_deceleration"):
-        if weights.get(margin, 0.0) < 0:
-            raise ConfigError(f"{where}.{margin}: must be zero or positive")
+    for setting in ("speed_margin", "speed_limit_margin", "zone_deceleration"):
+        if weights.get(setting, 0.0) < 0:
+            raise ConfigError(f"{where}.{setting}: must be zero or positive")
     return RewardConfig(terms=terms, **weights)
 
 

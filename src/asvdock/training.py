@@ -554,6 +554,28 @@ def actor_layers(model: BaseAlgorithm) -> tuple[list[nn.Linear], str]:
     return [m for m in policy.actor.mu if isinstance(m, nn.Linear)], "tanh"
 
 
+def export_checkpoint(checkpoint: str | Path, out: str | Path, config_file: str | Path | None = None) -> Path:
+    """Write a checkpoint (``DIR/checkpoints/step-N``) as an agent file, to evaluate a run part-way.
+
+    ``config_file`` is the run's ``config.json`` (default: the one of the run the checkpoint is in).
+    """
+    checkpoint = Path(checkpoint)
+    config_file = Path(config_file) if config_file else checkpoint.parent.parent / "config.json"
+    if not (checkpoint / "model.zip").exists() or not config_file.exists():
+        raise FileNotFoundError(f"{checkpoint}: not a checkpoint with model.zip, or no run config {config_file}")
+    config = TrainConfig(**json.loads(config_file.read_text())["config"])
+    settings = resolved_settings(config)
+    venv = build_env(config, settings, None)
+    model = build_model(config, settings, venv, None, seed=config.seed)
+    model.set_parameters(str(checkpoint / "model.zip"), exact_match=True, device="cpu")
+    restore_normalisation(venv, json.loads((checkpoint / "normalisation.json").read_text()))
+    state = json.loads((checkpoint / "state.json").read_text())
+    model.num_timesteps = int(state["num_timesteps"])
+    path = export_agent(model, venv, config, Path(out), state)
+    venv.close()
+    return path
+
+
 def export_agent(
     model: BaseAlgorithm, venv: VecNormalize, config: TrainConfig, path: Path, state: dict[str, Any] | None = None
 ) -> Path:
