@@ -25,3 +25,12 @@ def test_bundled_lp5_docks_from_every_thesis_start():
     assert len(result.records) == 6
     assert all(record["success"] for record in result.records)
     assert not any(record["contact"] for record in result.records)
+
+
+def test_with_fenders_the_bundled_lp2_eta_rests_on_the_quay_and_docks_where_it_crashed_without():
+    """Episode 255 of ``asvdock evaluate LP2-eta --episodes 500 --seed 0``: touches the quay 8 s in at 0.1 m/s."""
+    start = [[717.5513158160823, 549.4433291543972, -0.8789730628229375, 0.3880077641231868, 0.0, 0.0]]
+    plain = evaluate("LP2-eta", "LP2-eta", starts=start).records[0]
+    fendered = evaluate("LP2-eta", "LP2-eta", starts=start, fender_speed=0.1).records[0]
+    assert plain["contact"] and not plain["success"] and plain["fender_touch_s"] == 0.0
+    assert not fendered["contact"] and fendered["success"] and fendered["fender_touch_s"] > 0.0

@@ -288,6 +288,18 @@ def test_cli_evaluate_thesis_states_with_current(tmp_path, user_module):
     assert all(e["current_direction_rad"] == pytest.approx(np.pi / 4) for e in episodes)
 
 
+def test_cli_evaluate_with_fenders_records_them_and_refuses_a_negative_speed(tmp_path, user_module):
+    out = tmp_path / "eval"
+    args = ["evaluate", user_module, "--phase", "LP2-eta", "--episodes", "2", "--max-steps", "5", "--out", str(out)]
+    result = CliRunner().invoke(app, [*args, "--fender-speed", "0.1"])
+    assert result.exit_code == 0, result.output
+    assert "episodes resting on the fenders" in result.output
+    data = json.loads((out / "metrics.json").read_text())
+    assert data["settings"]["fender_speed"] == 0.1 and "fender_touch_s" in data["episodes"][0]
+    refused = CliRunner().invoke(app, [*args, "--fender-speed", "-1"])
+    assert refused.exit_code == 2 and "fender_speed must be zero or positive" in refused.output
+
+
 def test_cli_evaluate_reports_a_bad_controller_clearly(tmp_path):
     result = CliRunner().invoke(app, ["evaluate", "no_such_module_xyz:act", "--phase", "LP4", "--out", str(tmp_path)])
     assert result.exit_code == 2
@@ -316,3 +328,22 @@ def test_cli_dock_without_a_bundled_agent_says_so(tmp_path):
     else:
         result = CliRunner().invoke(app, ["dock", "--steps", "5", "--out", str(tmp_path)])
         assert result.exit_code == 0, result.output
+
+
+def test_fender_touch_seconds_count_the_steps_resting_on_the_fenders():
+    fender = np.zeros(301)
+    fender[10:25] = 1.0
+    record = episode_metrics(make_trajectory(fender=fender))
+    assert record["fender_touch_s"] == pytest.approx(15.0)
+    assert record["success"]  # a fender touch is not a contact
+    assert episode_metrics(make_trajectory())["fender_touch_s"] == 0.0
+    summary = summarise([record, episode_metrics(make_trajectory())])
+    assert summary["fender_touch_rate"] == pytest.approx(0.5)
+
+
+def test_evaluate_refuses_a_negative_fender_speed_and_records_the_one_used():
+    with pytest.raises(ValueError, match="fender_speed"):
+        evaluate("classical", "LP2-eta", episodes=1, max_steps=2, fender_speed=-0.1)
+    result = evaluate("classical", "LP2-eta", episodes=1, max_steps=2, fender_speed=0.1)
+    assert result.settings["fender_speed"] == 0.1
+    assert evaluate("classical", "LP2-eta", episodes=1, max_steps=2).settings["fender_speed"] == 0.0

@@ -334,3 +334,13 @@ def test_phase_switches_must_be_toml_booleans(tmp_path, setting, field):
     path.write_text(f'extends = "LP5-brake"\nname = "bad"\n{setting}\n')
     with pytest.raises(ConfigError, match=f"{field}: must be true or false"):
         load_phase(path)
+
+
+def test_fender_speed_is_off_in_the_thesis_phases_and_read_from_a_variant(tmp_path):
+    assert load_phase("LP2-eta").fender_speed == 0.0
+    path = tmp_path / "fenders.toml"
+    path.write_text('extends = "LP3"\nname = "LP3-fender"\nfender_speed = 0.1\n')
+    assert load_phase(path).fender_speed == 0.1
+    path.write_text('extends = "LP3"\nname = "bad"\nfender_speed = -0.1\n')
+    with pytest.raises(ConfigError, match="fender_speed"):
+        load_phase(path)

@@ -318,3 +318,77 @@ def test_hull_closing_is_the_rate_at_which_the_closest_vertex_nears_its_edge_yaw
     assert np.all(before > 0)
     np.testing.assert_allclose(closing, (before - after) / dt, atol=1e-5)
     assert abs(closing[0]) > 0.1  # 0.01 rad/s on a lever of tens of metres
+
+
+# ----------------------------------------------------------------------------- fenders on the quay
+def poses_across_the_quay(scene, depths):
+    """The berth pose moved towards the quay until its safety hull is ``depths`` [m] beyond it."""
+    berth = scene.phase.harbour.berth.pose
+    normal = scene.phase.harbour.docking_area.A[scene.quay_lines[0]]
+    clearance = scene.clearance(berth[None])[0]
+    eta = np.tile(berth, (len(depths), 1))
+    eta[:, :2] += np.outer(clearance + np.asarray(depths), normal)
+    return eta
+
+
+def towards_the_quay(scene, eta, speed):
+    """Body velocities over ground ``(N, 3)`` moving each vessel at ``speed`` [m/s] straight at the quay."""
+    normal = scene.phase.harbour.docking_area.A[scene.quay_lines[0]]
+    cos, sin = np.cos(eta[:, 2]), np.sin(eta[:, 2])
+    surge, sway = cos * normal[0] + sin * normal[1], cos * normal[1] - sin * normal[0]
+    return np.column_stack([speed * surge, speed * sway, np.zeros(len(eta))])
+
+
+def test_the_quay_is_the_docking_area_edge_beside_the_berth():
+    scene = DockingSimulator(cached_phase("LP2-eta"), 1).scene
+    area = scene.phase.harbour.docking_area
+    np.testing.assert_array_equal(scene.quay_lines, [0])  # -x - 8.57 y <= -5163.85 (spec section 3)
+    np.testing.assert_allclose(area.A[0], -np.array([1.0, 8.57]) / np.hypot(1.0, 8.57))
+
+
+def test_a_slow_touch_of_the_quay_rests_on_the_fenders_and_anything_else_is_a_crash():
+    scene = DockingSimulator(cached_phase("LP2-eta"), 1).scene
+    margin = 0.1 * 7.0  # the safety hull's beam exceeds the hull's by 10 %: 0.7 m each side
+    eta = poses_across_the_quay(scene, [0.3, 0.3, margin + 0.1, -0.3])
+    nu = towards_the_quay(scene, eta, 0.05)
+    nu[1] = towards_the_quay(scene, eta[1:2], 0.2)[0]
+    assert list(scene.contact(eta)) == [True, True, True, False]
+    touch = scene.fender_touch(eta, nu, 0.1)
+    # slow and shallow: fenders; too fast; the hull itself beyond the quay; no contact at all
+    assert list(touch) == [True, False, False, False]
+    away = scene.fender_touch(eta[:1], -nu[:1], 0.1)
+    assert away[0]  # moving off the quay is no crash either
+
+
+def test_a_yawing_corner_counts_its_own_closing_speed():
+    scene = DockingSimulator(cached_phase("LP2-eta"), 1).scene
+    eta = poses_across_the_quay(scene, [0.3, 0.3])
+    nu = np.zeros((2, 3))
+    nu[:, 2] = [0.0, 0.01]  # 0.01 rad/s swings the stern or bow corners at ~0.4 m/s
+    touch = scene.fender_touch(eta, nu, 0.1)
+    assert touch[0] and not touch[1]
+
+
+def test_contacts_off_the_quay_stay_crashes():
+    scene = DockingSimulator(cached_phase("LP4"), 1).scene
+    north = scene.phase.harbour.docking_area.b[1]  # x <= 1242
+    eta = np.array([[north - 41.0, 500.0, 0.0]])  # the safety hull's bow tip (41.91 m) 0.91 m beyond
+    assert scene.contact(eta)[0]
+    assert not scene.fender_touch(eta, np.zeros((1, 3)), 0.1)[0]
+
+
+def test_with_fenders_a_slow_quay_touch_goes_on_and_a_fast_one_ends_the_episode():
+    phase = cached_phase("LP2-eta")
+    plain = DockingSimulator(phase, 2)
+    fendered = DockingSimulator(replace(phase, fender_speed=0.1), 2)
+    eta = poses_across_the_quay(fendered.scene, [0.1, 0.1])
+    nu = np.vstack([towards_the_quay(fendered.scene, eta[:1], 0.02), towards_the_quay(fendered.scene, eta[1:], 0.3)])
+    states = np.hstack([eta, nu])
+    plain.reset(np.random.default_rng(0), states=states, targets=np.tile(phase.target_pose, (2, 1)))
+    fendered.reset(np.random.default_rng(0), states=states, targets=np.tile(phase.target_pose, (2, 1)))
+    assert list(plain.measurements.l) == [1.0, 1.0] and plain.measurements.fender is None
+    assert list(fendered.measurements.l) == [0.0, 1.0]
+    assert list(fendered.measurements.fender) == [True, False]
+    _, _, terminated, _, info = fendered.step(np.zeros((2, len(phase.actions))))
+    assert list(terminated) == [False, True]
+    assert info["fender"][0] and info["r_obs"][0] == pytest.approx(phase.reward.C_obs)  # d_obs = 0, no C_obsT

@@ -137,6 +137,13 @@ def evaluate(
     shield: Annotated[
         bool, typer.Option(help="Filter the actions with the contact shield (asvdock.shield; not in the thesis)")
     ] = False,
+    fender_speed: Annotated[
+        float | None,
+        typer.Option(
+            help="Fenders on the quay: a quay contact closing at most this fast [m/s] is not a crash "
+            "(not in the thesis; 0: every contact is one; default: the phase's)"
+        ),
+    ] = None,
     thesis_states: Annotated[bool, typer.Option(help="Run the thesis's test starts of the phase instead")] = False,
     max_steps: Annotated[int | None, typer.Option(help="Episode length [steps of 1 s]")] = None,
     position_tolerance: Annotated[float, typer.Option(help="Success: final position error [m]")] = 1.0,
@@ -161,7 +168,7 @@ def evaluate(
     try:
         ctrl, phase_obj = _controller_and_phase(controller, phase)
         options = {"current": current_rad, "max_steps": max_steps, "sse": compensation, "shield": shield}
-        options |= {"criteria": criteria, "keep": 1}
+        options |= {"fender_speed": fender_speed, "criteria": criteria, "keep": 1}
         if thesis_states:
             result = evaluate_thesis_starts(ctrl, phase_obj, **options)
         else:
@@ -226,6 +233,8 @@ def _print_evaluation(result) -> None:
     table.add_row("speed-violation rate", f"{s['violation_rate']:.1%}")
     if "shielded_rate" in s:
         table.add_row("episodes the shield stepped in", f"{s['shielded_rate']:.1%}")
+    if result.settings.get("fender_speed"):
+        table.add_row("episodes resting on the fenders", f"{s['fender_touch_rate']:.1%}")
     for key, label in (
         ("final_position_error_m", "final position error [m]"),
         ("final_heading_error_rad", "final heading error [rad]"),

@@ -14,6 +14,8 @@ actuator rates of table 4.8):
 ``success``                  no contact, no speed-limit violation, final position error <= 1.0 m and
                              final heading error <= 0.05 rad (position only for position-only phases)
 ``contact``                  ``l = 1`` at some step (the safety hull left the docking area)
+``fender_touch_s``           seconds the safety hull rested on the quay's fenders, a contact that is not
+                             one (phases with ``fender_speed``; 0 without)
 ``contact_speed_m_s``        speed over ground sqrt(u^2 + v^2) at the first contact (NaN without one)
 ``speed_violation_s``        seconds with surge u > the harbour's limit while h = 1
 ``final_position_error_m``   mean d_d over the last 100 s
@@ -33,7 +35,7 @@ from __future__ import annotations
 import csv
 import json
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
@@ -97,6 +99,8 @@ class Trajectory:
     """(T+1,): 1 where the safety hull is inside the harbour (speed limit applies)."""
     d_obs: np.ndarray
     """(T+1,): distance from the safety hull to the closest obstacle [m] (eq. 3.17)."""
+    fender: np.ndarray | None = None
+    """(T+1,): 1 where the safety hull rests on the quay's fenders (``Phase.fender_speed``); None: no fenders."""
     components: dict[str, np.ndarray] = field(default_factory=dict)
     """Reward components (``r_obs`` ...) ``(T,)`` by name."""
     start: np.ndarray | None = None
@@ -154,6 +158,7 @@ def episode_metrics(trajectory: Trajectory, criteria: SuccessCriteria | None = N
     contact_speed = float(np.hypot(*tr.nu[contact_rows[0], :2])) if contact else math.nan
     violating = (tr.h[1:] > 0.5) & (tr.nu[1:, 0] > tr.speed_limit)
     violation_s = float(violating.sum() * dt)
+    fender_s = float(tr.fender[1:].sum() * dt) if tr.fender is not None else 0.0
     final = tr.times > tr.times[-1] - c.final_window_s + 1e-9 * dt  # the last window_s / h states
     final_position = float(d_d[final].mean())
     final_heading = float(psi_abs[final].mean())
@@ -181,6 +186,7 @@ def episode_metrics(trajectory: Trajectory, criteria: SuccessCriteria | None = N
         "contact": bool(contact),
         "contact_time_s": float(contact_rows[0] * dt) if contact else math.nan,
         "contact_speed_m_s": contact_speed,
+        "fender_touch_s": fender_s,
         "speed_violation_s": violation_s,
         "final_position_error_m": final_position,
         "final_heading_error_rad": final_heading,
@@ -249,6 +255,7 @@ def summarise(records: list[dict[str, Any]]) -> dict[str, Any]:
     successes = sum(bool(r["success"]) for r in records)
     contacts = sum(bool(r["contact"]) for r in records)
     violations = sum(r["speed_violation_s"] > 0 for r in records)
+    fender_touches = sum(r.get("fender_touch_s", 0.0) > 0 for r in records)
     berthed = sum(not math.isnan(r["time_to_berth_s"]) for r in records)
     summary: dict[str, Any] = {
         "episodes": n,
@@ -257,6 +264,7 @@ def summarise(records: list[dict[str, Any]]) -> dict[str, Any]:
         "success_ci95": list(wilson_interval(successes, n)),
         "contact_rate": contacts / n if n else math.nan,
         "violation_rate": violations / n if n else math.nan,
+        "fender_touch_rate": fender_touches / n if n else math.nan,
         "berthed_rate": berthed / n if n else math.nan,
     }
     if records and "shield_steps" in records[0]:
@@ -328,8 +336,8 @@ class _Recorder:
         self.terms = [f"r_{term}" for term in terms]
         self.eta = np.zeros((steps + 1, n, 3))
         self.nu = np.zeros((steps + 1, n, 3), np.float32)
-        self.flags = np.zeros((steps + 1, n, 3), np.float32)
-        """l, h, d_obs."""
+        self.flags = np.zeros((steps + 1, n, 4), np.float32)
+        """l, h, d_obs, fender."""
         self.action = np.zeros((steps, n, 5), np.float32)
         self.reward = np.zeros((steps, n))
         self.components = np.zeros((steps, n, len(self.terms)), np.float32)
@@ -338,7 +346,8 @@ class _Recorder:
         m = sim.measurements
         self.eta[row] = sim.eta
         self.nu[row] = m.nu
-        self.flags[row] = np.stack([m.l, m.h, m.d_obs], axis=1)
+        fender = m.fender if m.fender is not None else np.zeros_like(m.l)
+        self.flags[row] = np.stack([m.l, m.h, m.d_obs, fender], axis=1)
 
     def record_step(self, t: int, sim: DockingSimulator, reward: np.ndarray, info: dict) -> None:
         self.record_state(t + 1, sim)
@@ -362,6 +371,7 @@ class _Recorder:
                     l=self.flags[states, i, 0].astype(float),
                     h=self.flags[states, i, 1].astype(float),
                     d_obs=self.flags[states, i, 2].astype(float),
+                    fender=self.flags[states, i, 3].astype(float) if phase.fender_speed > 0 else None,
                     components={name: self.components[:steps, i, k].astype(float) for k, name in enumerate(self.terms)},
                     start=start[i],
                     time_step=vessel.time_step,
@@ -452,6 +462,15 @@ def closest_targets(phase: Phase, states: np.ndarray) -> np.ndarray:
     return targets
 
 
+def with_fenders(phase: Phase, fender_speed: float | None) -> Phase:
+    """``phase`` with its quay's fender speed [m/s] replaced (``None``: as it is)."""
+    if fender_speed is None:
+        return phase
+    if not (math.isfinite(fender_speed) and fender_speed >= 0.0):
+        raise ValueError(f"fender_speed must be zero or positive [m/s], got {fender_speed}")
+    return replace(phase, fender_speed=float(fender_speed))
+
+
 def evaluate(
     controller: Any,
     phase: str | Path | Phase = "LP4",
@@ -464,6 +483,7 @@ def evaluate(
     max_steps: int | None = None,
     sse: bool | str = False,
     shield: bool | dict[str, Any] = False,
+    fender_speed: float | None = None,
     criteria: SuccessCriteria | None = None,
     keep: int = 0,
     chunk_size: int = DEFAULT_CHUNK,
@@ -479,10 +499,11 @@ def evaluate(
     applies steady-state compensation to the observations (``True`` or ``"thesis"``: table 3.6;
     ``"gated"``: see :data:`asvdock.envs.wrappers.SSE_MODES`); ``shield`` (True, or keyword arguments
     of :class:`asvdock.shield.ContactShield` such as ``{"candidates": 0}``) filters the actions with
-    the contact shield and records its overrides per episode (``shield_steps``);
+    the contact shield and records its overrides per episode (``shield_steps``); ``fender_speed``
+    [m/s] replaces the phase's (:attr:`Phase.fender_speed`; 0: every contact ends the episode);
     ``keep`` trajectories are returned.
     """
-    phase_obj = phase if isinstance(phase, Phase) else load_phase(phase, harbour=harbour)
+    phase_obj = with_fenders(phase if isinstance(phase, Phase) else load_phase(phase, harbour=harbour), fender_speed)
     ctrl = resolve_controller(controller, phase_obj)
     phase_obj = observing(phase_obj, ctrl.observation_names)  # a near-field agent on the phase it varies
     check_compatible(ctrl, phase_obj)
@@ -530,6 +551,7 @@ def evaluate(
         "current": list(current) if current is not None else None,
         "sse": sse,
         "shield": shield,
+        "fender_speed": phase_obj.fender_speed,
         "criteria": vars(criteria or SuccessCriteria()),
         "chunk_size": chunk_size,
     }
@@ -581,15 +603,17 @@ def evaluate_thesis_starts(
     max_steps: int | None = None,
     sse: bool | str = False,
     shield: bool | dict[str, Any] = False,
+    fender_speed: float | None = None,
     criteria: SuccessCriteria | None = None,
     keep: int = 0,
     harbour: str | Path | Harbour | None = None,
 ) -> Evaluation:
     """Evaluate on the thesis's test starts of the phase, each with its current and length from the CSV.
 
-    ``current`` (if given) replaces every row's current; ``max_steps`` replaces the CSV's durations.
+    ``current`` (if given) replaces every row's current; ``max_steps`` replaces the CSV's durations;
+    ``fender_speed`` as in :func:`evaluate`.
     """
-    phase_obj = phase if isinstance(phase, Phase) else load_phase(phase, harbour=harbour)
+    phase_obj = with_fenders(phase if isinstance(phase, Phase) else load_phase(phase, harbour=harbour), fender_speed)
     ctrl = resolve_controller(controller, phase_obj)
     starts = thesis_starts(phase_obj.name)
     groups: dict[tuple, list[int]] = {}
@@ -621,6 +645,7 @@ def evaluate_thesis_starts(
         "max_steps": max_steps or "per row",
         "sse": sse,
         "shield": shield,
+        "fender_speed": phase_obj.fender_speed,
         "criteria": vars(criteria or SuccessCriteria()),
     }
     kept = [t for t in trajectories[:keep] if t is not None]

@@ -247,6 +247,12 @@ class Phase:
     shielded: bool = False
     """True if every action passes the contact shield (asvdock.shield) before it is applied, as
     ``asvdock evaluate --shield`` does (variants: training behind the shield)."""
+    fender_speed: float = 0.0
+    """[m/s] Above 0, the quay has fenders (variants; the thesis ends an episode at every contact): a
+    contact of the safety hull with the quay, the docking-area edge beside the berths, is a fender touch,
+    not a crash (``l`` stays 0, the episode goes on), while every safety-hull vertex beyond the quay moves
+    towards it at no more than this speed and the hull itself (the safety hull less its margin) stays
+    clear of every edge (:meth:`asvdock.simulator.Scene.fender_touch`). 0: off."""
     source: str = field(default="", compare=False)
     """Where the phase was read from."""
 
@@ -384,6 +390,7 @@ def phase_from_table(table: dict[str, Any], where: str, harbour: str | Path | Ha
         zone_input=as_bool(table.get("zone_input", False), f"{where}: zone_input"),
         speed_log=as_bool(table.get("speed_log", False), f"{where}: speed_log"),
         shielded=as_bool(table.get("shielded", False), f"{where}: shielded"),
+        fender_speed=as_float(table.get("fender_speed", 0.0), f"{where}: fender_speed", 0.0),
         source=where,
     )
 

@@ -18,7 +18,7 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit
 
-from asvdock.geometry import body_to_world, polygon_area, wrap_angle, wrap_scalar
+from asvdock.geometry import body_to_world, polygon_area, rotation_2d, wrap_angle, wrap_scalar
 from asvdock.phases import ZONE_RANGE, Phase, near_field_of
 from asvdock.rewards import PhaseReward
 from asvdock.vessel import VesselParams, euler_step, euler_step_of, load_vessel, thrust, thrust_of, velocity_over_ground
@@ -52,6 +52,9 @@ class Measurements:
     that docking-area edge, yaw included (negative: away); read by r_brake_hull."""
     table: np.ndarray | None = None
     """(rows of ``_MEASURED``, N): the array the fields other than ``nu`` and ``f_a`` are rows of."""
+    fender: np.ndarray | None = None
+    """(N,) bool: True where the safety hull rests on the quay's fenders, a contact that is not one
+    (``l = 0``; :attr:`Phase.fender_speed`); None where the quay has no fenders."""
 
     def reward_inputs(self, d_d_dot: np.ndarray) -> dict[str, np.ndarray | None]:
         """The quantities :func:`asvdock.rewards.reward_components` reads, with the approach speed [m/s]."""
@@ -126,6 +129,9 @@ class Scene:
         self.normal_b = offsets.copy()
         self.half_length = harbour.berth_length / 2
         self.half_width = harbour.berth_width / 2
+        berths = np.array([berth.pose[:2] for berth in harbour.berths])
+        self.quay_lines = np.unique(np.argmin(area.b - berths @ area.A.T, axis=1))
+        """Indices of the docking area's edges that are the quay: the edge closest to each berth."""
 
     def _least_distances(self, eta: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Least signed distance [m] of a safety-hull vertex to the docking area's and to the speed zone's lines."""
@@ -136,6 +142,27 @@ class Scene:
     def clearance(self, eta: np.ndarray) -> np.ndarray:
         """Least signed distance [m] of a safety-hull vertex to the docking area's lines (negative: contact)."""
         return self._least_distances(eta)[0]
+
+    def fender_touch(self, eta: np.ndarray, nu: np.ndarray, fender_speed: float) -> np.ndarray:
+        """True where vessels at ``eta`` with velocity over ground ``nu`` ``(N, 3)`` rest on the quay's
+        fenders (:attr:`Phase.fender_speed`): some safety-hull vertex lies beyond the quay (the
+        docking-area edge closest to a berth, :attr:`quay_lines`) and none beyond another edge, each
+        vertex beyond the quay moves towards it at no more than ``fender_speed`` [m/s] (yaw included), and
+        every vertex of the hull itself (the safety hull less its margin) is still inside the docking area.
+        """
+        area = self.phase.harbour.docking_area
+        outward = body_to_world(self.vessel.safety_hull, eta) @ area.A.T - area.b  # (N, K, m), > 0 beyond
+        hull_beyond = np.any(body_to_world(self.vessel.hull, eta) @ area.A.T - area.b > 0.0, axis=(1, 2))
+        body_velocity = np.stack(
+            [nu[:, None, 0] - nu[:, None, 2] * self.hull_y, nu[:, None, 1] + nu[:, None, 2] * self.hull_x], axis=-1
+        )  # each vertex's velocity over ground (N, K, 2), body frame
+        closing = np.einsum("nij,nkj->nki", rotation_2d(eta[:, 2]), body_velocity) @ area.A.T  # towards each edge
+        beyond = outward > 0.0
+        quay = np.zeros(len(area.b), dtype=bool)
+        quay[self.quay_lines] = True
+        too_fast = np.any(beyond & quay & (closing > fender_speed), axis=(1, 2))
+        off_quay = np.any(beyond & ~quay, axis=(1, 2))
+        return np.any(beyond, axis=(1, 2)) & ~too_fast & ~off_quay & ~hull_beyond
 
     def contact(self, eta: np.ndarray) -> np.ndarray:
         """``l`` of vessels at ``eta``: True where a safety-hull vertex lies outside S_s."""
@@ -767,6 +794,8 @@ class DockingSimulator:
         }
         if m.f_a is not None:
             info["f_a"] = m.f_a
+        if m.fender is not None:
+            info["fender"] = m.fender.copy()
         return self.observations(), reward, m.l > 0.5, self.elapsed.copy(), info
 
     def _update_measurements(self, indices: np.ndarray | None = None) -> None:
@@ -775,6 +804,7 @@ class DockingSimulator:
             current = (self.current_speed, self.current_direction) if self._has_current else (0.0, 0.0)
             nu = velocity_over_ground(self.nu_r, self.eta[:, 2], current)
             self.measurements = self.scene.measure(self.eta, nu, self.target)
+            self._soften_quay_contacts()
             return
         current = (self.current_speed[indices], self.current_direction[indices])
         nu = velocity_over_ground(self.nu_r[indices], self.eta[indices, 2], current)
@@ -786,6 +816,21 @@ class DockingSimulator:
         m.nu[indices] = fresh.nu
         if fresh.f_a is not None:
             m.f_a[indices] = fresh.f_a
+        if m.fender is not None:  # a fresh start is never in contact (redrawn)
+            m.fender[indices] = False
+
+    def _soften_quay_contacts(self) -> None:
+        """With fenders on the quay (:attr:`Phase.fender_speed`), clear ``l`` of the vessels whose contact
+        is a fender touch (:meth:`Scene.fender_touch`) and mark them in ``measurements.fender``."""
+        if self.phase.fender_speed <= 0.0:
+            return
+        m = self.measurements
+        m.fender = np.zeros(self.num_vessels, dtype=bool)
+        touching = np.flatnonzero(m.l > 0.5)
+        if len(touching):
+            soft = touching[self.scene.fender_touch(self.eta[touching], m.nu[touching], self.phase.fender_speed)]
+            m.l[soft] = 0.0
+            m.fender[soft] = True
 
     def observations(self) -> np.ndarray:
         """Raw observations ``(N, d)`` in the order of the phase's state vector (spec table 4)."""
