@@ -10,8 +10,10 @@ before the contact it takes the safety-hull vertex closest to a docking-area edg
 ship's surge u and sway v [m/s], where that vertex is (bow, stern or side, by its body-frame x), its
 gap [m], the ship's heading relative to that edge [deg] and the vertex's speed towards the edge
 [m/s], split into the part of the ship's translation and the part of its yaw rate (r x the vertex's
-lever arm), and how many seconds before that the safety hull had spent within 2 m of an edge. Then
-counts the contacts by vertex. Used in docs/results.md.
+lever arm), and how many seconds before that the safety hull had spent within 2 m of an edge. At the
+contact itself it names the edge crossed ("quay": the edge beside the berth, ``Scene.quay_lines``) and
+the fastest speed at which a vertex beyond it moves on (what ``Phase.fender_speed`` tests). Then counts
+the contacts by vertex, and those on the quay at no more than 0.1 m/s. Used in docs/results.md.
 """
 
 from __future__ import annotations
@@ -53,8 +55,9 @@ def main() -> None:
     run = evaluate(agent, phase, starts=starts, targets=targets, current=current, keep=len(rows))
     scene = DockingSimulator(phase, 1, current=current).scene
     counts = {"bow": 0, "side": 0, "stern": 0}
+    slow_on_quay = 0
     columns = ("episode", "contact [s]", "u, v [m/s]", "vertex", "gap [m]", "heading to edge [deg]")
-    print(" | ".join((*columns, "towards: translation + yaw [m/s]", "s within 2 m")))
+    print(" | ".join((*columns, "towards: translation + yaw [m/s]", "s within 2 m", "edge", "closing then [m/s]")))
     for row, trajectory in zip(rows, run.trajectories, strict=True):
         before = max(int(np.argmax(trajectory.l > 0.5)) - 1, 0)
         eta, nu = trajectory.eta[before], trajectory.nu[before].astype(float)
@@ -66,11 +69,14 @@ def main() -> None:
         edge_heading = np.arctan2(-normal[0], normal[1])  # the edge's direction, the area on its left
         relative = np.rad2deg(np.angle(np.exp(1j * (eta[2] - edge_heading))))
         close = int((trajectory.d_obs[:before] < CLOSE).sum())
+        edge, closing = crossed_edge(scene, trajectory.eta[before + 1], trajectory.nu[before + 1].astype(float))
+        slow_on_quay += edge == "quay" and closing <= 0.1
         print(
             f"{row['episode']} | {before + 1} | {nu[0]:.2f}, {nu[1]:.2f} | {where} | {gap:.2f} | {relative:.0f} | "
-            f"{translation:.2f} + {yaw:.2f} | {close}"
+            f"{translation:.2f} + {yaw:.2f} | {close} | {edge} | {closing:.3f}"
         )
     print(", ".join(f"{count} at the {kind}" for kind, count in counts.items()))
+    print(f"{slow_on_quay} of {len(rows)} on the quay at no more than 0.1 m/s")
 
 
 def closest_vertex(scene, eta: np.ndarray) -> tuple[int, int, float]:
@@ -91,6 +97,17 @@ def vertex_speed_towards(scene, eta, nu, line: int, vertex: int) -> tuple[float,
         return float(normal @ [cos * body_x - sin * body_y, sin * body_x + cos * body_y])
 
     return towards(nu[0], nu[1]), towards(-nu[2] * lever_y, nu[2] * lever_x)
+
+
+def crossed_edge(scene, eta: np.ndarray, nu: np.ndarray) -> tuple[str, float]:
+    """At a contact: the edge the deepest safety-hull vertex is beyond ("quay" or "edge J"), and the
+    fastest speed [m/s] at which a vertex beyond that edge moves further out."""
+    features = np.array([1.0, eta[0], eta[1], np.cos(eta[2]), np.sin(eta[2])])
+    distances = (features @ scene.distance_map[:, : scene.area_rows]).reshape(-1, scene.vertices)
+    line = int(np.argmin(distances.min(axis=1)))
+    beyond = np.flatnonzero(distances[line] < 0.0)
+    closing = max(sum(vertex_speed_towards(scene, eta, nu, line, int(vertex))) for vertex in beyond)
+    return ("quay" if line in scene.quay_lines else f"edge {line}"), closing
 
 
 def vertex_kind(scene, vertex: int) -> str:

@@ -23,7 +23,8 @@ f1, f2 in [-70, 100] kN, f3 in [-50, 50] kN, a1, a2 in [-90, 90] deg; values out
 
 ## Reward and episode end
 The phase's reward terms (spec section 6). The episode terminates on contact
-(l = 1; with ``Phase.fender_speed`` a slow touch of the quay is not one) and is truncated after the phase's episode length (1200 steps of 1 s),
+(l = 1; with ``Phase.fender_speed`` a slow touch of the quay is not one) and is truncated
+after the phase's episode length (1200 steps of 1 s),
 set by ``gymnasium.make(..., max_episode_steps=N)``.
 
 ## Info
