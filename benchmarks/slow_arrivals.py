@@ -1,0 +1,65 @@
+"""Are an agent's failures without contact slow arrivals? Replay them for longer and see.
+
+    asvdock evaluate LP4 --episodes 1000 --seed 1 --current 0.25 45 --out /tmp/lp4c
+    python benchmarks/slow_arrivals.py LP4 /tmp/lp4c/metrics.csv --current 0.25 45
+
+Replays the agent (deterministic, as the evaluation) from the start of every episode of the
+``metrics.csv`` that failed without contact, on the evaluation's phase and current (``--phase``,
+``--current SPEED DIRECTION`` [m/s, degrees towards], as ``asvdock evaluate``), for ``--steps`` seconds
+(default 3000 instead of the phase's 1200). For each it prints the final position error the evaluation
+measured, whether the longer episode succeeds (the same success criteria, judged at its end), and the
+distance to the target [m] every 600 s. Then counts the episodes that dock given the time. Used in
+docs/results.md.
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+
+import numpy as np
+
+from asvdock.agents import load_agent
+from asvdock.evaluation import evaluate
+from asvdock.phases import load_phase
+
+REPORT_EVERY = 600
+"""[s] Interval of the printed distances to the target."""
+
+
+def failed_without_contact(path: str) -> list[dict[str, str]]:
+    with open(path) as handle:
+        return [row for row in csv.DictReader(handle) if row["success"] == "False" and row["contact"] == "False"]
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("agent")
+    parser.add_argument("metrics", help="metrics.csv of asvdock evaluate")
+    parser.add_argument("--phase", help="the evaluation's phase (default: the agent's evaluation phase)")
+    parser.add_argument("--current", nargs=2, type=float, metavar=("SPEED", "DIRECTION"))
+    parser.add_argument("--steps", type=int, default=3000, help="length of the replayed episodes [s]")
+    args = parser.parse_args()
+    rows = failed_without_contact(args.metrics)
+    if not rows:
+        parser.error(f"{args.metrics} has no episode that failed without contact")
+    agent = load_agent(args.agent)
+    phase = load_phase(args.phase or agent.evaluation_phase)
+    current = None if args.current is None else (args.current[0], float(np.deg2rad(args.current[1])))
+    starts = np.array([[float(r[f"start_{k}"]) for k in ("x", "y", "psi", "u", "v", "r")] for r in rows])
+    targets = np.array([[float(r[f"target_{k}"]) for k in ("x", "y", "psi")] for r in rows])
+    run = evaluate(agent, phase, starts=starts, targets=targets, current=current, max_steps=args.steps, keep=len(rows))
+    times = list(range(REPORT_EVERY, args.steps + 1, REPORT_EVERY))
+    header = ("episode", "final error then [m]", f"success in {args.steps} s", *(f"d_d at {t} s" for t in times))
+    print(" | ".join(header))
+    docked = 0
+    for row, record, trajectory in zip(rows, run.records, run.trajectories, strict=True):
+        docked += record["success"]
+        distances = [f"{trajectory.d_d[t]:.1f}" if t < len(trajectory.d_d) else "-" for t in times]
+        error = f"{float(row['final_position_error_m']):.1f}"
+        print(" | ".join((row["episode"], error, str(record["success"]), *distances)))
+    print(f"{docked} of {len(rows)} failures without contact dock within {args.steps} s")
+
+
+if __name__ == "__main__":
+    main()
