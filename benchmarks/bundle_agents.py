@@ -1,6 +1,6 @@
 """Copy trained agents into the package (``src/asvdock/data/agents``) under their bundled names.
 
-    python benchmarks/bundle_agents.py --runs runs
+    python benchmarks/bundle_agents.py --runs runs [--only LP4-current ...]
 
 Which run becomes which bundled agent is the table below; docs/results.md says the
 same. Agents trained on a variant phase get ``evaluate_on`` (the thesis phase they
@@ -30,6 +30,7 @@ BUNDLE = {
     "LP3-thesis": ("bundle/LP3/agent.safetensors", None),
     "LP3-precise": ("bundle/LP3-precise/agent.safetensors", "LP3"),
     "LP4": ("lp4-brake/agent.safetensors", "LP4"),
+    "LP4-current": ("lp4-approach-3-sdd1-ddot4/agent.safetensors", "LP4"),
     "LP4-precise": ("lp4-precise/agent.safetensors", "LP4"),
     "LP4-thesis": ("bundle/LP4/agent.safetensors", None),
     "LP4-penalty": ("lp4-penalty-strong/agent.safetensors", "LP4-penalty"),
@@ -71,17 +72,22 @@ Every run comes from a committed config (the first line of each names its comman
   (then ``--resume --steps 5000000``), then ``runs/lp5-brake-bounded-explore`` from that (then
   ``--resume --steps 6000000``), then ``runs/lp5-brake-replay`` from that, ``runs/lp5-brake-replay-2``
   and ``-replay-3`` in turn (the replayed starts, ``configs/experiments/lp5-failed-starts*.csv``, come
-  from the evaluations the configs name), bundled as LP5; the LP5 agent bundled before these is kept as LP5-precise.
+  from the evaluations the configs name), bundled as LP5; the LP5 agent bundled before these is kept as LP5-precise;
+  ``runs/lp4-approach-3`` (from the bundled LP4's agent file, ``init_from = "LP4"``), then
+  ``runs/lp4-approach-3-sdd1-ddot4`` from it, bundled as LP4-current.
 """
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--runs", type=Path, default=Path("runs"))
+    parser.add_argument("--only", nargs="+", choices=sorted(BUNDLE), help="bundle only these names")
     args = parser.parse_args()
     folder = data_path("agents")
     folder.mkdir(parents=True, exist_ok=True)
     for name, (run, evaluate_on) in BUNDLE.items():
+        if args.only and name not in args.only:
+            continue
         agent = load_agent(args.runs / run)
         if evaluate_on:
             agent.metadata["evaluate_on"] = evaluate_on

@@ -42,6 +42,7 @@ EVALUATION_PHASE = {
     "LP3-precise": "LP3",
     "LP3-thesis": "LP3",
     "LP4": "LP4",
+    "LP4-current": "LP4",
     "LP4-precise": "LP4",
     "LP4-thesis": "LP4",
     "LP4-penalty": "LP4-penalty",
@@ -250,7 +251,16 @@ def main() -> None:
         "starts, `lp3-near-field-replay-3.toml`); the faithful agent is `LP3-thesis`. `LP4` is the "
         "fine-tuned LP4-precise continued on `LP4-near-field`, then with s_dd = 2 m, then on `LP4-brake` "
         "(`configs/experiments/lp4-near-field*.toml`, `lp4-brake.toml`): it berths to within 0.1 m without "
-        "compensation. `LP2-eta` is the fine-tuned LP4-precise (`configs/lp4-precise-fine.toml`), which "
+        'compensation. `LP4-current` is `LP4` continued from its agent file (`init_from = "LP4"`, the '
+        "observation statistics frozen, a fresh critic trained alone for 4 M) 20 M interactions on LP4-brake "
+        "in batches of 256 vessels at lr 5e-5 with the approach term tripled (C_ddot = 3), a share of its "
+        "starts replaying, with their current, the 142 of 2000 seed-7 starts `LP4` failed under the 0.25 m/s "
+        "current, then 8 M more with s_dd = 1 m and C_ddot = 4 (`configs/experiments/lp4-approach-3.toml`, "
+        "`lp4-approach-3-sdd1-ddot4.toml`): `LP4` fails under that current mostly by arriving late, ships "
+        "still creeping towards the berth at 1200 s. It is not bundled as `LP4`: its thrusters change 16-42 "
+        "times less than `LP4`'s (the rate columns below), so `LP4-penalty`'s target, rates at most half of "
+        "`LP4`'s, would lose its meaning. `LP2-eta` is the fine-tuned LP4-precise "
+        "(`configs/lp4-precise-fine.toml`), which "
         "berths from the LP2 starts with fewer contacts than `LP4`, continued 10 M interactions on "
         "`LP2-eta-precise` in batches of 256 vessels at lr 5e-5, about a fifth of its starts replaying the "
         "37 of 2000 seed-7 starts it had failed (`configs/experiments/lp2-eta-precise-replay.toml`); `LP2-a` "

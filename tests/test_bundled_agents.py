@@ -9,7 +9,7 @@ from __future__ import annotations
 import pytest
 
 from asvdock.agents import load_agent
-from asvdock.evaluation import evaluate, evaluate_thesis_starts
+from asvdock.evaluation import THESIS_CURRENT, evaluate, evaluate_thesis_starts
 
 
 @pytest.mark.parametrize("name", ["LP1-eta", "LP1-a", "LP4"])
@@ -34,3 +34,9 @@ def test_with_fenders_the_bundled_lp2_eta_rests_on_the_quay_and_docks_where_it_c
     fendered = evaluate("LP2-eta", "LP2-eta", starts=start, fender_speed=0.1).records[0]
     assert plain["contact"] and not plain["success"] and plain["fender_touch_s"] == 0.0
     assert not fendered["contact"] and fendered["success"] and fendered["fender_touch_s"] > 0.0
+
+
+def test_bundled_lp4_current_docks_under_the_thesis_current():
+    result = evaluate("LP4-current", "LP4", episodes=20, seed=0, current=THESIS_CURRENT)
+    successes = sum(record["success"] for record in result.records)
+    assert successes >= 18, f"LP4-current: {successes} of 20 seeded starts under the current succeeded"
