@@ -12,8 +12,11 @@ gap [m], the ship's heading relative to that edge [deg] and the vertex's speed t
 [m/s], split into the part of the ship's translation and the part of its yaw rate (r x the vertex's
 lever arm), and how many seconds before that the safety hull had spent within 2 m of an edge. At the
 contact itself it names the edge crossed ("quay": the edge beside the berth, ``Scene.quay_lines``) and
-the fastest speed at which a vertex beyond it moves on (what ``Phase.fender_speed`` tests). Then counts
-the contacts by vertex, and those on the quay at no more than 0.1 m/s. Used in docs/results.md.
+the fastest speed at which a vertex beyond it moves on (what ``Phase.fender_speed`` tests), and whether
+the hull itself (not only the safety hull) is across an edge. With ``--fender-speed V`` it replays with
+fenders on the quay (``asvdock evaluate --fender-speed V``), so that a contact is the crash that ended an
+episode, perhaps after a rest on the fenders. Then counts the contacts by vertex, and those on the quay
+at no more than 0.1 m/s. Used in docs/results.md.
 """
 
 from __future__ import annotations
@@ -24,7 +27,8 @@ import csv
 import numpy as np
 
 from asvdock.agents import load_agent
-from asvdock.evaluation import evaluate
+from asvdock.evaluation import evaluate, recorded_starts, with_fenders
+from asvdock.geometry import body_to_world
 from asvdock.phases import load_phase, observing
 from asvdock.simulator import DockingSimulator
 
@@ -43,21 +47,23 @@ def main() -> None:
     parser.add_argument("metrics", help="metrics.csv of asvdock evaluate")
     parser.add_argument("--phase", help="the evaluation's phase (default: the agent's evaluation phase)")
     parser.add_argument("--current", nargs=2, type=float, metavar=("SPEED", "DIRECTION"))
+    parser.add_argument("--fender-speed", type=float, help="fenders on the quay, as asvdock evaluate [m/s]")
     args = parser.parse_args()
     rows = contact_rows(args.metrics)
     if not rows:
         parser.error(f"{args.metrics} has no episode that ended in contact")
     agent = load_agent(args.agent)
     phase = observing(load_phase(args.phase or agent.evaluation_phase), agent.observation_names)
+    phase = with_fenders(phase, args.fender_speed)
     current = None if args.current is None else (args.current[0], float(np.deg2rad(args.current[1])))
-    starts = np.array([[float(r[f"start_{k}"]) for k in ("x", "y", "psi", "u", "v", "r")] for r in rows])
-    targets = np.array([[float(r[f"target_{k}"]) for k in ("x", "y", "psi")] for r in rows])
+    starts, targets = recorded_starts(rows)
     run = evaluate(agent, phase, starts=starts, targets=targets, current=current, keep=len(rows))
     scene = DockingSimulator(phase, 1, current=current).scene
     counts = {"bow": 0, "side": 0, "stern": 0}
     slow_on_quay = 0
     columns = ("episode", "contact [s]", "u, v [m/s]", "vertex", "gap [m]", "heading to edge [deg]")
-    print(" | ".join((*columns, "towards: translation + yaw [m/s]", "s within 2 m", "edge", "closing then [m/s]")))
+    columns += ("towards: translation + yaw [m/s]", "s within 2 m", "edge", "closing then [m/s]", "hull across")
+    print(" | ".join(columns))
     for row, trajectory in zip(rows, run.trajectories, strict=True):
         before = max(int(np.argmax(trajectory.l > 0.5)) - 1, 0)
         eta, nu = trajectory.eta[before], trajectory.nu[before].astype(float)
@@ -69,11 +75,13 @@ def main() -> None:
         edge_heading = np.arctan2(-normal[0], normal[1])  # the edge's direction, the area on its left
         relative = np.rad2deg(np.angle(np.exp(1j * (eta[2] - edge_heading))))
         close = int((trajectory.d_obs[:before] < CLOSE).sum())
-        edge, closing = crossed_edge(scene, trajectory.eta[before + 1], trajectory.nu[before + 1].astype(float))
+        at_contact = trajectory.eta[before + 1]
+        edge, closing = crossed_edge(scene, at_contact, trajectory.nu[before + 1].astype(float))
         slow_on_quay += edge == "quay" and closing <= 0.1
+        hull_across = not phase.harbour.docking_area.contains(body_to_world(scene.vessel.hull, at_contact[None]))[0]
         print(
             f"{row['episode']} | {before + 1} | {nu[0]:.2f}, {nu[1]:.2f} | {where} | {gap:.2f} | {relative:.0f} | "
-            f"{translation:.2f} + {yaw:.2f} | {close} | {edge} | {closing:.3f}"
+            f"{translation:.2f} + {yaw:.2f} | {close} | {edge} | {closing:.3f} | {'yes' if hull_across else 'no'}"
         )
     print(", ".join(f"{count} at the {kind}" for kind, count in counts.items()))
     print(f"{slow_on_quay} of {len(rows)} on the quay at no more than 0.1 m/s")

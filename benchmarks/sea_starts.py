@@ -20,6 +20,7 @@ import csv
 import numpy as np
 
 from asvdock.agents import load_agent
+from asvdock.evaluation import recorded_starts
 from asvdock.phases import load_phase, observing
 from asvdock.simulator import DockingSimulator
 
@@ -38,8 +39,7 @@ def outcome(row: dict[str, str]) -> str:
 def started(phase, rows: list[dict[str, str]]) -> DockingSimulator:
     """A simulator of ``phase`` reset to the episodes' start states and targets."""
     sim = DockingSimulator(phase, len(rows))
-    states = np.array([[float(r[f"start_{k}"]) for k in ("x", "y", "psi", "u", "v", "r")] for r in rows])
-    targets = np.array([[float(r[f"target_{k}"]) for k in ("x", "y", "psi")] for r in rows])
+    states, targets = recorded_starts(rows)
     sim.reset(np.random.default_rng(0), states=states, targets=targets)
     return sim
 

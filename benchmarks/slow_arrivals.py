@@ -20,7 +20,7 @@ import csv
 import numpy as np
 
 from asvdock.agents import load_agent
-from asvdock.evaluation import evaluate
+from asvdock.evaluation import evaluate, recorded_starts
 from asvdock.phases import load_phase
 
 REPORT_EVERY = 600
@@ -46,8 +46,7 @@ def main() -> None:
     agent = load_agent(args.agent)
     phase = load_phase(args.phase or agent.evaluation_phase)
     current = None if args.current is None else (args.current[0], float(np.deg2rad(args.current[1])))
-    starts = np.array([[float(r[f"start_{k}"]) for k in ("x", "y", "psi", "u", "v", "r")] for r in rows])
-    targets = np.array([[float(r[f"target_{k}"]) for k in ("x", "y", "psi")] for r in rows])
+    starts, targets = recorded_starts(rows)
     run = evaluate(agent, phase, starts=starts, targets=targets, current=current, max_steps=args.steps, keep=len(rows))
     times = list(range(REPORT_EVERY, args.steps + 1, REPORT_EVERY))
     header = ("episode", "final error then [m]", f"success in {args.steps} s", *(f"d_d at {t} s" for t in times))

@@ -20,6 +20,7 @@ from asvdock.evaluation import (
     episode_metrics,
     evaluate,
     evaluate_thesis_starts,
+    recorded_starts,
     summarise,
     thesis_starts,
     wilson_interval,
@@ -347,3 +348,13 @@ def test_evaluate_refuses_a_negative_fender_speed_and_records_the_one_used():
     result = evaluate("classical", "LP2-eta", episodes=1, max_steps=2, fender_speed=0.1)
     assert result.settings["fender_speed"] == 0.1
     assert evaluate("classical", "LP2-eta", episodes=1, max_steps=2).settings["fender_speed"] == 0.0
+
+
+def test_recorded_starts_run_the_same_episodes_again():
+    first = evaluate("classical", "LP4", episodes=3, seed=5, max_steps=40)
+    starts, targets = recorded_starts(first.records)
+    assert starts.shape == (3, 6) and targets.shape == (3, 3)
+    again = evaluate("classical", "LP4", starts=starts, targets=targets, max_steps=40)
+    for before, after in zip(first.records, again.records, strict=True):
+        assert after["return"] == pytest.approx(before["return"])
+        assert after["final_x_m"] == pytest.approx(before["final_x_m"])

@@ -346,8 +346,9 @@ class _Recorder:
         m = sim.measurements
         self.eta[row] = sim.eta
         self.nu[row] = m.nu
-        fender = m.fender if m.fender is not None else np.zeros_like(m.l)
-        self.flags[row] = np.stack([m.l, m.h, m.d_obs, fender], axis=1)
+        self.flags[row, :, :3] = np.stack([m.l, m.h, m.d_obs], axis=1)
+        if m.fender is not None:  # without fenders the column stays 0
+            self.flags[row, :, 3] = m.fender
 
     def record_step(self, t: int, sim: DockingSimulator, reward: np.ndarray, info: dict) -> None:
         self.record_state(t + 1, sim)
@@ -460,6 +461,14 @@ def closest_targets(phase: Phase, states: np.ndarray) -> np.ndarray:
     targets = np.tile(phase.target_pose, (len(states), 1))
     targets[:, 2] = headings[choice]
     return targets
+
+
+def recorded_starts(rows: list[dict[str, Any]]) -> tuple[np.ndarray, np.ndarray]:
+    """The start states ``(E, 6)`` [x, y, psi, u, v, r] and targets ``(E, 3)`` of episode records (rows of a
+    metrics.csv, or :attr:`Evaluation.records`), to run those episodes again."""
+    starts = [[float(row[f"start_{k}"]) for k in ("x", "y", "psi", "u", "v", "r")] for row in rows]
+    targets = [[float(row[f"target_{k}"]) for k in ("x", "y", "psi")] for row in rows]
+    return np.array(starts).reshape(-1, 6), np.array(targets).reshape(-1, 3)
 
 
 def with_fenders(phase: Phase, fender_speed: float | None) -> Phase:

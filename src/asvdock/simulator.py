@@ -18,7 +18,7 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit
 
-from asvdock.geometry import body_to_world, polygon_area, rotation_2d, wrap_angle, wrap_scalar
+from asvdock.geometry import body_to_world, polygon_area, rotation_2d, signed_distances, wrap_angle, wrap_scalar
 from asvdock.phases import ZONE_RANGE, Phase, near_field_of
 from asvdock.rewards import PhaseReward
 from asvdock.vessel import VesselParams, euler_step, euler_step_of, load_vessel, thrust, thrust_of, velocity_over_ground
@@ -151,18 +151,14 @@ class Scene:
         every vertex of the hull itself (the safety hull less its margin) is still inside the docking area.
         """
         area = self.phase.harbour.docking_area
-        outward = body_to_world(self.vessel.safety_hull, eta) @ area.A.T - area.b  # (N, K, m), > 0 beyond
-        hull_beyond = np.any(body_to_world(self.vessel.hull, eta) @ area.A.T - area.b > 0.0, axis=(1, 2))
+        beyond = signed_distances(body_to_world(self.vessel.safety_hull, eta), area.A, area.b) < 0.0  # (N, K, m)
         body_velocity = np.stack(
             [nu[:, None, 0] - nu[:, None, 2] * self.hull_y, nu[:, None, 1] + nu[:, None, 2] * self.hull_x], axis=-1
         )  # each vertex's velocity over ground (N, K, 2), body frame
         closing = np.einsum("nij,nkj->nki", rotation_2d(eta[:, 2]), body_velocity) @ area.A.T  # towards each edge
-        beyond = outward > 0.0
-        quay = np.zeros(len(area.b), dtype=bool)
-        quay[self.quay_lines] = True
-        too_fast = np.any(beyond & quay & (closing > fender_speed), axis=(1, 2))
-        off_quay = np.any(beyond & ~quay, axis=(1, 2))
-        return np.any(beyond, axis=(1, 2)) & ~too_fast & ~off_quay & ~hull_beyond
+        quay = np.isin(np.arange(len(area.b)), self.quay_lines)
+        crash = np.any(beyond & (~quay | (closing > fender_speed)), axis=(1, 2))
+        return np.any(beyond, axis=(1, 2)) & ~crash & area.contains(body_to_world(self.vessel.hull, eta))
 
     def contact(self, eta: np.ndarray) -> np.ndarray:
         """``l`` of vessels at ``eta``: True where a safety-hull vertex lies outside S_s."""

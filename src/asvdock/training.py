@@ -309,6 +309,14 @@ def normalisation_state(venv: VecNormalize) -> dict[str, Any]:
     }
 
 
+def restore_checkpoint(model: BaseAlgorithm, venv: VecNormalize, checkpoint: Path, state: dict[str, Any]) -> None:
+    """Load a checkpoint's weights and normalisation into ``model`` and ``venv``, and its step count
+    (``state``, its ``state.json``); an off-policy replay buffer is left to the caller."""
+    model.set_parameters(str(checkpoint / "model.zip"), exact_match=True, device="cpu")
+    restore_normalisation(venv, json.loads((checkpoint / "normalisation.json").read_text()))
+    model.num_timesteps = int(state["num_timesteps"])
+
+
 def restore_normalisation(venv: VecNormalize, state: dict[str, Any]) -> None:
     """Load statistics written by :func:`normalisation_state`."""
     venv.obs_rms.mean = np.asarray(state["obs_mean"], dtype=np.float64)
@@ -502,11 +510,9 @@ def _run_segment(
     venv = build_env(config, settings, monitor)
     model = build_model(config, settings, venv, run_dir, seed=config.seed + 1000 * state["segment"])
     if checkpoint is not None:
-        model.set_parameters(str(checkpoint / "model.zip"), exact_match=True, device="cpu")
-        restore_normalisation(venv, json.loads((checkpoint / "normalisation.json").read_text()))
+        restore_checkpoint(model, venv, checkpoint, state)
         if isinstance(model, OffPolicyAlgorithm) and (checkpoint / "replay_buffer.npz").exists():
             load_replay_buffer(model, checkpoint / "replay_buffer.npz")
-        model.num_timesteps = int(state["num_timesteps"])
     elif config.init_from:
         from asvdock.curriculum import transfer_initial_weights
 
@@ -567,10 +573,8 @@ def export_checkpoint(checkpoint: str | Path, out: str | Path, config_file: str 
     settings = resolved_settings(config)
     venv = build_env(config, settings, None)
     model = build_model(config, settings, venv, None, seed=config.seed)
-    model.set_parameters(str(checkpoint / "model.zip"), exact_match=True, device="cpu")
-    restore_normalisation(venv, json.loads((checkpoint / "normalisation.json").read_text()))
     state = json.loads((checkpoint / "state.json").read_text())
-    model.num_timesteps = int(state["num_timesteps"])
+    restore_checkpoint(model, venv, checkpoint, state)
     path = export_agent(model, venv, config, Path(out), state)
     venv.close()
     return path
