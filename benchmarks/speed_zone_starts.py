@@ -7,8 +7,11 @@ For each start outside the harbour faster than the limit, the constant decelerat
 its surge to the limit exactly at the speed zone's edge, ``(u^2 - limit^2) / (2 zone_gap)`` [m/s^2]
 (its straight-line distance, ``zone_gap``, as r_u measures it); prints the episodes with a speed
 violation and, per band of that deceleration, how many starts it holds and how many of them break the
-limit. With ``--agent`` (the evaluated agent) it replays the violating episodes and prints each one's
-highest surge inside the zone too. Used in docs/results.md.
+limit. With ``--agent`` (the evaluated agent) it replays the violating episodes (deterministic, as the
+evaluation) and prints for each one its highest surge inside the zone, its surge when the safety hull
+first lies wholly inside (h = 1) beside full astern's from the same start, and its mean surge force X
+and mean |sway force Y| [kN] before then: a ship whose X is near zero or forward has not braked astern
+and slows by hull drag alone. Used in docs/results.md.
 """
 
 from __future__ import annotations
@@ -21,7 +24,11 @@ from itertools import pairwise
 import numpy as np
 
 from asvdock.agents import load_agent
+from asvdock.controllers import constant_controller
+from asvdock.evaluation import evaluate, recorded_starts
 from asvdock.phases import load_phase, observing
+from asvdock.simulator import DockingSimulator
+from asvdock.vessel import ACTION_NAMES, thrust
 from sea_starts import started
 
 BANDS = (0.0, 0.02, 0.03, 0.04, 0.05, np.inf)
@@ -38,18 +45,36 @@ def needed_deceleration(rows: list[dict[str, str]], phase_name: str) -> np.ndarr
     return np.where(fast, (surge**2 - limit**2) / (2 * np.maximum(gap, 1e-9)), 0.0)
 
 
-def peak_surge_in_zone(agent_name: str, rows: list[dict[str, str]], phase_name: str) -> np.ndarray:
-    """(E,) [m/s] the highest surge inside the speed zone when the agent sails each episode (deterministic)."""
+def full_astern(phase) -> np.ndarray:
+    """The normalised action of full astern (f1 = f2 = their minimum, alpha = 0, f3 = 0) on ``phase``'s actuators:
+    the manoeuvre that ``admissible_braking`` tests."""
+    vessel = DockingSimulator(phase, 1).vessel
+    physical = np.zeros(5)
+    physical[:2] = vessel.action_low[:2]
+    indices = [ACTION_NAMES.index(name) for name in phase.actions]
+    return (physical[indices] - vessel.action_mean[indices]) / vessel.action_scale[indices]
+
+
+def replay_violations(agent_name: str, rows: list[dict[str, str]], phase_name: str) -> list[str]:
+    """One line per episode: the agent (deterministic) against full astern from the same start."""
     agent = load_agent(agent_name)
     phase = observing(load_phase(phase_name), agent.observation_names)
-    sim = started(phase, rows)
-    observations = sim.observations()
-    peak = np.zeros(len(rows))
-    for _ in range(phase.episode_steps):
-        observations, *_ = sim.step(agent.act(observations))
-        inside = sim.measurements.h > 0.5
-        peak = np.maximum(peak, np.where(inside, sim.measurements.nu[:, 0], 0.0))
-    return peak
+    starts, targets = recorded_starts(rows)
+    common = {"starts": starts, "targets": targets, "keep": len(rows)}
+    sailed = evaluate(agent, phase, **common).trajectories
+    braked = evaluate(constant_controller(full_astern(phase)), phase, **common).trajectories
+    vessel = DockingSimulator(phase, 1).vessel
+    lines = []
+    for mine, astern in zip(sailed, braked, strict=True):
+        entry, astern_entry = int(np.argmax(mine.h > 0.5)), int(np.argmax(astern.h > 0.5))
+        tau = thrust(vessel, mine.action[:entry])
+        lines.append(
+            f"at most {mine.nu[mine.h > 0.5, 0].max():.2f} m/s in the zone; at its edge ({entry} s) "
+            f"{mine.nu[entry, 0]:.2f} m/s, full astern {astern.nu[astern_entry, 0]:.2f} m/s; before it "
+            f"X {tau[:, 0].mean():.0f} kN, |Y| {np.abs(tau[:, 1]).mean():.0f} kN "
+            f"(full astern X {thrust(vessel, astern.action[:1])[0, 0]:.0f} kN)"
+        )
+    return lines
 
 
 def main() -> None:
@@ -64,11 +89,11 @@ def main() -> None:
     speeding = np.array([float(row["speed_violation_s"]) > 0 for row in rows])
     print(f"{len(rows)} starts, {speeding.sum()} with a speed violation")
     violating = np.flatnonzero(speeding)
-    peaks = peak_surge_in_zone(args.agent, [rows[i] for i in violating], args.phase) if args.agent else None
+    replays = replay_violations(args.agent, [rows[i] for i in violating], args.phase) if args.agent else None
     for order, index in enumerate(violating):
         row = rows[index]
-        peak = f", at most {peaks[order]:.2f} m/s in the zone" if peaks is not None else ""
-        print(f"  episode {row['episode']}: needs {need[index]:.4f} m/s^2, {row['speed_violation_s']} s over{peak}")
+        replay = f"; {replays[order]}" if replays is not None else ""
+        print(f"  episode {row['episode']}: needs {need[index]:.4f} m/s^2, {row['speed_violation_s']} s over{replay}")
     print("deceleration needed [m/s^2] | starts | with a violation")
     for low, high in pairwise(BANDS):
         band = (need > low) & (need <= high)
