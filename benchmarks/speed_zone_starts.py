@@ -11,7 +11,10 @@ limit. With ``--agent`` (the evaluated agent) it replays the violating episodes 
 evaluation) and prints for each one its highest surge inside the zone, its surge when the safety hull
 first lies wholly inside (h = 1) beside full astern's from the same start, and its mean surge force X
 and mean |sway force Y| [kN] before then: a ship whose X is near zero or forward has not braked astern
-and slows by hull drag alone. Used in docs/results.md.
+and slows by hull drag alone; then counts the episodes the agent still sails above the limit. Since
+the rows only name starts, ``METRICS`` may also be a replay file of speeding starts (another agent's
+``--failed-starts``, such as ``configs/experiments/lp5-speeding-starts.csv``), to see whether a new
+agent keeps to the limit from them. Used in docs/results.md.
 """
 
 from __future__ import annotations
@@ -55,8 +58,9 @@ def full_astern(phase) -> np.ndarray:
     return (physical[indices] - vessel.action_mean[indices]) / vessel.action_scale[indices]
 
 
-def replay_violations(agent_name: str, rows: list[dict[str, str]], phase_name: str) -> list[str]:
-    """One line per episode: the agent (deterministic) against full astern from the same start."""
+def replay_violations(agent_name: str, rows: list[dict[str, str]], phase_name: str) -> tuple[list[str], int]:
+    """One line per episode, the agent (deterministic) against full astern from the same start, and how
+    many of the episodes the agent still sails above the limit inside the zone."""
     agent = load_agent(agent_name)
     phase = observing(load_phase(phase_name), agent.observation_names)
     starts, targets = recorded_starts(rows)
@@ -64,17 +68,18 @@ def replay_violations(agent_name: str, rows: list[dict[str, str]], phase_name: s
     sailed = evaluate(agent, phase, **common).trajectories
     braked = evaluate(constant_controller(full_astern(phase)), phase, **common).trajectories
     vessel = DockingSimulator(phase, 1).vessel
-    lines = []
+    lines, still_speeding = [], 0
     for mine, astern in zip(sailed, braked, strict=True):
         entry, astern_entry = int(np.argmax(mine.h > 0.5)), int(np.argmax(astern.h > 0.5))
         tau = thrust(vessel, mine.action[:entry])
+        still_speeding += bool(mine.nu[mine.h > 0.5, 0].max() > phase.harbour.speed_limit)
         lines.append(
             f"at most {mine.nu[mine.h > 0.5, 0].max():.2f} m/s in the zone; at its edge ({entry} s) "
             f"{mine.nu[entry, 0]:.2f} m/s, full astern {astern.nu[astern_entry, 0]:.2f} m/s; before it "
             f"X {tau[:, 0].mean():.0f} kN, |Y| {np.abs(tau[:, 1]).mean():.0f} kN "
             f"(full astern X {thrust(vessel, astern.action[:1])[0, 0]:.0f} kN)"
         )
-    return lines
+    return lines, still_speeding
 
 
 def main() -> None:
@@ -89,11 +94,15 @@ def main() -> None:
     speeding = np.array([float(row["speed_violation_s"]) > 0 for row in rows])
     print(f"{len(rows)} starts, {speeding.sum()} with a speed violation")
     violating = np.flatnonzero(speeding)
-    replays = replay_violations(args.agent, [rows[i] for i in violating], args.phase) if args.agent else None
+    replays, still_speeding = (
+        replay_violations(args.agent, [rows[i] for i in violating], args.phase) if args.agent else (None, 0)
+    )
     for order, index in enumerate(violating):
         row = rows[index]
         replay = f"; {replays[order]}" if replays is not None else ""
         print(f"  episode {row['episode']}: needs {need[index]:.4f} m/s^2, {row['speed_violation_s']} s over{replay}")
+    if replays is not None:
+        print(f"{still_speeding} of {len(violating)} still break the limit when {args.agent} sails them")
     print("deceleration needed [m/s^2] | starts | with a violation")
     for low, high in pairwise(BANDS):
         band = (need > low) & (need <= high)

@@ -139,3 +139,40 @@ def test_a_checkpoint_exports_as_the_agent_of_that_point(tmp_path):
     np.testing.assert_array_equal(exported.raw_action(obs), final.raw_action(obs))
     with pytest.raises(FileNotFoundError, match="not a checkpoint"):
         export_checkpoint(tmp_path, tmp_path / "none.safetensors")
+
+
+def test_saturation_penalty_adds_the_gradient_of_its_loss():
+    import torch
+
+    from asvdock.training import SATURATION_BOUND, SaturationPenalty
+
+    output = torch.tensor([[3.0, -0.5], [-4.0, 2.5]], requires_grad=True)
+    upstream = torch.tensor([[0.1, 0.2], [0.3, 0.4]])
+    (SaturationPenalty.apply(output, 0.5) * upstream).sum().backward()
+    reference = output.detach().clone().requires_grad_(True)
+    loss = (reference * upstream).sum() + 0.5 * (torch.relu(reference.abs() - SATURATION_BOUND) ** 2).sum(1).mean()
+    loss.backward()
+    torch.testing.assert_close(output.grad, reference.grad)
+    assert output.grad[0, 1] == upstream[0, 1]  # inside the bound: untouched
+
+
+def test_saturation_penalty_pulls_a_saturated_mean_back_into_range():
+    import torch
+
+    config = tiny_config(bounded_mean=True, saturation_penalty=10.0, steps=512)
+    config.hyperparameters["learning_rate"] = 0.05  # 8 updates of Adam, each moving a bias by about this
+    settings = resolved_settings(config)
+    venv = build_env(config, settings, None)
+    model = build_model(config, settings, venv, None, seed=0)
+    with torch.no_grad():
+        model.policy.action_net.bias += 4.0  # every mean deep in tanh's saturation
+    before = model.policy.action_net.bias.detach().clone()
+    model.learn(512)
+    assert torch.all(model.policy.action_net.bias < before - 0.2)
+
+
+def test_saturation_penalty_needs_the_bounded_mean():
+    with pytest.raises(ConfigError, match="saturation_penalty"):
+        tiny_config(saturation_penalty=1.0).validate()
+    with pytest.raises(ConfigError, match="saturation_penalty"):
+        tiny_config(bounded_mean=True, saturation_penalty=-1.0).validate()

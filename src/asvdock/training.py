@@ -98,6 +98,11 @@ class TrainConfig:
     bounded_mean: bool = False
     """PPO only: the Gaussian's mean is tanh of the network's output (:class:`BoundedMeanPolicy`), so
     it stays inside the action range, where exploration noise changes the applied action."""
+    saturation_penalty: float = 0.0
+    """PPO with ``bounded_mean`` only: weight w of a loss ``w * mean(sum(relu(|z| - SATURATION_BOUND)^2))``
+    on the network's output z before the mean's tanh. Where |z| is large, tanh'(z) (0.004 at |z| = 3.4)
+    scales the policy gradient on the mean down, so the mean cannot leave the end of the range where
+    it sits (:class:`BoundedMeanPolicy`); 0: none."""
     squashed_gaussian: bool = False
     """PPO only: actions are tanh of a Gaussian sample, with the tanh's Jacobian in the log-likelihood
     (:class:`SquashedGaussianPolicy`, SAC's distribution), instead of a Gaussian clipped to the range."""
@@ -130,6 +135,10 @@ class TrainConfig:
             raise ConfigError("freeze_obs_statistics: keeps the statistics of an init_from source; this run has none")
         if self.bounded_mean and self.algo != "ppo":
             raise ConfigError("bounded_mean: a PPO option (the other algorithms' actors end in tanh already)")
+        if self.saturation_penalty < 0 or (self.saturation_penalty and not self.bounded_mean):
+            raise ConfigError(
+                f"saturation_penalty: a non-negative weight, with bounded_mean, got {self.saturation_penalty}"
+            )
         if self.squashed_gaussian and (self.algo != "ppo" or self.bounded_mean):
             raise ConfigError("squashed_gaussian: a PPO option, and one of it and bounded_mean at most")
         if self.exploration_std is not None and (
@@ -212,8 +221,38 @@ class BoundedMeanPolicy(ActorCriticPolicy):
     phase has.
     """
 
+    def __init__(self, *args, saturation_penalty: float = 0.0, **kwargs):
+        super().__init__(*args, **kwargs)
+        self.saturation_penalty = saturation_penalty
+
     def _get_action_dist_from_latent(self, latent_pi: torch.Tensor):
-        return self.action_dist.proba_distribution(torch.tanh(self.action_net(latent_pi)), self.log_std)
+        output = self.action_net(latent_pi)
+        if self.saturation_penalty and torch.is_grad_enabled():
+            output = SaturationPenalty.apply(output, self.saturation_penalty)
+        return self.action_dist.proba_distribution(torch.tanh(output), self.log_std)
+
+
+SATURATION_BOUND = 2.0
+"""|z| beyond which ``saturation_penalty`` acts: tanh(2) = 0.964 of the range, tanh'(2) = 0.07."""
+
+
+class SaturationPenalty(torch.autograd.Function):
+    """Identity forward; backward adds the gradient of ``w * mean over the batch of sum(relu(|z| - b)^2)``
+    (b = :data:`SATURATION_BOUND`), the loss of ``saturation_penalty``, to the incoming one. SB3's PPO
+    builds its loss inside ``train()``; entering here, where the policy makes the mean, keeps that loop
+    as it is (a pre-activation loss as rlkit's DDPG ``policy_pre_activation_weight``)."""
+
+    @staticmethod
+    def forward(ctx, output: torch.Tensor, weight: float) -> torch.Tensor:
+        ctx.save_for_backward(output)
+        ctx.weight = weight
+        return output.clone()
+
+    @staticmethod
+    def backward(ctx, grad: torch.Tensor):
+        (output,) = ctx.saved_tensors
+        excess = torch.relu(output.abs() - SATURATION_BOUND) * output.sign()
+        return grad + ctx.weight * 2.0 * excess / output.shape[0], None
 
 
 class SquashedGaussianPolicy(ActorCriticPolicy):
@@ -245,6 +284,8 @@ def build_model(
 ) -> BaseAlgorithm:
     """A fresh SB3 model for the config, on the CPU."""
     policy_kwargs = {"net_arch": settings["net_arch"], "activation_fn": ACTIVATION_CLASSES[settings["activation"]]}
+    if config.saturation_penalty:
+        policy_kwargs["saturation_penalty"] = config.saturation_penalty
     kwargs = dict(settings["kwargs"])
     if "action_noise" in settings:
         dim = venv.action_space.shape[0]
