@@ -144,35 +144,42 @@ def test_a_checkpoint_exports_as_the_agent_of_that_point(tmp_path):
 def test_saturation_penalty_adds_the_gradient_of_its_loss():
     import torch
 
-    from asvdock.training import SATURATION_BOUND, SaturationPenalty
+    from asvdock.training import SaturationPenalty
 
     output = torch.tensor([[3.0, -0.5], [-4.0, 2.5]], requires_grad=True)
     upstream = torch.tensor([[0.1, 0.2], [0.3, 0.4]])
-    (SaturationPenalty.apply(output, 0.5) * upstream).sum().backward()
+    (SaturationPenalty.apply(output, 0.5, 2.0) * upstream).sum().backward()
     reference = output.detach().clone().requires_grad_(True)
-    loss = (reference * upstream).sum() + 0.5 * (torch.relu(reference.abs() - SATURATION_BOUND) ** 2).sum(1).mean()
+    loss = (reference * upstream).sum() + 0.5 * (torch.relu(reference.abs() - 2.0) ** 2).sum(1).mean()
     loss.backward()
     torch.testing.assert_close(output.grad, reference.grad)
     assert output.grad[0, 1] == upstream[0, 1]  # inside the bound: untouched
 
 
-def test_saturation_penalty_pulls_a_saturated_mean_back_into_range():
+@pytest.mark.parametrize(("bounded_mean", "start", "bound"), [(True, 4.0, 2.0), (False, 3.0, 1.0)])
+def test_saturation_penalty_pulls_a_saturated_mean_back_into_range(bounded_mean, start, bound):
     import torch
 
-    config = tiny_config(bounded_mean=True, saturation_penalty=10.0, steps=512)
+    config = tiny_config(bounded_mean=bounded_mean, saturation_penalty=10.0, steps=512)
     config.hyperparameters["learning_rate"] = 0.05  # 8 updates of Adam, each moving a bias by about this
     settings = resolved_settings(config)
     venv = build_env(config, settings, None)
     model = build_model(config, settings, venv, None, seed=0)
+    assert model.policy.saturation_bound == bound
     with torch.no_grad():
-        model.policy.action_net.bias += 4.0  # every mean deep in tanh's saturation
+        model.policy.action_net.bias += start  # every mean (or what its tanh takes) beyond the bound
     before = model.policy.action_net.bias.detach().clone()
     model.learn(512)
     assert torch.all(model.policy.action_net.bias < before - 0.2)
 
 
-def test_saturation_penalty_needs_the_bounded_mean():
+def test_a_linear_mean_with_the_penalty_exports_as_a_linear_agent(tmp_path):
+    train(tiny_config(saturation_penalty=1.0), tmp_path / "run", progress=False)
+    assert load_agent(tmp_path / "run" / "agent.safetensors").layout.output == "linear"
+
+
+def test_saturation_penalty_is_a_non_negative_ppo_weight():
     with pytest.raises(ConfigError, match="saturation_penalty"):
-        tiny_config(saturation_penalty=1.0).validate()
+        tiny_config(algo="sac", saturation_penalty=1.0).validate()
     with pytest.raises(ConfigError, match="saturation_penalty"):
-        tiny_config(bounded_mean=True, saturation_penalty=-1.0).validate()
+        tiny_config(saturation_penalty=-1.0).validate()

@@ -99,10 +99,12 @@ class TrainConfig:
     """PPO only: the Gaussian's mean is tanh of the network's output (:class:`BoundedMeanPolicy`), so
     it stays inside the action range, where exploration noise changes the applied action."""
     saturation_penalty: float = 0.0
-    """PPO with ``bounded_mean`` only: weight w of a loss ``w * mean(sum(relu(|z| - SATURATION_BOUND)^2))``
-    on the network's output z before the mean's tanh. Where |z| is large, tanh'(z) (0.004 at |z| = 3.4)
-    scales the policy gradient on the mean down, so the mean cannot leave the end of the range where
-    it sits (:class:`BoundedMeanPolicy`); 0: none."""
+    """PPO (not with ``squashed_gaussian``): weight w of a loss ``w * mean(sum(relu(|z| - b)^2))`` on the
+    network's output z, the Gaussian's mean (b = 1, the action clip) or, with ``bounded_mean``, the
+    output before the mean's tanh (b = 2). Beyond the clip noise never changes the applied action,
+    and where |z| is large tanh'(z) (0.004 at |z| = 3.4) scales the policy gradient on the mean down:
+    either way the mean cannot leave the end of the range where it sits (:class:`SaturationPenalty`);
+    0: none."""
     squashed_gaussian: bool = False
     """PPO only: actions are tanh of a Gaussian sample, with the tanh's Jacobian in the log-likelihood
     (:class:`SquashedGaussianPolicy`, SAC's distribution), instead of a Gaussian clipped to the range."""
@@ -135,9 +137,9 @@ class TrainConfig:
             raise ConfigError("freeze_obs_statistics: keeps the statistics of an init_from source; this run has none")
         if self.bounded_mean and self.algo != "ppo":
             raise ConfigError("bounded_mean: a PPO option (the other algorithms' actors end in tanh already)")
-        if self.saturation_penalty < 0 or (self.saturation_penalty and not self.bounded_mean):
+        if self.saturation_penalty < 0 or (self.saturation_penalty and (self.algo != "ppo" or self.squashed_gaussian)):
             raise ConfigError(
-                f"saturation_penalty: a non-negative weight, with bounded_mean, got {self.saturation_penalty}"
+                f"saturation_penalty: a non-negative PPO weight (not squashed_gaussian), got {self.saturation_penalty}"
             )
         if self.squashed_gaussian and (self.algo != "ppo" or self.bounded_mean):
             raise ConfigError("squashed_gaussian: a PPO option, and one of it and bounded_mean at most")
@@ -211,48 +213,70 @@ class FrozenStatistics(RunningMeanStd):
         """Keep the statistics as they are."""
 
 
-class BoundedMeanPolicy(ActorCriticPolicy):
+TANH_SATURATION_BOUND = 2.0
+"""|z| beyond which ``saturation_penalty`` acts before a tanh: tanh(2) = 0.964 of the range, tanh'(2) = 0.07."""
+CLIP_SATURATION_BOUND = 1.0
+"""|mean| beyond which ``saturation_penalty`` acts on a linear mean: the action clip."""
+
+
+class PenalisedMeanPolicy(ActorCriticPolicy):
+    """SB3's PPO policy whose network output (the mean, or what makes it) may carry ``saturation_penalty``
+    beyond ``saturation_bound``; the parameters are ``MlpPolicy``'s."""
+
+    saturation_bound = CLIP_SATURATION_BOUND
+
+    def __init__(self, *args, saturation_penalty: float = 0.0, **kwargs):
+        super().__init__(*args, **kwargs)
+        self.saturation_penalty = saturation_penalty
+
+    def _penalised_output(self, latent_pi: torch.Tensor) -> torch.Tensor:
+        output = self.action_net(latent_pi)
+        if self.saturation_penalty and torch.is_grad_enabled():
+            output = SaturationPenalty.apply(output, self.saturation_penalty, self.saturation_bound)
+        return output
+
+
+class ClippedMeanPolicy(PenalisedMeanPolicy):
+    """``MlpPolicy`` (a Gaussian with a linear mean, the action clipped to [-1, 1]) with
+    ``saturation_penalty`` on the mean beyond the clip, where noise never changes the applied action."""
+
+    def _get_action_dist_from_latent(self, latent_pi: torch.Tensor):
+        return self.action_dist.proba_distribution(self._penalised_output(latent_pi), self.log_std)
+
+
+class BoundedMeanPolicy(PenalisedMeanPolicy):
     """SB3's PPO policy with the mean of its Gaussian squashed into (-1, 1) by tanh (``bounded_mean``).
 
     The environment clips actions to [-1, 1]; where SB3's unbounded mean lies beyond that, noise of
     the trained agents' size (a standard deviation near 0.1) never changes the applied action and
     the policy gradient there is zero. Its parameters are those of ``MlpPolicy``, so weights transfer
     between the two; an exported agent ends in tanh. For Box actions (a diagonal Gaussian), as every
-    phase has.
+    phase has. ``saturation_penalty`` acts on the output before the tanh.
     """
 
-    def __init__(self, *args, saturation_penalty: float = 0.0, **kwargs):
-        super().__init__(*args, **kwargs)
-        self.saturation_penalty = saturation_penalty
+    saturation_bound = TANH_SATURATION_BOUND
 
     def _get_action_dist_from_latent(self, latent_pi: torch.Tensor):
-        output = self.action_net(latent_pi)
-        if self.saturation_penalty and torch.is_grad_enabled():
-            output = SaturationPenalty.apply(output, self.saturation_penalty)
-        return self.action_dist.proba_distribution(torch.tanh(output), self.log_std)
-
-
-SATURATION_BOUND = 2.0
-"""|z| beyond which ``saturation_penalty`` acts: tanh(2) = 0.964 of the range, tanh'(2) = 0.07."""
+        return self.action_dist.proba_distribution(torch.tanh(self._penalised_output(latent_pi)), self.log_std)
 
 
 class SaturationPenalty(torch.autograd.Function):
-    """Identity forward; backward adds the gradient of ``w * mean over the batch of sum(relu(|z| - b)^2)``
-    (b = :data:`SATURATION_BOUND`), the loss of ``saturation_penalty``, to the incoming one. SB3's PPO
+    """Identity forward; backward adds the gradient of ``w * mean over the batch of sum(relu(|z| - b)^2)``,
+    the loss of ``saturation_penalty``, to the incoming one. SB3's PPO
     builds its loss inside ``train()``; entering here, where the policy makes the mean, keeps that loop
     as it is (a pre-activation loss as rlkit's DDPG ``policy_pre_activation_weight``)."""
 
     @staticmethod
-    def forward(ctx, output: torch.Tensor, weight: float) -> torch.Tensor:
+    def forward(ctx, output: torch.Tensor, weight: float, bound: float) -> torch.Tensor:
         ctx.save_for_backward(output)
-        ctx.weight = weight
+        ctx.weight, ctx.bound = weight, bound
         return output.clone()
 
     @staticmethod
     def backward(ctx, grad: torch.Tensor):
         (output,) = ctx.saved_tensors
-        excess = torch.relu(output.abs() - SATURATION_BOUND) * output.sign()
-        return grad + ctx.weight * 2.0 * excess / output.shape[0], None
+        excess = torch.relu(output.abs() - ctx.bound) * output.sign()
+        return grad + ctx.weight * 2.0 * excess / output.shape[0], None, None
 
 
 class SquashedGaussianPolicy(ActorCriticPolicy):
@@ -276,7 +300,9 @@ class SquashedGaussianPolicy(ActorCriticPolicy):
 def _policy_class(config: TrainConfig) -> type[ActorCriticPolicy] | str:
     if config.squashed_gaussian:
         return SquashedGaussianPolicy
-    return BoundedMeanPolicy if config.bounded_mean else "MlpPolicy"
+    if config.bounded_mean:
+        return BoundedMeanPolicy
+    return ClippedMeanPolicy if config.saturation_penalty else "MlpPolicy"
 
 
 def build_model(
