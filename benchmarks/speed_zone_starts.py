@@ -14,7 +14,9 @@ and mean |sway force Y| [kN] before then: a ship whose X is near zero or forward
 and slows by hull drag alone; then counts the episodes the agent still sails above the limit. Since
 the rows only name starts, ``METRICS`` may also be a replay file of speeding starts (another agent's
 ``--failed-starts``, such as ``configs/experiments/lp5-speeding-starts.csv``), to see whether a new
-agent keeps to the limit from them. Used in docs/results.md.
+agent keeps to the limit from them. With ``--brake-first SECONDS`` too it sails those episodes once more
+with full astern for their first SECONDS, then the agent, and prints the share that still speeds and
+the mean return (the phase's reward) of both ways. Used in docs/results.md.
 """
 
 from __future__ import annotations
@@ -82,11 +84,43 @@ def replay_violations(agent_name: str, rows: list[dict[str, str]], phase_name: s
     return lines, still_speeding
 
 
+def astern_first(agent, phase, seconds: int):
+    """A controller that holds full astern for the first ``seconds`` steps of the episodes, then lets the
+    agent sail (all episodes start together, as in :func:`asvdock.evaluation.evaluate`)."""
+    astern, steps = full_astern(phase), [0]
+
+    def act(observations: np.ndarray) -> np.ndarray:
+        steps[0] += 1
+        return np.tile(astern, (len(observations), 1)) if steps[0] <= seconds else agent.act(observations)
+
+    return act
+
+
+def compare_braking_first(agent_name: str, rows: list[dict[str, str]], phase_name: str, seconds: int) -> str:
+    """How the agent fares from these starts alone and after full astern for the first ``seconds``."""
+    agent = load_agent(agent_name)
+    phase = observing(load_phase(phase_name), agent.observation_names)
+    starts, targets = recorded_starts(rows)
+    parts = []
+    for label, controller in (("the agent", agent), (f"full astern for {seconds} s, then the agent", None)):
+        run = evaluate(controller or astern_first(agent, phase, seconds), phase, starts=starts, targets=targets)
+        returns = np.array([record["return"] for record in run.records])
+        parts.append(f"{label}: {run.summary['violation_rate']:.0%} speeding, mean return {returns.mean():.0f}")
+    return "; ".join(parts)
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("metrics", help="metrics.csv of asvdock evaluate")
     parser.add_argument("--phase", default="LP5")
     parser.add_argument("--agent", help="the evaluated agent: print the peak surge in the zone of each violation")
+    parser.add_argument(
+        "--brake-first",
+        type=int,
+        metavar="SECONDS",
+        help="with --agent: also sail the violating "
+        "episodes with full astern for the first SECONDS, then the agent, and compare",
+    )
     args = parser.parse_args()
     with open(args.metrics) as handle:
         rows = list(csv.DictReader(handle))
@@ -103,6 +137,8 @@ def main() -> None:
         print(f"  episode {row['episode']}: needs {need[index]:.4f} m/s^2, {row['speed_violation_s']} s over{replay}")
     if replays is not None:
         print(f"{still_speeding} of {len(violating)} still break the limit when {args.agent} sails them")
+    if args.agent and args.brake_first:
+        print(compare_braking_first(args.agent, [rows[i] for i in violating], args.phase, args.brake_first))
     print("deceleration needed [m/s^2] | starts | with a violation")
     for low, high in pairwise(BANDS):
         band = (need > low) & (need <= high)
