@@ -183,3 +183,28 @@ def test_saturation_penalty_is_a_non_negative_ppo_weight():
         tiny_config(algo="sac", saturation_penalty=1.0).validate()
     with pytest.raises(ConfigError, match="saturation_penalty"):
         tiny_config(saturation_penalty=-1.0).validate()
+
+
+def test_floored_tanh_lifts_only_the_gradient_back_towards_the_range():
+    import torch
+
+    from asvdock.training import FlooredTanh
+
+    output = torch.tensor([3.0, 3.0, -3.0, 0.5], requires_grad=True)
+    upstream = torch.tensor([1.0, -1.0, -1.0, 1.0])  # inward, outward, inward, mid-range
+    mean = FlooredTanh.apply(output, 0.1)
+    torch.testing.assert_close(mean, torch.tanh(output))
+    (mean * upstream).sum().backward()
+    slope = 1.0 - torch.tanh(output.detach()) ** 2
+    torch.testing.assert_close(output.grad, torch.tensor([0.1, -slope[1].item(), -0.1, slope[3].item()]))
+
+
+def test_tanh_gradient_floor_reaches_the_policy_and_needs_the_bounded_mean():
+    config = tiny_config(bounded_mean=True, tanh_gradient_floor=0.1)
+    settings = resolved_settings(config)
+    model = build_model(config, settings, build_env(config, settings, None), None, seed=0)
+    assert model.policy.tanh_gradient_floor == 0.1
+    with pytest.raises(ConfigError, match="tanh_gradient_floor"):
+        tiny_config(tanh_gradient_floor=0.1).validate()
+    with pytest.raises(ConfigError, match="tanh_gradient_floor"):
+        tiny_config(bounded_mean=True, tanh_gradient_floor=1.5).validate()

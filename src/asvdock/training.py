@@ -105,6 +105,11 @@ class TrainConfig:
     and where |z| is large tanh'(z) (0.004 at |z| = 3.4) scales the policy gradient on the mean down:
     either way the mean cannot leave the end of the range where it sits (:class:`SaturationPenalty`);
     0: none."""
+    tanh_gradient_floor: float = 0.0
+    """PPO with ``bounded_mean`` only: in training, the mean's tanh passes back at least this share of
+    the gradient, ``max(tanh'(z), floor)``, where the update would bring z back towards 0
+    (:class:`FlooredTanh`); the actions are unchanged. Where the output z sits deep in the tanh's
+    saturation, tanh'(z) (0.004 at |z| = 3.4) would scale such a step down by as much; 0: none."""
     squashed_gaussian: bool = False
     """PPO only: actions are tanh of a Gaussian sample, with the tanh's Jacobian in the log-likelihood
     (:class:`SquashedGaussianPolicy`, SAC's distribution), instead of a Gaussian clipped to the range."""
@@ -140,6 +145,10 @@ class TrainConfig:
         if self.saturation_penalty < 0 or (self.saturation_penalty and (self.algo != "ppo" or self.squashed_gaussian)):
             raise ConfigError(
                 f"saturation_penalty: a non-negative PPO weight (not squashed_gaussian), got {self.saturation_penalty}"
+            )
+        if not 0 <= self.tanh_gradient_floor <= 1 or (self.tanh_gradient_floor and not self.bounded_mean):
+            raise ConfigError(
+                f"tanh_gradient_floor: a share in [0, 1], with bounded_mean, got {self.tanh_gradient_floor}"
             )
         if self.squashed_gaussian and (self.algo != "ppo" or self.bounded_mean):
             raise ConfigError("squashed_gaussian: a PPO option, and one of it and bounded_mean at most")
@@ -256,8 +265,38 @@ class BoundedMeanPolicy(PenalisedMeanPolicy):
 
     saturation_bound = TANH_SATURATION_BOUND
 
+    def __init__(self, *args, tanh_gradient_floor: float = 0.0, **kwargs):
+        super().__init__(*args, **kwargs)
+        self.tanh_gradient_floor = tanh_gradient_floor
+
     def _get_action_dist_from_latent(self, latent_pi: torch.Tensor):
-        return self.action_dist.proba_distribution(torch.tanh(self._penalised_output(latent_pi)), self.log_std)
+        output = self._penalised_output(latent_pi)
+        if self.tanh_gradient_floor and torch.is_grad_enabled():
+            mean = FlooredTanh.apply(output, self.tanh_gradient_floor)
+        else:
+            mean = torch.tanh(output)
+        return self.action_dist.proba_distribution(mean, self.log_std)
+
+
+class FlooredTanh(torch.autograd.Function):
+    """tanh forward; backward ``grad * max(tanh'(z), floor)`` where gradient descent would move z towards 0
+    (``grad * z > 0``), else ``grad * tanh'(z)`` (``tanh_gradient_floor``). A mean held at an end of the
+    range by a saturated tanh can then be moved off it as fast as from the middle, while the push further
+    into saturation stays as weak as tanh makes it, so the outputs do not run off."""
+
+    @staticmethod
+    def forward(ctx, output: torch.Tensor, floor: float) -> torch.Tensor:
+        squashed = torch.tanh(output)
+        ctx.save_for_backward(output, squashed)
+        ctx.floor = floor
+        return squashed
+
+    @staticmethod
+    def backward(ctx, grad: torch.Tensor):
+        output, squashed = ctx.saved_tensors
+        slope = 1.0 - squashed * squashed
+        inward = grad * output > 0
+        return grad * torch.where(inward, slope.clamp(min=ctx.floor), slope), None
 
 
 class SaturationPenalty(torch.autograd.Function):
@@ -312,6 +351,8 @@ def build_model(
     policy_kwargs = {"net_arch": settings["net_arch"], "activation_fn": ACTIVATION_CLASSES[settings["activation"]]}
     if config.saturation_penalty:
         policy_kwargs["saturation_penalty"] = config.saturation_penalty
+    if config.tanh_gradient_floor:
+        policy_kwargs["tanh_gradient_floor"] = config.tanh_gradient_floor
     kwargs = dict(settings["kwargs"])
     if "action_noise" in settings:
         dim = venv.action_space.shape[0]
