@@ -185,18 +185,18 @@ def test_saturation_penalty_is_a_non_negative_ppo_weight():
         tiny_config(saturation_penalty=-1.0).validate()
 
 
-def test_floored_tanh_lifts_only_the_gradient_back_towards_the_range():
+def test_floored_tanh_keeps_the_tanh_and_floors_its_gradient():
     import torch
 
     from asvdock.training import FlooredTanh
 
-    output = torch.tensor([3.0, 3.0, -3.0, 0.5], requires_grad=True)
-    upstream = torch.tensor([1.0, -1.0, -1.0, 1.0])  # inward, outward, inward, mid-range
+    output = torch.tensor([3.0, -3.0, 0.5], requires_grad=True)
+    upstream = torch.tensor([1.0, -1.0, 2.0])
     mean = FlooredTanh.apply(output, 0.1)
     torch.testing.assert_close(mean, torch.tanh(output))
     (mean * upstream).sum().backward()
-    slope = 1.0 - torch.tanh(output.detach()) ** 2
-    torch.testing.assert_close(output.grad, torch.tensor([0.1, -slope[1].item(), -0.1, slope[3].item()]))
+    mid_slope = float(1.0 - np.tanh(0.5) ** 2)  # above the floor: tanh's own
+    torch.testing.assert_close(output.grad, torch.tensor([0.1, -0.1, 2.0 * mid_slope]))
 
 
 def test_tanh_gradient_floor_reaches_the_policy_and_needs_the_bounded_mean():

@@ -107,9 +107,9 @@ class TrainConfig:
     0: none."""
     tanh_gradient_floor: float = 0.0
     """PPO with ``bounded_mean`` only: in training, the mean's tanh passes back at least this share of
-    the gradient, ``max(tanh'(z), floor)``, where the update would bring z back towards 0
-    (:class:`FlooredTanh`); the actions are unchanged. Where the output z sits deep in the tanh's
-    saturation, tanh'(z) (0.004 at |z| = 3.4) would scale such a step down by as much; 0: none."""
+    the gradient, ``max(tanh'(z), floor)`` (:class:`FlooredTanh`); the actions are unchanged. Where the
+    output z sits deep in the tanh's saturation, tanh'(z) (0.004 at |z| = 3.4) would scale the policy
+    gradient on the mean down by as much; 0: none."""
     squashed_gaussian: bool = False
     """PPO only: actions are tanh of a Gaussian sample, with the tanh's Jacobian in the log-likelihood
     (:class:`SquashedGaussianPolicy`, SAC's distribution), instead of a Gaussian clipped to the range."""
@@ -279,24 +279,23 @@ class BoundedMeanPolicy(PenalisedMeanPolicy):
 
 
 class FlooredTanh(torch.autograd.Function):
-    """tanh forward; backward ``grad * max(tanh'(z), floor)`` where gradient descent would move z towards 0
-    (``grad * z > 0``), else ``grad * tanh'(z)`` (``tanh_gradient_floor``). A mean held at an end of the
-    range by a saturated tanh can then be moved off it as fast as from the middle, while the push further
-    into saturation stays as weak as tanh makes it, so the outputs do not run off."""
+    """tanh forward; backward ``grad * max(tanh'(z), floor)`` (``tanh_gradient_floor``): a mean held at an
+    end of the range by a saturated tanh moves with the policy gradient as fast as from the middle. The
+    floor acts in both directions: lifting only the steps back towards the range turns the policy
+    gradient's noise at a saturated mean, zero on average, into a steady pull inwards
+    (configs/experiments/README.md, lp5-tanh-floor-inward)."""
 
     @staticmethod
     def forward(ctx, output: torch.Tensor, floor: float) -> torch.Tensor:
         squashed = torch.tanh(output)
-        ctx.save_for_backward(output, squashed)
+        ctx.save_for_backward(squashed)
         ctx.floor = floor
         return squashed
 
     @staticmethod
     def backward(ctx, grad: torch.Tensor):
-        output, squashed = ctx.saved_tensors
-        slope = 1.0 - squashed * squashed
-        inward = grad * output > 0
-        return grad * torch.where(inward, slope.clamp(min=ctx.floor), slope), None
+        (squashed,) = ctx.saved_tensors
+        return grad * (1.0 - squashed * squashed).clamp(min=ctx.floor), None
 
 
 class SaturationPenalty(torch.autograd.Function):
