@@ -260,7 +260,8 @@ class BoundedMeanPolicy(PenalisedMeanPolicy):
     the trained agents' size (a standard deviation near 0.1) never changes the applied action and
     the policy gradient there is zero. Its parameters are those of ``MlpPolicy``, so weights transfer
     between the two; an exported agent ends in tanh. For Box actions (a diagonal Gaussian), as every
-    phase has. ``saturation_penalty`` acts on the output before the tanh.
+    phase has. ``saturation_penalty`` acts on the output before the tanh; ``tanh_gradient_floor`` floors
+    the tanh's gradient in training (:class:`FlooredTanh`).
     """
 
     saturation_bound = TANH_SATURATION_BOUND
@@ -300,9 +301,9 @@ class FlooredTanh(torch.autograd.Function):
 
 class SaturationPenalty(torch.autograd.Function):
     """Identity forward; backward adds the gradient of ``w * mean over the batch of sum(relu(|z| - b)^2)``,
-    the loss of ``saturation_penalty``, to the incoming one. SB3's PPO
-    builds its loss inside ``train()``; entering here, where the policy makes the mean, keeps that loop
-    as it is (a pre-activation loss as rlkit's DDPG ``policy_pre_activation_weight``)."""
+    the loss of ``saturation_penalty``, to the incoming one. SB3's PPO builds its loss inside
+    ``train()``; entering here, where the policy makes the mean, keeps that loop as it is (a loss on the
+    output before the tanh as rlkit's DDPG ``policy_pre_activation_weight``)."""
 
     @staticmethod
     def forward(ctx, output: torch.Tensor, weight: float, bound: float) -> torch.Tensor:
