@@ -36,8 +36,9 @@ BUNDLE = {
     "LP4-penalty": ("lp4-penalty-strong/agent.safetensors", "LP4-penalty"),
     "LP4-penalty-thesis": ("bundle/LP4-penalty/agent.safetensors", None),
     "LP4-extended": ("lp4-extended-precise/agent.safetensors", "LP4-extended"),
-    "LP5": ("lp5-brake-replay-3/agent.safetensors", "LP5"),
+    "LP5": ("lp5-tanh-floor/agent.safetensors", "LP5"),
     "LP5-precise": ("lp5-precise-3M.safetensors", "LP5"),
+    "LP5-replay": ("lp5-brake-replay-3/agent.safetensors", "LP5"),
     "LP5-thesis": ("bundle/LP5/agent.safetensors", None),
 }
 """Bundled name -> (agent file under --runs, thesis phase to evaluate on if trained on a variant).
@@ -72,7 +73,10 @@ Every run comes from a committed config (the first line of each names its comman
   (then ``--resume --steps 5000000``), then ``runs/lp5-brake-bounded-explore`` from that (then
   ``--resume --steps 6000000``), then ``runs/lp5-brake-replay`` from that, ``runs/lp5-brake-replay-2``
   and ``-replay-3`` in turn (the replayed starts, ``configs/experiments/lp5-failed-starts*.csv``, come
-  from the evaluations the configs name), bundled as LP5; the LP5 agent bundled before these is kept as LP5-precise;
+  from the evaluations the configs name), bundled as LP5 until 2026-12-18 and now as LP5-replay; the LP5 agent
+  bundled before these is kept as LP5-precise; ``runs/lp5-speed-critic`` (from LP5-replay's agent file,
+  ``init_from = "LP5-replay"``), then ``runs/lp5-tanh-floor`` from it (then ``--resume --steps 40000000``),
+  bundled as LP5;
   ``runs/lp4-approach-3`` (from the bundled LP4's agent file, ``init_from = "LP4"``), then
   ``runs/lp4-approach-3-sdd1-ddot4`` from it, bundled as LP4-current.
 """
