@@ -21,41 +21,26 @@ at no more than 0.1 m/s. Used in docs/results.md.
 
 from __future__ import annotations
 
-import argparse
-import csv
-
 import numpy as np
 
-from asvdock.agents import load_agent
 from asvdock.evaluation import evaluate, recorded_starts, with_fenders
 from asvdock.geometry import body_to_world
-from asvdock.phases import load_phase, observing
 from asvdock.simulator import DockingSimulator
+from replays import metric_rows, replay_parser, replay_setup
 
 CLOSE = 2.0
 """[m] Clearance below which a step counts as close to an edge."""
 
 
-def contact_rows(path: str) -> list[dict[str, str]]:
-    with open(path) as handle:
-        return [row for row in csv.DictReader(handle) if row["contact"] == "True"]
-
-
 def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("agent")
-    parser.add_argument("metrics", help="metrics.csv of asvdock evaluate")
-    parser.add_argument("--phase", help="the evaluation's phase (default: the agent's evaluation phase)")
-    parser.add_argument("--current", nargs=2, type=float, metavar=("SPEED", "DIRECTION"))
+    parser = replay_parser(__doc__)
     parser.add_argument("--fender-speed", type=float, help="fenders on the quay, as asvdock evaluate [m/s]")
     args = parser.parse_args()
-    rows = contact_rows(args.metrics)
+    rows = metric_rows(args.metrics, lambda row: row["contact"] == "True")
     if not rows:
         parser.error(f"{args.metrics} has no episode that ended in contact")
-    agent = load_agent(args.agent)
-    phase = observing(load_phase(args.phase or agent.evaluation_phase), agent.observation_names)
+    agent, phase, current = replay_setup(args)
     phase = with_fenders(phase, args.fender_speed)
-    current = None if args.current is None else (args.current[0], float(np.deg2rad(args.current[1])))
     starts, targets = recorded_starts(rows)
     run = evaluate(agent, phase, starts=starts, targets=targets, current=current, keep=len(rows))
     scene = DockingSimulator(phase, 1, current=current).scene

@@ -14,38 +14,21 @@ docs/results.md.
 
 from __future__ import annotations
 
-import argparse
-import csv
-
-import numpy as np
-
-from asvdock.agents import load_agent
 from asvdock.evaluation import evaluate, recorded_starts
-from asvdock.phases import load_phase
+from replays import metric_rows, replay_parser, replay_setup
 
 REPORT_EVERY = 600
 """[s] Interval of the printed distances to the target."""
 
 
-def failed_without_contact(path: str) -> list[dict[str, str]]:
-    with open(path) as handle:
-        return [row for row in csv.DictReader(handle) if row["success"] == "False" and row["contact"] == "False"]
-
-
 def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("agent")
-    parser.add_argument("metrics", help="metrics.csv of asvdock evaluate")
-    parser.add_argument("--phase", help="the evaluation's phase (default: the agent's evaluation phase)")
-    parser.add_argument("--current", nargs=2, type=float, metavar=("SPEED", "DIRECTION"))
+    parser = replay_parser(__doc__)
     parser.add_argument("--steps", type=int, default=3000, help="length of the replayed episodes [s]")
     args = parser.parse_args()
-    rows = failed_without_contact(args.metrics)
+    rows = metric_rows(args.metrics, lambda row: row["success"] == "False" and row["contact"] == "False")
     if not rows:
         parser.error(f"{args.metrics} has no episode that failed without contact")
-    agent = load_agent(args.agent)
-    phase = load_phase(args.phase or agent.evaluation_phase)
-    current = None if args.current is None else (args.current[0], float(np.deg2rad(args.current[1])))
+    agent, phase, current = replay_setup(args)
     starts, targets = recorded_starts(rows)
     run = evaluate(agent, phase, starts=starts, targets=targets, current=current, max_steps=args.steps, keep=len(rows))
     times = list(range(REPORT_EVERY, args.steps + 1, REPORT_EVERY))

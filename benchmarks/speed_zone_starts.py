@@ -32,8 +32,7 @@ from asvdock.agents import load_agent
 from asvdock.controllers import constant_controller
 from asvdock.evaluation import evaluate, recorded_starts
 from asvdock.phases import load_phase, observing
-from asvdock.simulator import DockingSimulator
-from asvdock.vessel import ACTION_NAMES, thrust
+from asvdock.vessel import ACTION_NAMES, load_vessel, thrust
 from sea_starts import started
 
 BANDS = (0.0, 0.02, 0.03, 0.04, 0.05, np.inf)
@@ -50,44 +49,42 @@ def needed_deceleration(rows: list[dict[str, str]], phase_name: str) -> np.ndarr
     return np.where(fast, (surge**2 - limit**2) / (2 * np.maximum(gap, 1e-9)), 0.0)
 
 
-def full_astern(phase) -> np.ndarray:
+def full_astern(phase, vessel) -> np.ndarray:
     """The normalised action of full astern (f1 = f2 = their minimum, alpha = 0, f3 = 0) on ``phase``'s actuators:
     the manoeuvre that ``admissible_braking`` tests."""
-    vessel = DockingSimulator(phase, 1).vessel
     physical = np.zeros(5)
     physical[:2] = vessel.action_low[:2]
     indices = [ACTION_NAMES.index(name) for name in phase.actions]
     return (physical[indices] - vessel.action_mean[indices]) / vessel.action_scale[indices]
 
 
-def replay_violations(agent_name: str, rows: list[dict[str, str]], phase_name: str) -> tuple[list[str], int]:
+def replay_violations(agent, phase, rows: list[dict[str, str]]) -> tuple[list[str], int]:
     """One line per episode, the agent (deterministic) against full astern from the same start, and how
     many of the episodes the agent still sails above the limit inside the zone."""
-    agent = load_agent(agent_name)
-    phase = observing(load_phase(phase_name), agent.observation_names)
+    vessel = load_vessel()  # the simulator's
     starts, targets = recorded_starts(rows)
     common = {"starts": starts, "targets": targets, "keep": len(rows)}
     sailed = evaluate(agent, phase, **common).trajectories
-    braked = evaluate(constant_controller(full_astern(phase)), phase, **common).trajectories
-    vessel = DockingSimulator(phase, 1).vessel
+    braked = evaluate(constant_controller(full_astern(phase, vessel)), phase, **common).trajectories
+    astern_force = thrust(vessel, braked[0].action[:1])[0, 0]
     lines, still_speeding = [], 0
     for mine, astern in zip(sailed, braked, strict=True):
         entry, astern_entry = int(np.argmax(mine.h > 0.5)), int(np.argmax(astern.h > 0.5))
         tau = thrust(vessel, mine.action[:entry])
-        still_speeding += bool(mine.nu[mine.h > 0.5, 0].max() > phase.harbour.speed_limit)
+        peak = mine.nu[mine.h > 0.5, 0].max()
+        still_speeding += bool(peak > phase.harbour.speed_limit)
         lines.append(
-            f"at most {mine.nu[mine.h > 0.5, 0].max():.2f} m/s in the zone; at its edge ({entry} s) "
-            f"{mine.nu[entry, 0]:.2f} m/s, full astern {astern.nu[astern_entry, 0]:.2f} m/s; before it "
-            f"X {tau[:, 0].mean():.0f} kN, |Y| {np.abs(tau[:, 1]).mean():.0f} kN "
-            f"(full astern X {thrust(vessel, astern.action[:1])[0, 0]:.0f} kN)"
+            f"at most {peak:.2f} m/s in the zone; at its edge ({entry} s) {mine.nu[entry, 0]:.2f} m/s, full astern "
+            f"{astern.nu[astern_entry, 0]:.2f} m/s; before it X {tau[:, 0].mean():.0f} kN, "
+            f"|Y| {np.abs(tau[:, 1]).mean():.0f} kN (full astern X {astern_force:.0f} kN)"
         )
     return lines, still_speeding
 
 
-def astern_first(agent, phase, seconds: int):
-    """A controller that holds full astern for the first ``seconds`` steps of the episodes, then lets the
-    agent sail (all episodes start together, as in :func:`asvdock.evaluation.evaluate`)."""
-    astern, steps = full_astern(phase), [0]
+def astern_first(agent, astern: np.ndarray, seconds: int):
+    """A controller that holds the action ``astern`` for the first ``seconds`` steps of the episodes, then
+    lets the agent sail (all episodes start together, as in :func:`asvdock.evaluation.evaluate`)."""
+    steps = [0]
 
     def act(observations: np.ndarray) -> np.ndarray:
         steps[0] += 1
@@ -96,14 +93,13 @@ def astern_first(agent, phase, seconds: int):
     return act
 
 
-def compare_braking_first(agent_name: str, rows: list[dict[str, str]], phase_name: str, seconds: int) -> str:
+def compare_braking_first(agent, phase, rows: list[dict[str, str]], seconds: int) -> str:
     """How the agent fares from these starts alone and after full astern for the first ``seconds``."""
-    agent = load_agent(agent_name)
-    phase = observing(load_phase(phase_name), agent.observation_names)
     starts, targets = recorded_starts(rows)
+    braking_first = astern_first(agent, full_astern(phase, load_vessel()), seconds)
     parts = []
-    for label, controller in (("the agent", agent), (f"full astern for {seconds} s, then the agent", None)):
-        run = evaluate(controller or astern_first(agent, phase, seconds), phase, starts=starts, targets=targets)
+    for label, controller in (("the agent", agent), (f"full astern for {seconds} s, then the agent", braking_first)):
+        run = evaluate(controller, phase, starts=starts, targets=targets)
         returns = np.array([record["return"] for record in run.records])
         parts.append(f"{label}: {run.summary['violation_rate']:.0%} speeding, mean return {returns.mean():.0f}")
     return "; ".join(parts)
@@ -128,17 +124,20 @@ def main() -> None:
     speeding = np.array([float(row["speed_violation_s"]) > 0 for row in rows])
     print(f"{len(rows)} starts, {speeding.sum()} with a speed violation")
     violating = np.flatnonzero(speeding)
-    replays, still_speeding = (
-        replay_violations(args.agent, [rows[i] for i in violating], args.phase) if args.agent else (None, 0)
-    )
+    replays, still_speeding = None, 0
+    if args.agent:
+        agent = load_agent(args.agent)
+        phase = observing(load_phase(args.phase), agent.observation_names)
+        episodes = [rows[i] for i in violating]
+        replays, still_speeding = replay_violations(agent, phase, episodes)
     for order, index in enumerate(violating):
         row = rows[index]
         replay = f"; {replays[order]}" if replays is not None else ""
         print(f"  episode {row['episode']}: needs {need[index]:.4f} m/s^2, {row['speed_violation_s']} s over{replay}")
     if replays is not None:
         print(f"{still_speeding} of {len(violating)} still break the limit when {args.agent} sails them")
-    if args.agent and args.brake_first:
-        print(compare_braking_first(args.agent, [rows[i] for i in violating], args.phase, args.brake_first))
+        if args.brake_first:
+            print(compare_braking_first(agent, phase, episodes, args.brake_first))
     print("deceleration needed [m/s^2] | starts | with a violation")
     for low, high in pairwise(BANDS):
         band = (need > low) & (need <= high)
