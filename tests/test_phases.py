@@ -186,6 +186,20 @@ def test_open_keep_trades_open_water_starts_for_starts_beside_the_walls(tmp_path
     assert abs(np.median(clearances[1][near[1]]) - np.median(clearances[0][near[0]])) < 3.0  # the same kind
 
 
+@pytest.mark.parametrize("name", ["LP2-a", "LP3"])
+def test_recoverable_starts_are_the_phases_less_those_the_shield_cannot_keep_clear(name):
+    from asvdock.shield import ContactShield
+
+    draws = []
+    for phase in (cached_phase(name), load_phase(f"{name}-recoverable")):
+        sim = DockingSimulator(phase, 2000)
+        eta, nu_r, _, speed, direction = sim.sample_starts(np.random.default_rng(7), 2000)
+        draws.append((eta, ContactShield(sim).recoverable(eta, nu_r, speed, direction)))
+    assert 0 < np.sum(~draws[0][1]) < 20  # the thesis's distribution has a few (0.2-0.25 %)
+    assert np.all(draws[1][1])
+    assert abs(np.median(draws[1][0][:, 0]) - np.median(draws[0][0][:, 0])) < 5.0  # otherwise the same draws
+
+
 REPLAY_HEADER = "start_x,start_y,start_psi,start_u,start_v,start_r,success\n"
 
 

@@ -241,3 +241,29 @@ def test_a_retreat_that_cannot_get_clear_hands_back_after_the_horizon():
 def test_retreat_settings_are_checked():
     with pytest.raises(ValueError, match="retreat"):
         ContactShield(DockingSimulator(load_phase("LP4"), 1), retreat_after_s=0.0)
+
+
+UNRECOVERABLE_LP2_START = [643.79, 545.12, -0.535, 0.46, 0.0, 0.0]
+"""The start of the bundled LP2-a's test episode 468 (`--seed 0`): 0.46 m/s, 8 cm off a wall it heads
+for; the agent touches it after 4 s, with or without the shield."""
+
+
+def test_a_start_is_recoverable_where_stopping_at_once_keeps_the_ship_clear():
+    sim = DockingSimulator(load_phase("LP2-a"), 3)
+    states = np.array([UNRECOVERABLE_LP2_START, BESIDE_EAST_WALL[0], [800.0, 600.0, 1.0, 0.3, 0.0, 0.0]])
+    sim.reset(np.random.default_rng(0), states=states)
+    shield = ContactShield(sim)
+    still = np.zeros(3)
+    recoverable = shield.recoverable(sim.eta, sim.nu_r, still, still)
+    np.testing.assert_array_equal(recoverable, [False, True, True])
+
+
+@pytest.mark.parametrize(("current_speed", "recoverable"), [(0.0, True), (0.25, True), (0.75, False)])
+def test_a_start_beside_a_wall_is_unrecoverable_where_the_current_pushes_it_on_faster_than_thrust_holds(
+    current_speed, recoverable
+):
+    sim = DockingSimulator(load_phase("LP4"), 1)
+    sim.reset(np.random.default_rng(0), states=np.array(BESIDE_EAST_WALL))
+    shield = ContactShield(sim)
+    towards_the_wall = np.array([np.pi / 2])
+    assert shield.recoverable(sim.eta, sim.nu_r, np.array([current_speed]), towards_the_wall)[0] == recoverable

@@ -106,6 +106,10 @@ VARIANT_PHASES = (
     "LP5-brake-zone",
     "LP5-shield",
     "LP5-shielded",
+    "LP2-a-recoverable",
+    "LP2-eta-recoverable",
+    "LP3-recoverable",
+    "LP4-recoverable",
 )
 """Bundled variants that are not in the thesis (each file says what it changes and why)."""
 KNOWN_PHASES = BUNDLED_PHASES + VARIANT_PHASES
@@ -187,6 +191,10 @@ class StartConfig:
     """Absolute heading range [rad] of sea starts (LP5)."""
     admissible_braking: bool = False
     """Keep a sea start only if full astern stops it without contact or speeding (spec 7)."""
+    recoverable: bool = False
+    """Keep a start only if the contact shield's backup manoeuvre from it stops the vessel without contact
+    or speeding (:meth:`asvdock.shield.ContactShield.recoverable`; variants: the thesis's distribution
+    puts a few ships so close to a wall for their speed that no stop keeps them off it)."""
     current_speed: tuple[float, float] = (0.0, 0.0)
     """Per-episode current speed range [m/s] (variants; the thesis phases have none)."""
     current_direction: tuple[float, float] = (0.0, 0.0)
@@ -446,6 +454,7 @@ def _start(table: dict[str, Any], where: str) -> StartConfig:
         surge=as_range(require(table, "surge", where), f"{where}.surge"),
         target_heading_offsets=tuple(float(o) for o in offsets),
         admissible_braking=as_bool(table.get("admissible_braking", False), f"{where}.admissible_braking"),
+        recoverable=as_bool(table.get("recoverable", False), f"{where}.recoverable"),
         near_fraction=as_float(table.get("near_fraction", 0.0), f"{where}.near_fraction", 0.0, 1.0),
         harbour_keep=_harbour_keep(table, where, "sea_surge" in optional),
         open_keep=_share(table, "open_keep", where),

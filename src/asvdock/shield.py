@@ -183,13 +183,31 @@ class ContactShield:
 
     def stopping_action(self, eta: np.ndarray, nu_r: np.ndarray, rows: np.ndarray | slice = ALL) -> np.ndarray:
         """Policy-style actions ``(M, k)`` in [-1, 1] of the stopping manoeuvre for vessels ``rows`` at these states."""
-        return self._manoeuvre_action(eta, nu_r, rows, hold=None)
+        return self._manoeuvre_action(eta, nu_r, self._current_of(rows), hold=None)
 
     def holding_action(
         self, eta: np.ndarray, nu_r: np.ndarray, hold: np.ndarray, rows: np.ndarray | slice = ALL
     ) -> np.ndarray:
         """Policy-style actions ``(M, k)`` of station keeping at the poses ``hold`` ``(M, 3)`` [m, m, rad]."""
-        return self._manoeuvre_action(eta, nu_r, rows, hold=hold)
+        return self._manoeuvre_action(eta, nu_r, self._current_of(rows), hold=hold)
+
+    def _current_of(self, rows: np.ndarray | slice) -> tuple[np.ndarray, np.ndarray]:
+        return self.simulator.current_speed[rows], self.simulator.current_direction[rows]
+
+    def recoverable(
+        self, eta: np.ndarray, nu_r: np.ndarray, current_speed: np.ndarray, current_direction: np.ndarray
+    ) -> np.ndarray:
+        """``(M,)``: True where the backup manoeuvre, from these states (``nu_r`` relative to these currents
+        [m/s], [rad]) and held for the horizon, predicts neither contact nor speeding in the speed zone:
+        stopping, or under a current with ``station_keeping`` holding the pose. Where it is False, the
+        shield cannot keep the ship clear (module doc); the ``recoverable`` start option redraws such starts."""
+        current = (current_speed, current_direction)
+        action = self._manoeuvre_action(eta, nu_r, current, hold=None)
+        if self.station_keeping:
+            drifting = current_speed != 0.0
+            action[drifting] = self._manoeuvre_action(eta, nu_r, current, hold=eta)[drifting]
+        first = thrust(self.simulator.vessel, self.simulator.physical_action(action))
+        return self._predicts_safe((eta, nu_r, first, current_speed, current_direction))
 
     def backup_action(
         self, eta: np.ndarray, nu_r: np.ndarray, hold: np.ndarray, rows: np.ndarray | slice = ALL
@@ -202,11 +220,11 @@ class ContactShield:
             action[drifting] = self.holding_action(eta, nu_r, hold, rows)[drifting]
         return action
 
-    def _manoeuvre_action(self, eta, nu_r, rows, hold) -> np.ndarray:
-        """Stopping (``hold`` None) or station keeping at ``hold``, allocated and normalised (see module doc)."""
+    def _manoeuvre_action(self, eta, nu_r, current, hold) -> np.ndarray:
+        """Stopping (``hold`` None) or station keeping at ``hold``, allocated and normalised (see module doc);
+        ``current``: the vessels' (speed, direction)."""
         sim = self.simulator
         psi = eta[:, 2]
-        current = (sim.current_speed[rows], sim.current_direction[rows])
         tau = -self.damping_gain * velocity_over_ground(nu_r, psi, current)
         if hold is not None:
             error = eta - hold
@@ -222,8 +240,11 @@ class ContactShield:
         after the step), predicts neither contact nor speeding in the speed zone."""
         sim = self.simulator
         first = thrust(sim.vessel, sim.physical_action(action))
-        safe = np.empty(len(first), dtype=bool)
-        state = (sim.eta[rows], sim.nu_r[rows], first, sim.current_speed[rows], sim.current_direction[rows])
+        return self._predicts_safe((sim.eta[rows], sim.nu_r[rows], first, *self._current_of(rows)))
+
+    def _predicts_safe(self, state: tuple[np.ndarray, ...]) -> np.ndarray:
+        """:func:`_stops_safely_vessels` on ``(eta, nu_r, first thrust, current speed, current direction)``."""
+        safe = np.empty(len(state[0]), dtype=bool)
         _stops_safely_vessels(state, *self._kernel_constants, self.station_keeping, safe)
         return safe
 

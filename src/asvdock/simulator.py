@@ -537,6 +537,7 @@ class DockingSimulator:
         self._action_shape = (n, len(self.action_indices))
         self._rate_penalty = "rate" in phase.reward.terms
         self._shield = None
+        self._shield_of_starts = None
         self._replay_states = np.asarray(phase.start.replay_states).reshape(-1, 6)
         self._replay_currents = np.asarray(phase.start.replay_currents).reshape(-1, 2)
         if "shield" in phase.reward.terms or phase.shielded:
@@ -611,7 +612,8 @@ class DockingSimulator:
         """Draw n valid start states (spec section 7): ``eta, nu_r, target, current_speed, current_direction``.
 
         Starts in contact (l = 1) are redrawn, and so are sea starts that full
-        astern cannot stop safely when the phase asks for admissible braking.
+        astern cannot stop safely when the phase asks for admissible braking, and
+        starts the contact shield cannot keep clear when it asks for recoverable ones.
         """
         eta, nu_r = np.zeros((n, 3)), np.zeros((n, 3))
         target = self._targets(rng, n) if targets is None else np.array(targets, dtype=float)
@@ -691,7 +693,17 @@ class DockingSimulator:
             valid &= (self.scene.clearance(eta) <= start.open_clearance) | (rng.random(len(eta)) < start.open_keep)
         if start.admissible_braking:
             valid &= self.brakes_safely(eta, nu_r, speed, direction)
+        if start.recoverable:
+            valid &= self._recovery_check().recoverable(eta, nu_r, speed, direction)
         return valid
+
+    def _recovery_check(self):
+        """The :class:`asvdock.shield.ContactShield` that tests ``recoverable`` starts (built once)."""
+        if self._shield_of_starts is None:
+            from asvdock.shield import ContactShield  # the shield imports this module
+
+            self._shield_of_starts = ContactShield(self)
+        return self._shield_of_starts
 
     def brakes_safely(self, eta: np.ndarray, nu_r: np.ndarray, speed: np.ndarray, direction: np.ndarray) -> np.ndarray:
         """True where holding full astern (f1 = f2 = min, alpha = 0, f3 = 0) stops the vessel
