@@ -18,6 +18,7 @@ from asvdock.imitation import (
     controller_labels,
     distil_shield,
     shield_labels,
+    tanh_targets,
 )
 from asvdock.simulator import DockingSimulator
 from asvdock.training import build_env, build_model, config_phase, resolved_settings, train
@@ -73,14 +74,15 @@ def test_frozen_actor_holds_the_actor_and_trains_the_critic(tmp_path):
     assert not all(torch.equal(a, b) for a, b in zip(critic_before, model.policy.value_net.parameters(), strict=True))
 
 
-def _full_ahead_model(config):
-    """A PPO model whose actor asks for +1 on every actuator wherever it is (its output layer zeroed)."""
+def _full_ahead_model(config, output: float = 1.0):
+    """A PPO model whose actor asks for full ahead on every actuator wherever it is (its output layer
+    zeroed, its bias ``output``: +1 for SB3's linear mean, tanh(output) with ``bounded_mean``)."""
     settings = resolved_settings(config)
     venv = build_env(config, settings, None)
     model = build_model(config, settings, venv, None, seed=0)
     with torch.no_grad():
         model.policy.action_net.weight.zero_()
-        model.policy.action_net.bias.fill_(1.0)
+        model.policy.action_net.bias.fill_(output)
     return model, venv
 
 
@@ -112,6 +114,39 @@ def test_distilling_the_shield_moves_the_actor_towards_the_shielded_actions():
     np.testing.assert_array_equal(teacher(obs), 1.0)  # the teacher is a frozen copy
 
 
+def test_tanh_targets_hold_kept_outputs_and_invert_the_shields_clipped_actions():
+    outputs = np.array([[5.0, -0.3], [4.0, 0.2]])
+    labels = np.array([[1.0, -0.3], [-1.0, 0.5]])
+    changed = np.array([[False, False], [True, True]])
+    targets = tanh_targets(outputs, labels, changed)
+    np.testing.assert_allclose(targets[0], outputs[0])  # saturated or not, a kept output stays as it is
+    np.testing.assert_allclose(np.tanh(targets[1]), [-0.995, 0.5], rtol=1e-6)  # full astern: the clipped bound
+
+
+def test_distilling_before_the_tanh_moves_a_saturated_actor_towards_the_shield_and_holds_it_elsewhere():
+    config = tiny_config(phase="LP4", bounded_mean=True)
+    model, venv = _full_ahead_model(config, output=4.0)  # tanh(4) = 0.9993, tanh'(4) = 0.0013
+    teacher = _Actor(model, venv).frozen_copy()
+    obs, labels = collect(config_phase(config), 8, 150, np.random.default_rng(0), shield_labels(teacher))
+    changed = np.any(np.abs(labels - teacher(obs)) > 1e-5, axis=1)
+    settings = ImitationSettings(
+        rounds=0, vessels=8, episode_steps=150, epochs=30, batch_size=256, learning_rate=1e-2, before_tanh=True
+    )
+    distil_shield(model, venv, config_phase(config), settings, seed=0, log=lambda _: None)
+    student = _Actor(model, venv)
+    before = np.mean((teacher(obs[changed]) - labels[changed]) ** 2)
+    after = np.mean((student(obs[changed]) - labels[changed]) ** 2)
+    assert after < 0.5 * before, (after, before)
+    assert np.median(student(obs[~changed])) > 0.95  # where the shield kept full ahead, it stays
+
+
+def test_distilling_before_the_tanh_needs_a_bounded_mean():
+    config = tiny_config(phase="LP4")
+    model, venv = _full_ahead_model(config)
+    with pytest.raises(ConfigError, match="bounded_mean"):
+        distil_shield(model, venv, config_phase(config), ImitationSettings(before_tanh=True), seed=0)
+
+
 @pytest.mark.parametrize(
     ("overrides", "message"),
     [
@@ -119,6 +154,8 @@ def test_distilling_the_shield_moves_the_actor_towards_the_shielded_actions():
         ({"imitate": "shield"}, "distils the init_from agent"),
         ({"imitate": "shield", "init_from": "runs/x", "algo": "sac"}, "distils the init_from agent"),
         ({"imitate": "shield", "init_from": "runs/x", "imitation": {"override_weight": 0.0}}, "override_weight"),
+        ({"imitate": "shield", "init_from": "runs/x", "imitation": {"before_tanh": True}}, "before_tanh"),
+        ({"imitate": "classical", "bounded_mean": True, "imitation": {"before_tanh": True}}, "before_tanh"),
         ({"imitate": "classical", "init_from": "runs/x"}, "fresh PPO run"),
         ({"imitate": "classical", "algo": "sac"}, "fresh PPO run"),
         ({"imitation": {"rounds": 2}}, "imitate is not set"),

@@ -42,7 +42,7 @@ from asvdock.config import ConfigError
 from asvdock.control import ClassicalController
 from asvdock.phases import Phase
 from asvdock.simulator import DockingSimulator
-from asvdock.training import actor_layers
+from asvdock.training import BoundedMeanPolicy, actor_layers
 
 
 @dataclass(frozen=True)
@@ -63,6 +63,10 @@ class ImitationSettings:
     """The PPO policy's log standard deviation after cloning the controller (exploration of the fine-tuning)."""
     override_weight: float = 1.0
     """``imitate = "shield"``: weight in the fit of the pairs whose label the shield changed (the others: 1)."""
+    before_tanh: bool = False
+    """``imitate = "shield"`` with ``bounded_mean``: fit the network's output before the mean's tanh
+    (:func:`tanh_targets`) instead of the mean, whose tanh' of 0.004-0.0001 at LP5's saturated thrusts
+    scales the fit's gradient down as much."""
 
     @classmethod
     def from_table(cls, table: dict[str, Any]) -> ImitationSettings:
@@ -82,6 +86,10 @@ class ImitationSettings:
             raise ConfigError(f"imitation.episode_steps: must be positive, got {settings.episode_steps}")
         return settings
 
+
+LABEL_BOUND = 0.995
+"""``before_tanh``: a label the shield changed is fitted as atanh of itself clipped to this (|z| <= 2.99);
+its full astern of -1 has no finite output before the tanh."""
 
 CHANGE_TOLERANCE = 1e-5
 """A label differs from the proposed action by more than this where the shield changed it; the proposal
@@ -165,6 +173,15 @@ class _Actor:
     def mean(self, normalised: torch.Tensor) -> torch.Tensor:
         return self.policy.get_distribution(normalised).distribution.mean
 
+    def output(self, normalised: torch.Tensor) -> torch.Tensor:
+        """The network's output: the mean itself for SB3's linear mean, before the tanh with ``bounded_mean``."""
+        features = self.policy.extract_features(normalised, self.policy.pi_features_extractor)
+        return self.policy.action_net(self.policy.mlp_extractor.forward_actor(features))
+
+    def raw_output(self, raw: np.ndarray) -> np.ndarray:
+        with torch.no_grad():
+            return self.output(torch.as_tensor(self.venv.normalize_obs(raw), dtype=torch.float32)).numpy()
+
     def __call__(self, raw: np.ndarray) -> np.ndarray:
         with torch.no_grad():
             normalised = torch.as_tensor(self.venv.normalize_obs(raw), dtype=torch.float32)
@@ -178,9 +195,11 @@ def _fit(
     settings: ImitationSettings,
     seed: int,
     weights: np.ndarray | None = None,
+    before_tanh: bool = False,
 ) -> float:
-    """Least-squares fit of the actor's mean to ``labels`` (each pair weighted by ``weights``, default 1);
-    returns the last epoch's mean squared error."""
+    """Least-squares fit of the actor's mean (``before_tanh``: its output before the tanh) to ``labels``
+    (each pair weighted by ``weights``, default 1); returns the last epoch's mean squared error."""
+    predict = actor.output if before_tanh else actor.mean
     inputs = torch.as_tensor(actor.venv.normalize_obs(obs), dtype=torch.float32)
     targets = torch.as_tensor(labels)
     pair_weights = torch.ones(len(inputs)) if weights is None else torch.as_tensor(weights, dtype=torch.float32)
@@ -192,7 +211,7 @@ def _fit(
         loss_sum = 0.0
         for start in range(0, len(inputs), settings.batch_size):
             batch = order[start : start + settings.batch_size]
-            squared = ((actor.mean(inputs[batch]) - targets[batch]) ** 2).mean(dim=1)
+            squared = ((predict(inputs[batch]) - targets[batch]) ** 2).mean(dim=1)
             loss = (pair_weights[batch] * squared).sum() / pair_weights[batch].sum()
             optimiser.zero_grad()
             loss.backward()
@@ -234,25 +253,40 @@ def distil_shield(
 ) -> list[float]:
     """Fit ``model``'s actor to itself behind the contact shield on ``phase`` (DAgger; module doc); returns
     the error per round. The teacher is the actor as it is when called, frozen."""
+    if settings.before_tanh and not isinstance(model.policy, BoundedMeanPolicy):
+        raise ConfigError("imitation.before_tanh: needs an agent whose mean ends in tanh (bounded_mean = true)")
     rng = np.random.default_rng(seed)
     steps = settings.episode_steps or phase.episode_steps
     actor = _Actor(model, venv)
     proposer = actor.frozen_copy()
     teacher = shield_labels(proposer)
-    obs, labels, weights, errors = [], [], [], []
+    obs, targets, weights, errors = [], [], [], []
     for round_ in range(settings.rounds + 1):
         more_obs, more_labels = collect(phase, settings.vessels, steps, rng, teacher, None if round_ == 0 else actor)
-        changed = np.any(np.abs(more_labels - proposer(more_obs)) > CHANGE_TOLERANCE, axis=1)
-        obs, labels = [*obs, more_obs], [*labels, more_labels]
+        changed_entries = np.abs(more_labels - proposer(more_obs)) > CHANGE_TOLERANCE
+        changed = np.any(changed_entries, axis=1)
+        if settings.before_tanh:
+            more_labels = tanh_targets(proposer.raw_output(more_obs), more_labels, changed_entries)
+        obs, targets = [*obs, more_obs], [*targets, more_labels]
         weights.append(np.where(changed, settings.override_weight, 1.0))
-        pairs = (np.concatenate(obs), np.concatenate(labels))
-        errors.append(_fit(actor, *pairs, settings, seed + round_, np.concatenate(weights)))
+        pairs = (np.concatenate(obs), np.concatenate(targets))
+        errors.append(
+            _fit(actor, *pairs, settings, seed + round_, np.concatenate(weights), before_tanh=settings.before_tanh)
+        )
         driver = "the shielded agent" if round_ == 0 else "distilled policy"
         log(
             f"distillation round {round_} ({driver}): {len(pairs[0]):,} pairs, {changed.mean():.2%} of this "
             f"round's changed by the shield, mean squared error {errors[-1]:.5f}"
         )
     return errors
+
+
+def tanh_targets(outputs: np.ndarray, labels: np.ndarray, changed: np.ndarray) -> np.ndarray:
+    """Targets before the tanh: the proposer's own ``outputs`` where the shield kept its action (the
+    fit holds them as they are, saturated or not), ``atanh`` of the label clipped to ``LABEL_BOUND``
+    where it changed it (``changed``: per entry)."""
+    clipped = np.clip(labels, -LABEL_BOUND, LABEL_BOUND)
+    return np.where(changed, np.arctanh(clipped), outputs).astype(np.float32)
 
 
 class FrozenActor(BaseCallback):

@@ -167,7 +167,10 @@ class TrainConfig:
                 raise ConfigError("imitate = 'shield': distils the init_from agent (algo = 'ppo' and init_from)")
             from asvdock.imitation import ImitationSettings
 
-            ImitationSettings.from_table(self.imitation)
+            if ImitationSettings.from_table(self.imitation).before_tanh and not (
+                self.imitate == "shield" and self.bounded_mean
+            ):
+                raise ConfigError("imitation.before_tanh: distils the shield into a bounded_mean agent")
         elif self.imitation:
             raise ConfigError("imitation: settings given but imitate is not set")
 
