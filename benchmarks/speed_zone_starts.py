@@ -16,7 +16,9 @@ the rows only name starts, ``METRICS`` may also be a replay file of speeding sta
 ``--failed-starts``, such as ``configs/experiments/lp5-speeding-starts.csv``), to see whether a new
 agent keeps to the limit from them. With ``--brake-first SECONDS`` too it sails those episodes once more
 with full astern for their first SECONDS, then the agent, and prints the share that still speeds and
-the mean return (the phase's reward) of both ways. Used in docs/results.md.
+the mean return (the phase's reward) of both ways. ``--write-speeding CSV`` writes the rows with a
+violation, a replay file of speeding starts (``configs/experiments/lp5-speeding-starts-2.csv``). Used
+in docs/results.md.
 """
 
 from __future__ import annotations
@@ -105,6 +107,16 @@ def compare_braking_first(agent, phase, rows: list[dict[str, str]], seconds: int
     return "; ".join(parts)
 
 
+def write_rows(path: str, rows: list[dict[str, str]]) -> None:
+    """The rows as a CSV with their own columns: a phase's ``replay_file`` (a violation is a failure)."""
+    if not rows:
+        raise SystemExit(f"no episode with a speed violation: {path} not written")
+    with open(path, "w", newline="") as handle:
+        writer = csv.DictWriter(handle, fieldnames=list(rows[0]))
+        writer.writeheader()
+        writer.writerows(rows)
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("metrics", help="metrics.csv of asvdock evaluate")
@@ -117,6 +129,7 @@ def main() -> None:
         help="with --agent: also sail the violating "
         "episodes with full astern for the first SECONDS, then the agent, and compare",
     )
+    parser.add_argument("--write-speeding", metavar="CSV", help="write the rows with a speed violation (a replay file)")
     args = parser.parse_args()
     with open(args.metrics) as handle:
         rows = list(csv.DictReader(handle))
@@ -124,6 +137,8 @@ def main() -> None:
     speeding = np.array([float(row["speed_violation_s"]) > 0 for row in rows])
     print(f"{len(rows)} starts, {speeding.sum()} with a speed violation")
     violating = np.flatnonzero(speeding)
+    if args.write_speeding:
+        write_rows(args.write_speeding, [rows[i] for i in violating])
     replays, still_speeding = None, 0
     if args.agent:
         agent = load_agent(args.agent)
