@@ -1,18 +1,16 @@
-"""How many of a phase's starts can the contact shield not keep clear? (``start.recoverable``)
+"""Did an evaluation's contacts start where the contact shield could have kept the ship clear?
 
 A start is recoverable where the shield's backup manoeuvre from it (stopping; under a current,
 station keeping) keeps the ship clear of the walls and under the speed limit for the shield's
-horizon (``asvdock.shield.ContactShield.recoverable``). The ``*-recoverable`` phase variants redraw
-the others. For each phase this prints the share of unrecoverable starts among ``--starts`` draws
-of ``--seed``::
+horizon (``asvdock.shield.ContactShield.recoverable``); the ``*-recoverable`` phase variants redraw
+the others (``benchmarks/redrawn_starts.py`` counts them). For each episode of an evaluation
+(``asvdock evaluate --out DIR``) that ended in contact, this says whether its start was recoverable,
+with that episode's target and current; PHASE is the evaluation's::
 
-    python benchmarks/recoverable_starts.py LP2-a LP2-eta LP3 LP4 LP5
+    asvdock evaluate LP2-a --episodes 500 --seed 0 --shield --out DIR
+    python benchmarks/recoverable_starts.py LP2-a DIR/metrics.csv
 
-``--contacts METRICS_CSV`` instead says, for each episode of an evaluation (``asvdock evaluate
---out DIR``: DIR/metrics.csv) that ended in contact, whether its start was recoverable, with that
-episode's target and current (one phase: the evaluation's)::
-
-    python benchmarks/recoverable_starts.py LP2-a --contacts DIR/metrics.csv
+Used in docs/results.md.
 """
 
 from __future__ import annotations
@@ -29,27 +27,10 @@ from replays import metric_rows
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("phases", nargs="+")
-    parser.add_argument("--starts", type=int, default=2000)
-    parser.add_argument("--seed", type=int, default=7)
-    parser.add_argument("--current", nargs=2, type=float, metavar=("SPEED", "DIRECTION"), help="[m/s, degrees]")
-    parser.add_argument("--contacts", metavar="METRICS_CSV", help="the contact episodes of an evaluation")
+    parser.add_argument("phase")
+    parser.add_argument("metrics", help="metrics.csv of asvdock evaluate")
     args = parser.parse_args()
-    current = None if args.current is None else (args.current[0], float(np.deg2rad(args.current[1])))
-    if args.contacts:
-        if len(args.phases) != 1:
-            parser.error("--contacts takes the evaluation's one phase")
-        contact_starts(args.phases[0], args.contacts)
-        return
-    for name in args.phases:
-        sim = DockingSimulator(load_phase(name), args.starts, current=current)
-        eta, nu_r, _, speed, direction = sim.sample_starts(np.random.default_rng(args.seed), args.starts)
-        unrecoverable = ~ContactShield(sim).recoverable(eta, nu_r, speed, direction)
-        print(f"{name}: {unrecoverable.sum()} of {args.starts} starts unrecoverable ({unrecoverable.mean():.2%})")
-
-
-def contact_starts(phase_name: str, metrics_csv: str) -> None:
-    rows = metric_rows(metrics_csv, lambda row: row["contact"] == "True")
+    rows = metric_rows(args.metrics, lambda row: row["contact"] == "True")
     if not rows:
         print("no episode ended in contact")
         return
@@ -57,7 +38,7 @@ def contact_starts(phase_name: str, metrics_csv: str) -> None:
     states = column("start_x", "start_y", "start_psi", "start_u", "start_v", "start_r")
     targets = column("target_x", "target_y", "target_psi")
     speed, direction = column("current_speed_m_s", "current_direction_rad").T
-    sim = DockingSimulator(load_phase(phase_name), len(rows))
+    sim = DockingSimulator(load_phase(args.phase), len(rows))
     sim.reset(np.random.default_rng(0), states=states, targets=targets)
     recoverable = ContactShield(sim).recoverable(sim.eta, sim.nu_r, speed, direction)
     for row, ok in zip(rows, recoverable, strict=True):

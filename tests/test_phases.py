@@ -94,6 +94,8 @@ def test_user_phase_extends_a_bundled_one(tmp_path):
         ('extends = "LP4"\n[start]\nharbour_keep = 0.5', "harbour_keep: a share in"),
         ('extends = "LP5"\n[start]\nharbour_keep = 0.0', "harbour_keep: a share in"),
         ('extends = "LP3"\n[start]\nopen_keep = 0.0', "open_keep: a share in"),
+        ('extends = "LP4"\n[start]\nadmissible_margin = 0.2', "admissible_margin: a margin of admissible_braking"),
+        ('extends = "LP5"\n[start]\nadmissible_margin = -0.1', "admissible_margin"),
         ('extends = "LP3"\n[start]\nopen_clearance = -1.0', "open_clearance: -1.0 is outside"),
         ('extends = "LP3"\n[start]\nreplay_fraction = 0.3', "replay_fraction: needs replay_file"),
         ('extends = "LP3"\n[start]\nreplay_jitter = [1.0, 0.1]', "replay_jitter: needs replay_file"),
@@ -300,6 +302,19 @@ def test_lp5_sea_starts_arrive_fast_and_can_brake(vessel):
     _, raw_zone = sim.scene.contact_and_zone_at(raw_eta)
     fine = sim.brakes_safely(raw_eta, raw_nu, speed, direction) | sim.scene.contact(raw_eta)
     assert not np.all(fine[~raw_zone])
+
+
+def test_a_braking_margin_redraws_the_sea_starts_that_full_astern_keeps_only_just_under_the_limit():
+    plain, margin = (
+        DockingSimulator(cached_phase("LP5"), 2000),
+        DockingSimulator(load_phase("LP5-braking-margin"), 2000),
+    )
+    assert margin.phase.start.admissible_margin == 0.2
+    eta, nu_r, _, speed, direction = plain.sample_starts(np.random.default_rng(9), 2000)
+    kept = margin.brakes_safely(eta, nu_r, speed, direction)
+    assert 0 < np.sum(~kept) < 60  # the spec's rule admits a few that the margin does not
+    eta, nu_r, _, speed, direction = margin.sample_starts(np.random.default_rng(9), 2000)
+    assert np.all(margin.brakes_safely(eta, nu_r, speed, direction))
 
 
 def test_observing_switches_on_the_near_field_inputs_only_for_an_agent_that_reads_them():

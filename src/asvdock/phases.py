@@ -110,6 +110,7 @@ VARIANT_PHASES = (
     "LP2-eta-recoverable",
     "LP3-recoverable",
     "LP4-recoverable",
+    "LP5-braking-margin",
 )
 """Bundled variants that are not in the thesis (each file says what it changes and why)."""
 KNOWN_PHASES = BUNDLED_PHASES + VARIANT_PHASES
@@ -191,6 +192,10 @@ class StartConfig:
     """Absolute heading range [rad] of sea starts (LP5)."""
     admissible_braking: bool = False
     """Keep a sea start only if full astern stops it without contact or speeding (spec 7)."""
+    admissible_margin: float = 0.0
+    """[m/s] With ``admissible_braking``: full astern must keep the surge this far under the speed limit
+    in the zone (variants; the spec's rule, 0, admits starts that only full astern from the first
+    second keeps, by a few centimetres per second, under the limit)."""
     recoverable: bool = False
     """Keep a start only if the contact shield's backup manoeuvre from it stops the vessel without contact
     or speeding (:meth:`asvdock.shield.ContactShield.recoverable`; variants: the thesis's distribution
@@ -437,6 +442,13 @@ def _harbour_keep(table: dict[str, Any], where: str, has_sea_starts: bool) -> fl
     return keep
 
 
+def _admissible_margin(table: dict[str, Any], where: str) -> float:
+    margin = as_float(table.get("admissible_margin", 0.0), f"{where}.admissible_margin", 0.0)
+    if margin > 0 and not table.get("admissible_braking", False):
+        raise ConfigError(f"{where}.admissible_margin: a margin of admissible_braking, which is off")
+    return margin
+
+
 def _start(table: dict[str, Any], where: str) -> StartConfig:
     optional = {}
     for key in ("sea_surge", "sea_heading", "current_speed", "current_direction", "near_offset"):
@@ -454,6 +466,7 @@ def _start(table: dict[str, Any], where: str) -> StartConfig:
         surge=as_range(require(table, "surge", where), f"{where}.surge"),
         target_heading_offsets=tuple(float(o) for o in offsets),
         admissible_braking=as_bool(table.get("admissible_braking", False), f"{where}.admissible_braking"),
+        admissible_margin=_admissible_margin(table, where),
         recoverable=as_bool(table.get("recoverable", False), f"{where}.recoverable"),
         near_fraction=as_float(table.get("near_fraction", 0.0), f"{where}.near_fraction", 0.0, 1.0),
         harbour_keep=_harbour_keep(table, where, "sea_surge" in optional),

@@ -623,7 +623,7 @@ class DockingSimulator:
         for _ in range(MAX_REDRAWS):
             current = (drawn_speed[pending], drawn_direction[pending])
             eta[pending], nu_r[pending], speed[pending], direction[pending] = self._draw(rng, target[pending], current)
-            valid = self._valid_starts(eta[pending], nu_r[pending], speed[pending], direction[pending], rng)
+            valid = self.valid_starts(eta[pending], nu_r[pending], speed[pending], direction[pending], rng)
             pending = pending[~valid]
             if len(pending) == 0:
                 return eta, nu_r, target, speed, direction
@@ -677,9 +677,12 @@ class DockingSimulator:
         if len(self._replay_currents) and self.fixed_current is None:
             current_speed[chosen], current_direction[chosen] = self._replay_currents[rows].T
 
-    def _valid_starts(
+    def valid_starts(
         self, eta: np.ndarray, nu_r: np.ndarray, speed: np.ndarray, direction: np.ndarray, rng: np.random.Generator
     ) -> np.ndarray:
+        """``(M,)``: True where the phase's start rules keep a drawn start (:meth:`sample_starts` redraws
+        the others): no contact, and the phase's admissible-braking, recoverable and share rules (``rng``
+        draws the shares of ``harbour_keep`` and ``open_keep``)."""
         start = self.phase.start
         if start.sea_surge is None:
             valid = ~self.scene.contact(eta)
@@ -707,8 +710,9 @@ class DockingSimulator:
 
     def brakes_safely(self, eta: np.ndarray, nu_r: np.ndarray, speed: np.ndarray, direction: np.ndarray) -> np.ndarray:
         """True where holding full astern (f1 = f2 = min, alpha = 0, f3 = 0) stops the vessel
-        (surge < 0.05 m/s) without contact and without exceeding the speed limit inside the harbour."""
-        harbour = self.phase.harbour
+        (surge < 0.05 m/s) without contact and without exceeding the speed limit inside the harbour
+        (less the phase's ``admissible_margin``)."""
+        limit = self.phase.harbour.speed_limit - self.phase.start.admissible_margin
         action = np.zeros((len(eta), 5))
         action[:, :2] = self.vessel.action_low[:2]
         tau = thrust(self.vessel, action)
@@ -718,7 +722,7 @@ class DockingSimulator:
             surge = velocity_over_ground(nu_r, eta[:, 2], (speed, direction))[:, 0]
             stopped |= ~failed & (surge < BRAKING_STOP_SPEED)
             contact, in_zone = self.scene.contact_and_zone_at(eta)
-            failed |= ~stopped & (contact | (in_zone & (surge > harbour.speed_limit)))
+            failed |= ~stopped & (contact | (in_zone & (surge > limit)))
             if np.all(stopped | failed):
                 break
             eta, nu_r = euler_step(self.vessel, eta, nu_r, tau, (speed, direction))
