@@ -14,6 +14,7 @@ from asvdock.imitation import (
     FrozenActor,
     ImitationSettings,
     _Actor,
+    _fit,
     collect,
     controller_labels,
     distil_shield,
@@ -138,6 +139,22 @@ def test_distilling_before_the_tanh_moves_a_saturated_actor_towards_the_shield_a
     after = np.mean((student(obs[changed]) - labels[changed]) ** 2)
     assert after < 0.5 * before, (after, before)
     assert np.median(student(obs[~changed])) > 0.95  # where the shield kept full ahead, it stays
+
+
+@pytest.mark.parametrize("before_tanh", [True, False])
+def test_the_fit_before_the_tanh_reaches_targets_of_the_output_that_the_mean_cannot(before_tanh):
+    config = tiny_config(phase="LP4", bounded_mean=True)
+    model, venv = _full_ahead_model(config, output=4.0)
+    actor = _Actor(model, venv)
+    obs, _ = collect(config_phase(config), 4, 50, np.random.default_rng(0), shield_labels(actor.frozen_copy()))
+    targets = np.full((len(obs), 5), 2.0, dtype=np.float32)  # tanh(2) = 0.96; as a mean, out of reach
+    settings = ImitationSettings(epochs=30, batch_size=64, learning_rate=1e-2)
+    _fit(actor, obs, targets, settings, seed=0, before_tanh=before_tanh)
+    outputs = actor.raw_output(obs)
+    if before_tanh:
+        np.testing.assert_allclose(np.median(outputs, axis=0), 2.0, atol=0.1)
+    else:
+        assert np.all(np.median(outputs, axis=0) > 4.0)  # the mean chases 2 by saturating further
 
 
 def test_distilling_before_the_tanh_needs_a_bounded_mean():
