@@ -65,8 +65,8 @@ class ImitationSettings:
     """``imitate = "shield"``: weight in the fit of the pairs whose label the shield changed (the others: 1)."""
     before_tanh: bool = False
     """``imitate = "shield"`` with ``bounded_mean``: fit the network's output before the mean's tanh
-    (:func:`tanh_targets`) instead of the mean, whose tanh' of 0.004-0.0001 at LP5's saturated thrusts
-    scales the fit's gradient down as much."""
+    (:func:`tanh_targets`) instead of the mean, through which a pair at a saturated thrust (tanh'
+    0.004-0.0001 at LP5's) weighs almost nothing in the fit beside the unsaturated ones."""
 
     @classmethod
     def from_table(cls, table: dict[str, Any]) -> ImitationSettings:

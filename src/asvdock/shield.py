@@ -202,22 +202,22 @@ class ContactShield:
         stopping, or under a current with ``station_keeping`` holding the pose. Where it is False, the
         shield cannot keep the ship clear (module doc); the ``recoverable`` start option redraws such starts."""
         current = (current_speed, current_direction)
-        action = self._manoeuvre_action(eta, nu_r, current, hold=None)
-        if self.station_keeping:
-            drifting = current_speed != 0.0
-            action[drifting] = self._manoeuvre_action(eta, nu_r, current, hold=eta)[drifting]
+        action = self._backup(eta, nu_r, current, hold=eta)
         first = thrust(self.simulator.vessel, self.simulator.physical_action(action))
-        return self._predicts_safe((eta, nu_r, first, current_speed, current_direction))
+        return self._predicts_safe((eta, nu_r, first, *current))
 
     def backup_action(
         self, eta: np.ndarray, nu_r: np.ndarray, hold: np.ndarray, rows: np.ndarray | slice = ALL
     ) -> np.ndarray:
         """The manoeuvre the check assumes, from these states: for vessels under a current (with
         ``station_keeping``) station keeping at the poses ``hold`` ``(M, 3)``, else stopping."""
-        action = self.stopping_action(eta, nu_r, rows)
+        return self._backup(eta, nu_r, self._current_of(rows), hold)
+
+    def _backup(self, eta, nu_r, current, hold) -> np.ndarray:
+        action = self._manoeuvre_action(eta, nu_r, current, hold=None)
         if self.station_keeping:
-            drifting = self.simulator.current_speed[rows] != 0.0
-            action[drifting] = self.holding_action(eta, nu_r, hold, rows)[drifting]
+            drifting = current[0] != 0.0
+            action[drifting] = self._manoeuvre_action(eta, nu_r, current, hold=hold)[drifting]
         return action
 
     def _manoeuvre_action(self, eta, nu_r, current, hold) -> np.ndarray:

@@ -14,6 +14,7 @@ Units: metres, seconds, radians, kN. Start velocities are relative to the water
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 from numba import njit
@@ -22,6 +23,9 @@ from asvdock.geometry import body_to_world, polygon_area, rotation_2d, signed_di
 from asvdock.phases import ZONE_RANGE, Phase, near_field_of
 from asvdock.rewards import PhaseReward
 from asvdock.vessel import VesselParams, euler_step, euler_step_of, load_vessel, thrust, thrust_of, velocity_over_ground
+
+if TYPE_CHECKING:
+    from asvdock.shield import ContactShield
 
 BRAKING_STOP_SPEED = 0.05  # [m/s] surge at which a braking sea start counts as stopped (spec 7)
 BRAKING_HORIZON = 600  # [steps] longest braking simulated for the admissibility test
@@ -700,7 +704,7 @@ class DockingSimulator:
             valid &= self._recovery_check().recoverable(eta, nu_r, speed, direction)
         return valid
 
-    def _recovery_check(self):
+    def _recovery_check(self) -> ContactShield:
         """The :class:`asvdock.shield.ContactShield` that tests ``recoverable`` starts (built once)."""
         if self._shield_of_starts is None:
             from asvdock.shield import ContactShield  # the shield imports this module
