@@ -71,6 +71,9 @@ def replay_violations(agent, phase, rows: list[dict[str, str]]) -> tuple[list[st
     astern_force = thrust(vessel, braked[0].action[:1])[0, 0]
     lines, still_speeding = [], 0
     for mine, astern in zip(sailed, braked, strict=True):
+        if not np.any(mine.h > 0.5):
+            lines.append(f"never wholly inside the zone ({'contact' if mine.l.any() else 'held outside'})")
+            continue
         entry, astern_entry = int(np.argmax(mine.h > 0.5)), int(np.argmax(astern.h > 0.5))
         tau = thrust(vessel, mine.action[:entry])
         peak = mine.nu[mine.h > 0.5, 0].max()
