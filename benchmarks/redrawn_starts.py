@@ -9,6 +9,11 @@ shield cannot keep clear, for ``LP5-braking-margin`` the sea starts that full as
     python benchmarks/redrawn_starts.py LP4 LP4-recoverable --current 0.25 45
     python benchmarks/redrawn_starts.py LP5 LP5-braking-margin
 
+``--figure STEM`` also draws the harbour with the redrawn starts' hulls (STEM.png and STEM.svg)::
+
+    python benchmarks/redrawn_starts.py LP2-a LP2-a-recoverable \
+        --figure docs/figures/results/redrawn-starts-LP2-a
+
 Used in docs/results.md.
 """
 
@@ -16,19 +21,25 @@ from __future__ import annotations
 
 import argparse
 
+import matplotlib.pyplot as plt
 import numpy as np
 
 from asvdock.phases import load_phase
+from asvdock.plotting import draw_harbour, draw_vessel, save_figure
 from asvdock.simulator import DockingSimulator
+
+ZOOM_MARGIN = 60.0
+"""[m] Chart around the drawn starts."""
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("phase")
     parser.add_argument("variant")
-    parser.add_argument("--starts", type=int, default=2000)
+    parser.add_argument("--starts", type=int, default=20_000)
     parser.add_argument("--seed", type=int, default=7)
     parser.add_argument("--current", nargs=2, type=float, metavar=("SPEED", "DIRECTION"), help="[m/s, degrees]")
+    parser.add_argument("--figure", metavar="STEM", help="draw the redrawn starts (STEM.png, STEM.svg)")
     args = parser.parse_args()
     current = None if args.current is None else (args.current[0], float(np.deg2rad(args.current[1])))
     rng = np.random.default_rng(args.seed)
@@ -37,6 +48,27 @@ def main() -> None:
     variant = DockingSimulator(load_phase(args.variant), args.starts, current=current)
     redrawn = ~variant.valid_starts(eta, nu_r, speed, direction, rng)
     print(f"{args.variant} redraws {redrawn.sum()} of {args.starts} starts of {args.phase} ({redrawn.mean():.2%})")
+    if args.figure:
+        title = f"{args.phase}: the {redrawn.sum()} of {args.starts} starts {args.variant} redraws"
+        paths = save_figure(redrawn_figure(variant, eta[redrawn], nu_r[redrawn, 0], title), args.figure)
+        print("wrote", *paths)
+
+
+def redrawn_figure(sim: DockingSimulator, eta: np.ndarray, surge: np.ndarray, title: str) -> plt.Figure:
+    """The harbour around the starts, with each start's hull at its pose coloured by its surge [m/s]."""
+    fig, ax = plt.subplots(figsize=(6, 6.5), layout="constrained")
+    draw_harbour(ax, sim.phase.harbour)
+    colours = plt.get_cmap("viridis")(np.abs(surge) / max(np.abs(surge).max(), 1e-9))
+    for pose, colour in zip(eta, colours, strict=True):
+        draw_vessel(ax, sim.vessel, pose, color=colour, alpha=0.6)
+    if len(eta):
+        low, high = eta[:, :2].min(axis=0) - ZOOM_MARGIN, eta[:, :2].max(axis=0) + ZOOM_MARGIN
+        ax.set_xlim(low[1], high[1])
+        ax.set_ylim(low[0], high[0])
+    scale = plt.cm.ScalarMappable(cmap="viridis", norm=plt.Normalize(0.0, np.abs(surge).max(initial=0.0)))
+    fig.colorbar(scale, ax=ax, label="|u| at the start [m/s]", shrink=0.8)
+    ax.set_title(title, fontsize=10)
+    return fig
 
 
 if __name__ == "__main__":
