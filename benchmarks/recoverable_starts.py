@@ -19,7 +19,8 @@ import argparse
 
 import numpy as np
 
-from asvdock.phases import load_phase
+from asvdock.evaluation import recorded_starts
+from asvdock.phases import REPLAY_CURRENT_COLUMNS, load_phase
 from asvdock.shield import ContactShield
 from asvdock.simulator import DockingSimulator
 from replays import metric_rows
@@ -34,10 +35,8 @@ def main() -> None:
     if not rows:
         print("no episode ended in contact")
         return
-    column = lambda *names: np.array([[float(row[name]) for name in names] for row in rows])  # noqa: E731
-    states = column("start_x", "start_y", "start_psi", "start_u", "start_v", "start_r")
-    targets = column("target_x", "target_y", "target_psi")
-    speed, direction = column("current_speed_m_s", "current_direction_rad").T
+    states, targets = recorded_starts(rows)
+    speed, direction = np.array([[float(row[name]) for name in REPLAY_CURRENT_COLUMNS] for row in rows]).T
     sim = DockingSimulator(load_phase(args.phase), len(rows))
     sim.reset(np.random.default_rng(0), states=states, targets=targets)
     recoverable = ContactShield(sim).recoverable(sim.eta, sim.nu_r, speed, direction)

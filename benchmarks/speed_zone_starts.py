@@ -27,12 +27,13 @@ import argparse
 import csv
 from dataclasses import replace
 from itertools import pairwise
+from pathlib import Path
 
 import numpy as np
 
 from asvdock.agents import load_agent
 from asvdock.controllers import constant_controller
-from asvdock.evaluation import evaluate, recorded_starts
+from asvdock.evaluation import evaluate, recorded_starts, write_csv
 from asvdock.phases import load_phase, observing
 from asvdock.vessel import ACTION_NAMES, load_vessel, thrust
 from sea_starts import started
@@ -110,16 +111,6 @@ def compare_braking_first(agent, phase, rows: list[dict[str, str]], seconds: int
     return "; ".join(parts)
 
 
-def write_rows(path: str, rows: list[dict[str, str]]) -> None:
-    """The rows as a CSV with their own columns: a phase's ``replay_file`` (a violation is a failure)."""
-    if not rows:
-        raise SystemExit(f"no episode with a speed violation: {path} not written")
-    with open(path, "w", newline="") as handle:
-        writer = csv.DictWriter(handle, fieldnames=list(rows[0]))
-        writer.writeheader()
-        writer.writerows(rows)
-
-
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("metrics", help="metrics.csv of asvdock evaluate")
@@ -140,8 +131,10 @@ def main() -> None:
     speeding = np.array([float(row["speed_violation_s"]) > 0 for row in rows])
     print(f"{len(rows)} starts, {speeding.sum()} with a speed violation")
     violating = np.flatnonzero(speeding)
-    if args.write_speeding:
-        write_rows(args.write_speeding, [rows[i] for i in violating])
+    if args.write_speeding:  # a phase's replay_file: a violation is a failure, so every row replays
+        if not len(violating):
+            raise SystemExit(f"no episode with a speed violation: {args.write_speeding} not written")
+        write_csv(Path(args.write_speeding), [rows[i] for i in violating])
     replays, still_speeding = None, 0
     if args.agent:
         agent = load_agent(args.agent)

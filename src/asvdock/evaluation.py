@@ -417,7 +417,7 @@ class Evaluation:
         directory.mkdir(parents=True, exist_ok=True)
         json_path, csv_path = directory / "metrics.json", directory / "metrics.csv"
         json_path.write_text(json.dumps(self.to_json(), indent=2, allow_nan=False))
-        _write_csv(csv_path, self.records)
+        write_csv(csv_path, self.records)
         return json_path, csv_path
 
     def write_failed_starts(self, path: str | Path) -> Path:
@@ -425,12 +425,12 @@ class Evaluation:
         phase can practise again: ``replay_file`` of :class:`asvdock.phases.StartConfig`)."""
         path = Path(path)
         path.parent.mkdir(parents=True, exist_ok=True)
-        _write_csv(path, [record for record in self.records if not record["success"]])
+        write_csv(path, [record for record in self.records if not record["success"]])
         return path
 
 
-def _write_csv(path: Path, records: list[dict[str, Any]]) -> None:
-    """One row per record (NaN written as an empty field)."""
+def write_csv(path: Path, records: list[dict[str, Any]]) -> None:
+    """One row per record, its keys the columns (NaN written as an empty field): metrics.csv and replay files."""
     with path.open("w", newline="") as handle:
         names = list(records[0]) if records else []
         writer = csv.DictWriter(handle, fieldnames=names)

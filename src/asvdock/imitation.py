@@ -178,14 +178,17 @@ class _Actor:
         features = self.policy.extract_features(normalised, self.policy.pi_features_extractor)
         return self.policy.action_net(self.policy.mlp_extractor.forward_actor(features))
 
+    def _normalised(self, raw: np.ndarray) -> torch.Tensor:
+        return torch.as_tensor(self.venv.normalize_obs(raw), dtype=torch.float32)
+
     def raw_output(self, raw: np.ndarray) -> np.ndarray:
+        """:meth:`output` on raw observations."""
         with torch.no_grad():
-            return self.output(torch.as_tensor(self.venv.normalize_obs(raw), dtype=torch.float32)).numpy()
+            return self.output(self._normalised(raw)).numpy()
 
     def __call__(self, raw: np.ndarray) -> np.ndarray:
         with torch.no_grad():
-            normalised = torch.as_tensor(self.venv.normalize_obs(raw), dtype=torch.float32)
-            return np.clip(self.mean(normalised).numpy(), -1.0, 1.0)
+            return np.clip(self.mean(self._normalised(raw)).numpy(), -1.0, 1.0)
 
 
 def _fit(
@@ -200,7 +203,7 @@ def _fit(
     """Least-squares fit of the actor's mean (``before_tanh``: its output before the tanh) to ``labels``
     (each pair weighted by ``weights``, default 1); returns the last epoch's mean squared error."""
     predict = actor.output if before_tanh else actor.mean
-    inputs = torch.as_tensor(actor.venv.normalize_obs(obs), dtype=torch.float32)
+    inputs = actor._normalised(obs)
     targets = torch.as_tensor(labels)
     pair_weights = torch.ones(len(inputs)) if weights is None else torch.as_tensor(weights, dtype=torch.float32)
     optimiser = torch.optim.Adam(actor.parameters, lr=settings.learning_rate)

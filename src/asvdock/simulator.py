@@ -705,11 +705,12 @@ class DockingSimulator:
         return valid
 
     def _recovery_check(self) -> ContactShield:
-        """The :class:`asvdock.shield.ContactShield` that tests ``recoverable`` starts (built once)."""
+        """The :class:`asvdock.shield.ContactShield` that tests ``recoverable`` starts: the phase's own, if it
+        has one, else one built once (the test reads no per-vessel state of the shield)."""
         if self._shield_of_starts is None:
             from asvdock.shield import ContactShield  # the shield imports this module
 
-            self._shield_of_starts = ContactShield(self)
+            self._shield_of_starts = self._shield or ContactShield(self)
         return self._shield_of_starts
 
     def brakes_safely(self, eta: np.ndarray, nu_r: np.ndarray, speed: np.ndarray, direction: np.ndarray) -> np.ndarray:
