@@ -92,7 +92,7 @@ def test_the_shield_term_marks_the_steps_whose_action_leaves_no_safe_stop():
     assert penalised[0] > 0 and penalised[1] == 0
 
 
-def _reference_stops_safely(shield, action):
+def _reference_stops_safely(shield, action, lead_steps=1):
     """The prediction of ContactShield.stops_safely written with the numpy pieces."""
     sim = shield.simulator
     current = (sim.current_speed, sim.current_direction)
@@ -102,8 +102,11 @@ def _reference_stops_safely(shield, action):
         surge = velocity_over_ground(nu_r, eta[:, 2], current)[:, 0]
         return ~contact & ~(in_zone & (surge > sim.phase.harbour.speed_limit))
 
-    eta, nu_r = euler_step(sim.vessel, sim.eta, sim.nu_r, thrust(sim.vessel, sim.physical_action(action)), current)
-    safe, hold = allowed(eta, nu_r), eta.copy()
+    eta, nu_r, safe = sim.eta, sim.nu_r, np.ones(len(action), dtype=bool)
+    for _ in range(lead_steps):
+        eta, nu_r = euler_step(sim.vessel, eta, nu_r, thrust(sim.vessel, sim.physical_action(action)), current)
+        safe &= allowed(eta, nu_r)
+    hold = eta.copy()
     for _ in range(shield.horizon_steps):
         backup = sim.physical_action(shield.backup_action(eta, nu_r, hold))
         eta, nu_r = euler_step(sim.vessel, eta, nu_r, thrust(sim.vessel, backup), current)
@@ -112,19 +115,26 @@ def _reference_stops_safely(shield, action):
 
 
 @pytest.mark.parametrize(
-    ("name", "current", "station_keeping"),
-    [("LP3", None, True), ("LP4", (0.25, np.pi / 4), True), ("LP4", (0.25, np.pi / 4), False), ("LP5", None, True)],
+    ("name", "current", "station_keeping", "lead_steps"),
+    [
+        ("LP3", None, True, 1),
+        ("LP4", (0.25, np.pi / 4), True, 1),
+        ("LP4", (0.25, np.pi / 4), False, 1),
+        ("LP5", None, True, 1),
+        ("LP3", None, True, 10),
+        ("LP4", (0.25, np.pi / 4), True, 10),
+    ],
 )
-def test_the_compiled_prediction_is_the_numpy_one(name, current, station_keeping):
+def test_the_compiled_prediction_is_the_numpy_one(name, current, station_keeping, lead_steps):
     sim = DockingSimulator(load_phase(name), 400, current=current)
     rng = np.random.default_rng(3)
     sim.reset(rng)
     sim.nu_r[:] += rng.normal(0.0, [0.8, 0.3, 0.01], (400, 3))
     shield = ContactShield(sim, station_keeping=station_keeping)
     action = rng.uniform(-1.0, 1.0, (400, len(sim.action_indices)))
-    safe = shield.stops_safely(action)
+    safe = shield.stops_safely(action, lead_steps=lead_steps)
     assert 0.02 < safe.mean() < 0.98  # both outcomes occur
-    np.testing.assert_array_equal(safe, _reference_stops_safely(shield, action))
+    np.testing.assert_array_equal(safe, _reference_stops_safely(shield, action, lead_steps))
 
 
 def test_a_shielded_phase_applies_the_shield_inside_the_step():
@@ -198,7 +208,7 @@ BESIDE_EAST_WALL = [[800.0, 700.0, 0.0, 0.0, 0.0, 0.0]]
 @pytest.mark.parametrize(("station_keeping", "touches"), [(False, True), (True, False)])
 def test_under_a_current_towards_a_wall_only_station_keeping_keeps_clear(station_keeping, touches):
     adrift = constant_controller([0.0, 0.0, 0.0, 0.0, 0.0])
-    shield = {"station_keeping": station_keeping, "retreat_after_s": None}
+    shield = {"station_keeping": station_keeping, "retreat_after_s": None, "escape": False}
     starts, current = np.array(BESIDE_EAST_WALL), (0.25, np.pi / 2)
     plain = evaluate(adrift, "LP4", starts=starts, max_steps=400, current=current).records[0]
     shielded = evaluate(adrift, "LP4", starts=starts, max_steps=400, current=current, shield=shield).records[0]
@@ -229,7 +239,7 @@ def test_a_retreat_that_cannot_get_clear_hands_back_after_the_horizon():
     sim = DockingSimulator(load_phase("LP3"), 1)
     sim.reset(np.random.default_rng(0), states=np.array(BOW_ON_TO_WEST_WALL))
     shield = ContactShield(sim, horizon_s=20.0, candidates=0, retreat_after_s=5.0)
-    shield.stops_safely = lambda action, rows=None: np.zeros(len(action), dtype=bool)  # nothing passes
+    shield.stops_safely = lambda action, rows=None, lead_steps=1: np.zeros(len(action), dtype=bool)  # none passes
     retreating = []
     for _ in range(60):
         shield.filtered(np.zeros((1, 4)))
@@ -267,3 +277,28 @@ def test_a_start_beside_a_wall_is_unrecoverable_where_the_current_pushes_it_on_f
     shield = ContactShield(sim)
     towards_the_wall = np.array([np.pi / 2])
     assert shield.recoverable(sim.eta, sim.nu_r, np.array([current_speed]), towards_the_wall)[0] == recoverable
+
+
+@pytest.mark.parametrize(("escape", "touches"), [(False, True), (True, False)])
+def test_from_a_start_no_stop_can_save_the_escape_keeps_the_ship_clear(escape, touches):
+    adrift = constant_controller([0.0, 0.0, 0.0, 0.0, 0.0])
+    starts = np.array([UNRECOVERABLE_LP2_START])
+    shielded = evaluate(adrift, "LP2-a", starts=starts, max_steps=120, shield={"escape": escape}).records[0]
+    assert shielded["contact"] == touches and shielded["shield_steps"] > 0
+
+
+def test_an_escape_is_held_while_it_passes_and_each_of_its_steps_is_checked():
+    sim = DockingSimulator(load_phase("LP2-a"), 1)
+    sim.reset(np.random.default_rng(0), states=np.array([UNRECOVERABLE_LP2_START]))
+    shield = ContactShield(sim, retreat_after_s=None)
+    adrift = np.zeros((1, 5))
+    applied = []
+    while not shield.recoverable(sim.eta, sim.nu_r, sim.current_speed, sim.current_direction)[0]:
+        action = shield(adrift)
+        left = shield._plan_steps[0]
+        assert shield.stops_safely(action, lead_steps=left + 1)[0]  # the rest of the plan passes
+        applied.append(action[0])
+        _, _, terminated, _, _ = sim.step(action)
+        assert not terminated[0]
+    held = next(i for i, a in enumerate(applied) if not np.array_equal(a, applied[0]))
+    assert 5 <= held < len(applied) < 40  # one escape held for a few seconds, then safe actions again

@@ -9,7 +9,11 @@ check, or the backup manoeuvre if none does. As long as the backup from the star
 keeps it safe at every step (the check is repeated from each new state), so a policy's contacts
 become stops or detours, and the policy takes over again as soon as its action passes the check.
 Where even the backup at once is not safe (a ship started too close to a wall for its speed), the
-shield applies it all the same and cannot prevent the contact.
+shield searches an escape (``escape``): a constant action held for seconds before the backup (a grid
+over the actions, each held 5, 10, 20 or 40 s: ``ESCAPE_LEVELS``, ``ESCAPE_LEADS_S``) that passes the
+same check, the one nearest the policy's action; it holds it, checking the rest of it at every step,
+until the policy's action or a perturbation of it passes again. Where no escape passes either, it
+applies the backup and cannot prevent the contact.
 
 A policy that keeps asking for what fails the check (to turn into the wall it is held beside) holds
 its ship there for good. After ``retreat_after_s`` of consecutive overrides the shield moves the ship
@@ -37,6 +41,8 @@ log and GNSS would need margins. A shielded agent is reported beside the plain o
 
 from __future__ import annotations
 
+import itertools
+
 import numpy as np
 from numba import njit
 
@@ -59,6 +65,12 @@ DEFAULT_RETREAT_AFTER_S = 15.0
 DEFAULT_RETREAT_M = 30.0
 """[s], [m] A vessel the shield has overridden this long without a break is moved this far from the
 nearest wall before its policy takes over again (module doc)."""
+ESCAPE_LEVELS = 5
+ESCAPE_LEADS_S = (5.0, 10.0, 20.0, 40.0)
+"""Escape search (``escape``): every constant action of a grid of this many levels per normalised
+action (3125 with five actions, 625 with four), each held for each of these times [s] before the
+backup manoeuvre: from a ship a few centimetres off a wall, turning clear takes seconds of full thrust
+(``tests/test_shield.py``: the escape from LP2-a's test episode 468 is held 8 s)."""
 DEFAULT_HORIZON_S = 120.0
 """[s] Prediction horizon: full astern stops a ship from sea (2-3.5 m/s) in 75-85 s (benchmarks/sea_starts.py)."""
 
@@ -71,7 +83,8 @@ class ContactShield:
     from a generator seeded with ``seed``) that passes, and by the backup manoeuvre only if none
     does: a ship the manoeuvre would hold beside a wall, its policy pushing on towards it, can still
     move on; one held ``retreat_after_s`` (None: never) is moved ``retreat_m`` off the wall.
-    ``station_keeping`` makes the backup under a current hold station rather than only brake.
+    ``station_keeping`` makes the backup under a current hold station rather than only brake; with
+    ``escape``, a vessel whose backup itself fails holds the nearest constant action that gets it clear.
     ``overrides`` counts, per vessel, the steps on which its action was replaced.
     """
 
@@ -85,6 +98,7 @@ class ContactShield:
         station_keeping: bool = True,
         retreat_after_s: float | None = DEFAULT_RETREAT_AFTER_S,
         retreat_m: float = DEFAULT_RETREAT_M,
+        escape: bool = True,
     ) -> None:
         if horizon_s <= 0:
             raise ValueError(f"horizon_s must be positive, got {horizon_s}")
@@ -117,6 +131,18 @@ class ContactShield:
         )
         """Gains, limits, vessel and scene arrays of :func:`_stops_safely_vessels`."""
         self.rng = np.random.default_rng(seed)
+        self.escape = escape
+        levels = np.linspace(-1.0, 1.0, ESCAPE_LEVELS)
+        grid = np.array(list(itertools.product(levels, repeat=len(simulator.phase.actions))))
+        leads = [max(1, round(lead / vessel.time_step)) for lead in ESCAPE_LEADS_S]
+        self._escape_actions = np.tile(grid, (len(leads), 1))
+        self._escape_leads = np.repeat(np.array(leads, dtype=np.int64), len(grid))
+        self._escape_thrust = thrust(vessel, simulator.physical_action(self._escape_actions))
+        """The escape candidates, shortest lead first: (G, k) constant actions, their thrust and the steps
+        each is held."""
+        self._plan = np.zeros((simulator.num_vessels, len(simulator.phase.actions)))
+        self._plan_steps = np.zeros(simulator.num_vessels, dtype=np.int64)
+        """Per vessel, the escape action it holds and for how many more steps (0: none)."""
         self.overrides = np.zeros(simulator.num_vessels, dtype=int)
         self._hold = np.zeros((simulator.num_vessels, 3))
         """[m, m, rad] Per vessel, the pose that station keeping of the last passed check holds."""
@@ -136,6 +162,7 @@ class ContactShield:
         self._held_steps[rows] = 0
         self._retreat[rows] = np.nan
         self._retreat_steps[rows] = 0
+        self._plan_steps[rows] = 0
 
     @property
     def retreating(self) -> np.ndarray:
@@ -204,7 +231,7 @@ class ContactShield:
         current = (current_speed, current_direction)
         action = self._backup(eta, nu_r, current, hold=eta)
         first = thrust(self.simulator.vessel, self.simulator.physical_action(action))
-        return self._predicts_safe((eta, nu_r, first, *current))
+        return self._predicts_safe((eta, nu_r, first, *current, np.ones(len(eta), dtype=np.int64)))
 
     def backup_action(
         self, eta: np.ndarray, nu_r: np.ndarray, hold: np.ndarray, rows: np.ndarray | slice = ALL
@@ -234,16 +261,21 @@ class ContactShield:
         physical = self.allocator.physical(extended)
         return normalised_action(sim.vessel, physical, sim.action_indices)
 
-    def stops_safely(self, action: np.ndarray, rows: np.ndarray | slice = ALL) -> np.ndarray:
-        """``(M,)``: True where ``action`` ``(M, k)`` of vessels ``rows`` (default: all) for one step, then
-        the stopping manoeuvre (under a current with ``station_keeping``: station keeping at the pose
-        after the step), predicts neither contact nor speeding in the speed zone."""
+    def stops_safely(
+        self, action: np.ndarray, rows: np.ndarray | slice = ALL, lead_steps: int | np.ndarray = 1
+    ) -> np.ndarray:
+        """``(M,)``: True where ``action`` ``(M, k)`` of vessels ``rows`` (default: all) held for
+        ``lead_steps`` (one, or one per vessel), then the stopping manoeuvre (under a current with
+        ``station_keeping``: station keeping at the pose after those steps), predicts neither contact
+        nor speeding in the speed zone."""
         sim = self.simulator
         first = thrust(sim.vessel, sim.physical_action(action))
-        return self._predicts_safe((sim.eta[rows], sim.nu_r[rows], first, *self._current_of(rows)))
+        lead = np.zeros(len(first), dtype=np.int64) + lead_steps
+        return self._predicts_safe((sim.eta[rows], sim.nu_r[rows], first, *self._current_of(rows), lead))
 
     def _predicts_safe(self, state: tuple[np.ndarray, ...]) -> np.ndarray:
-        """:func:`_stops_safely_vessels` on ``(eta, nu_r, first thrust, current speed, current direction)``."""
+        """:func:`_stops_safely_vessels` on ``(eta, nu_r, first thrust, current speed, current direction,
+        steps the first thrust is held)``."""
         safe = np.empty(len(state[0]), dtype=bool)
         _stops_safely_vessels(state, *self._kernel_constants, self.station_keeping, safe)
         return safe
@@ -276,11 +308,43 @@ class ContactShield:
             return action, failed | retreating
         applied = action.copy()
         applied[unsafe] = self.backup_action(sim.eta[unsafe], sim.nu_r[unsafe], self._hold[unsafe], unsafe)
-        self._nearest_safe_perturbations(action, applied, unsafe)
+        found = self._nearest_safe_perturbations(action, applied, unsafe)
+        stranded = unsafe[~found]
+        escaping = np.zeros(len(action), dtype=bool)
+        if self.escape and len(stranded):
+            escaping[self._escape(action, applied, stranded[~self.stops_safely(applied[stranded], stranded)])] = True
+        self._plan_steps[~escaping] = 0
         return applied, failed | retreating
 
-    def _nearest_safe_perturbations(self, action: np.ndarray, applied: np.ndarray, unsafe: np.ndarray) -> None:
-        """Write into ``applied`` the safe perturbation of ``action`` nearest to it, for the ``unsafe`` rows."""
+    def _escape(self, action: np.ndarray, applied: np.ndarray, stranded: np.ndarray) -> np.ndarray:
+        """Write into ``applied`` an escape for the ``stranded`` rows, those whose backup manoeuvre itself
+        fails the check (module doc): the rest of the escape a vessel already holds where it still
+        passes, else the candidate nearest (L1) to ``action`` that passes with the shortest lead; return
+        the rows that got one."""
+        sim = self.simulator
+        planned = stranded[self._plan_steps[stranded] > 0]
+        kept = planned[self.stops_safely(self._plan[planned], planned, self._plan_steps[planned])]
+        applied[kept] = self._plan[kept]
+        self._plan_steps[kept] -= 1
+        found = []
+        for row in np.setdiff1d(stranded, kept):
+            count = len(self._escape_actions)
+            eta, nu_r = (np.repeat(array[row : row + 1], count, axis=0) for array in (sim.eta, sim.nu_r))
+            current = (np.full(count, sim.current_speed[row]), np.full(count, sim.current_direction[row]))
+            safe = self._predicts_safe((eta, nu_r, self._escape_thrust, *current, self._escape_leads))
+            if safe.any():
+                distance = np.abs(self._escape_actions - action[row]).sum(axis=1)
+                best = int(np.argmin(np.where(safe, distance, np.inf)))
+                applied[row] = self._plan[row] = self._escape_actions[best]
+                self._plan_steps[row] = self._escape_leads[best] - 1
+                found.append(row)
+        escaping = np.concatenate([kept, np.array(found, dtype=int)])
+        self._hold_pending[escaping] = True
+        return escaping
+
+    def _nearest_safe_perturbations(self, action: np.ndarray, applied: np.ndarray, unsafe: np.ndarray) -> np.ndarray:
+        """Write into ``applied`` the safe perturbation of ``action`` nearest to it, for the ``unsafe`` rows;
+        return ``(len(unsafe),)``: where one was found."""
         nearest = np.full(len(unsafe), np.inf)
         for _ in range(self.candidates):
             noise = self.rng.normal(0.0, self.perturbation, (len(unsafe), action.shape[1]))
@@ -290,6 +354,7 @@ class ContactShield:
             applied[unsafe[better]] = candidate[better]
             self._hold_pending[unsafe[better]] = True
             nearest[better] = distance[better]
+        return np.isfinite(nearest)
 
 
 @njit(cache=True)
@@ -350,16 +415,23 @@ def _allowed_of(pose, velocity, speed, direction, scene) -> bool:
 
 @njit(cache=True)
 def _stops_safely_vessels(state, gains, limits, vessel, scene, station_keeping, safe) -> None:
-    """Fill ``safe`` (N,) with the check of each vessel: its first thrust for one step, then stopping,
-    or with ``station_keeping`` under a current holding the pose after the step (one compiled pass)."""
-    eta, nu_r, first_thrust, speed, direction = state
+    """Fill ``safe`` (N,) with the check of each vessel: its first thrust held for ``lead[i]`` steps, then
+    stopping, or with ``station_keeping`` under a current holding the pose after those steps (one
+    compiled pass)."""
+    eta, nu_r, first_thrust, speed, direction, lead = state
     _, velocity_matrix, force_matrix, h = vessel
     steps = scene[3]
     for i in range(eta.shape[0]):
         pose, velocity = (eta[i, 0], eta[i, 1], eta[i, 2]), (nu_r[i, 0], nu_r[i, 1], nu_r[i, 2])
         tau = (first_thrust[i, 0], first_thrust[i, 1], first_thrust[i, 2])
-        pose, velocity = euler_step_of(pose, velocity, tau, speed[i], direction[i], velocity_matrix, force_matrix, h)
-        ok = _allowed_of(pose, velocity, speed[i], direction[i], scene)
+        ok = True
+        held = 0
+        while ok and held < lead[i]:
+            pose, velocity = euler_step_of(
+                pose, velocity, tau, speed[i], direction[i], velocity_matrix, force_matrix, h
+            )
+            ok = _allowed_of(pose, velocity, speed[i], direction[i], scene)
+            held += 1
         holding = station_keeping and speed[i] != 0.0
         hold = (pose[0], pose[1], pose[2], 1.0 if holding else 0.0)
         step = 0
