@@ -58,7 +58,7 @@ CRASH_STARTS = ((881.0, 611.0, -2.340, -0.33, 0.0, 0.0), (585.0, 566.0, -2.86, 0
 CLASSICAL_PHASES = ("LP2-eta", "LP4", "LP5")
 CURRENT_PHASES = ("LP4", "LP4-extended", "LP5")
 """Phases also evaluated under the thesis's 0.25 m/s current (LP4-extended has LP4's starts)."""
-SHIELDED = ("LP2-a", "LP2-eta", "LP3", "LP4", "LP5")
+SHIELDED = ("LP2-a", "LP2-eta", "LP3", "LP4", "LP4-current", "LP5")
 """Bundled agents also evaluated with the contact shield (asvdock.shield): the phases with contact targets."""
 HAND_WRITTEN = "## Against the targets of issue 5"
 """Heading of the report's hand-written last section, which regeneration keeps."""
@@ -304,7 +304,9 @@ def main() -> None:
         "the agent's action followed by a backup manoeuvre for 120 s (velocity damping; under a current, station "
         "keeping), and wherever that prediction touches a wall or speeds inside the harbour applies instead the "
         "nearest safe one of 8 random perturbations of the action, or the backup manoeuvre; a ship held for 15 s "
-        "is moved 30 m off the wall before the agent takes over again. It is a safety filter around the "
+        "is moved 30 m off the wall before the agent takes over again; a ship whose backup itself would touch "
+        "holds the escape nearest the agent's action, a constant action held 5-40 s that gets it clear "
+        "(docs/evaluation.md). It is a safety filter around the "
         "agent, reported beside the plain agent and never in its place; its model is exact here, a vessel "
         "would need margins for model error.",
         "",

@@ -8,6 +8,8 @@
         retreat_after_s=none retreat_after_s=30,retreat_m=20 defaults
     python benchmarks/shield_settings.py LP5 --current 0.25 45 --settings station_keeping=false,retreat_after_s=none \
         retreat_after_s=none retreat_after_s=30,retreat_m=20 defaults
+    python benchmarks/shield_settings.py LP3 --settings escape=false defaults   # also LP2-a, LP2-eta
+    python benchmarks/shield_settings.py LP4 --current 0.25 45 --settings escape=false defaults   # also LP5
 
 Each setting is a comma-separated list of ``ContactShield`` keywords (``candidates=0``: no perturbations,
 the backup manoeuvre alone; ``none``, ``true``, ``false`` as in Python), or ``defaults``. The agent runs
