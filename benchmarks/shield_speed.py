@@ -5,8 +5,9 @@
 For N = 64 (a training batch) and N = 500 (an evaluation chunk) vessels at the phase's random
 starts with uniformly random actions (the starts sail on between repeats), prints the best of
 ``--repeats`` timings of ``ContactShield.stops_safely`` (120 predicted seconds per vessel, one
-compiled pass) and of ``DockingVectorEnv.step`` on a phase without and with the shield term.
-Numpy is pinned to one thread.
+compiled pass) and of ``DockingVectorEnv.step`` on a phase without and with the shield term; then
+the escape search (``ContactShield.filtered`` for one vessel whose backup itself fails: the start of
+LP2-a's test episode 468, 12,500 candidates). Numpy is pinned to one thread.
 """
 
 from __future__ import annotations
@@ -28,6 +29,8 @@ from asvdock.simulator import DockingSimulator  # noqa: E402
 
 PAIRS = (("LP3-near-field", "LP3-shield"), ("LP4-brake", "LP4-shield"), ("LP5-brake", "LP5-shield"))
 """(phase, the same phase with the shield term)."""
+STRANDED = ("LP2-a", [643.79, 545.12, -0.535, 0.46, 0.0, 0.0])
+"""A start whose backup manoeuvre touches (tests/test_shield.py: UNRECOVERABLE_LP2_START)."""
 
 
 def best_ms(function, repeats: int) -> float:
@@ -50,6 +53,21 @@ def prediction_ms(phase: str, n: int, repeats: int) -> float:
     return best_ms(lambda: shield.stops_safely(actions), repeats)
 
 
+def escape_ms(repeats: int) -> float:
+    """One filtered step of a stranded vessel: the full escape search (no plan held yet)."""
+    phase, start = STRANDED
+    sim = DockingSimulator(load_phase(phase), 1)
+    shield = ContactShield(sim)
+    action = np.zeros((1, len(sim.action_indices)))
+
+    def search():
+        sim.reset(np.random.default_rng(0), states=np.array([start]))
+        shield.reset()
+        shield.filtered(action)
+
+    return best_ms(search, repeats)
+
+
 def env_step_ms(phase: str, n: int, repeats: int) -> float:
     env = DockingVectorEnv(n, phase=phase)
     env.reset(seed=0)
@@ -70,6 +88,7 @@ def main() -> None:
                 f"| {plain} | {n} | {prediction_ms(plain, n, args.repeats):.2f} | "
                 f"{env_step_ms(plain, n, args.repeats):.2f} | {env_step_ms(shielded, n, args.repeats):.2f} |"
             )
+    print(f"\nescape search, one stranded {STRANDED[0]} vessel: {escape_ms(args.repeats):.1f} ms")
 
 
 if __name__ == "__main__":
