@@ -286,8 +286,9 @@ class ContactShield:
 
     def filtered(self, action: np.ndarray, active: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
         """The actions to apply, ``action`` (or a retreat's) where it :meth:`stops_safely`, else the
-        nearest safe perturbation of it, else the backup manoeuvre of the last passed check; and which
-        ``(N,)`` were replaced (their action failed the check, or they were retreating).
+        nearest safe perturbation of it, else the backup manoeuvre of the last passed check, or where
+        that fails the check too an escape (``escape``); and which ``(N,)`` were replaced (their action
+        failed the check, or they were retreating).
 
         ``active`` ``(N,)`` marks the vessels whose overrides count (default: all).
         """
