@@ -157,6 +157,31 @@ def test_the_fit_before_the_tanh_reaches_targets_of_the_output_that_the_mean_can
         assert np.all(np.median(outputs, axis=0) > 4.0)  # the mean chases 2 by saturating further
 
 
+@pytest.mark.parametrize("hold_kept", [True, False])
+def test_holding_kept_pairs_leaves_a_linear_mean_beyond_the_clip_where_the_shield_kept_it(hold_kept):
+    config = tiny_config(phase="LP4")
+    model, venv = _full_ahead_model(config, output=3.0)  # applied: clipped to full ahead
+    teacher = _Actor(model, venv).frozen_copy()
+    obs, labels = collect(config_phase(config), 8, 150, np.random.default_rng(0), shield_labels(teacher))
+    kept = ~np.any(np.abs(labels - teacher(obs)) > 1e-5, axis=1)
+    settings = ImitationSettings(
+        rounds=0, vessels=8, episode_steps=150, epochs=30, batch_size=256, learning_rate=1e-2, hold_kept=hold_kept
+    )
+    distil_shield(model, venv, config_phase(config), settings, seed=0, log=lambda _: None)
+    outputs = _Actor(model, venv).raw_output(obs[kept])
+    if hold_kept:
+        assert np.median(outputs) > 2.5  # still beyond the clip: the applied full ahead is unchanged
+    else:
+        assert np.median(outputs) < 1.5  # pulled towards the label 1
+
+
+def test_holding_kept_pairs_needs_a_linear_mean():
+    config = tiny_config(phase="LP4", bounded_mean=True)
+    model, venv = _full_ahead_model(config)
+    with pytest.raises(ConfigError, match="hold_kept"):
+        distil_shield(model, venv, config_phase(config), ImitationSettings(hold_kept=True), seed=0)
+
+
 def test_distilling_before_the_tanh_needs_a_bounded_mean():
     config = tiny_config(phase="LP4")
     model, venv = _full_ahead_model(config)
@@ -173,6 +198,8 @@ def test_distilling_before_the_tanh_needs_a_bounded_mean():
         ({"imitate": "shield", "init_from": "runs/x", "imitation": {"override_weight": 0.0}}, "override_weight"),
         ({"imitate": "shield", "init_from": "runs/x", "imitation": {"before_tanh": True}}, "before_tanh"),
         ({"imitate": "classical", "bounded_mean": True, "imitation": {"before_tanh": True}}, "before_tanh"),
+        ({"imitate": "shield", "init_from": "x", "bounded_mean": True, "imitation": {"hold_kept": True}}, "hold_kept"),
+        ({"imitate": "classical", "imitation": {"hold_kept": True}}, "hold_kept"),
         ({"imitate": "classical", "init_from": "runs/x"}, "fresh PPO run"),
         ({"imitate": "classical", "algo": "sac"}, "fresh PPO run"),
         ({"imitation": {"rounds": 2}}, "imitate is not set"),

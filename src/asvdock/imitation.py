@@ -67,6 +67,10 @@ class ImitationSettings:
     """``imitate = "shield"`` with ``bounded_mean``: fit the network's output before the mean's tanh
     (:func:`tanh_targets`) instead of the mean, through which a pair at a saturated thrust (tanh'
     0.004-0.0001 at LP5's) weighs almost nothing in the fit beside the unsaturated ones."""
+    hold_kept: bool = False
+    """``imitate = "shield"`` with SB3's linear mean: fit the pairs the shield kept to the agent's own
+    mean, unclipped, instead of the applied action in [-1, 1], so that a thrust the agent holds beyond
+    the clip is not pulled inside it (``before_tanh`` does the same for a bounded mean)."""
 
     @classmethod
     def from_table(cls, table: dict[str, Any]) -> ImitationSettings:
@@ -258,6 +262,8 @@ def distil_shield(
     the error per round. The teacher is the actor as it is when called, frozen."""
     if settings.before_tanh and not isinstance(model.policy, BoundedMeanPolicy):
         raise ConfigError("imitation.before_tanh: needs an agent whose mean ends in tanh (bounded_mean = true)")
+    if settings.hold_kept and isinstance(model.policy, BoundedMeanPolicy):
+        raise ConfigError("imitation.hold_kept: for a linear mean; with bounded_mean, before_tanh holds kept pairs")
     rng = np.random.default_rng(seed)
     steps = settings.episode_steps or phase.episode_steps
     actor = _Actor(model, venv)
@@ -270,6 +276,8 @@ def distil_shield(
         changed = np.any(changed_entries, axis=1)
         if settings.before_tanh:
             more_labels = tanh_targets(proposer.raw_output(more_obs), more_labels, changed_entries)
+        elif settings.hold_kept:
+            more_labels = np.where(changed_entries, more_labels, proposer.raw_output(more_obs)).astype(np.float32)
         obs, targets = [*obs, more_obs], [*targets, more_labels]
         weights.append(np.where(changed, settings.override_weight, 1.0))
         pairs = (np.concatenate(obs), np.concatenate(targets))

@@ -167,10 +167,11 @@ class TrainConfig:
                 raise ConfigError("imitate = 'shield': distils the init_from agent (algo = 'ppo' and init_from)")
             from asvdock.imitation import ImitationSettings
 
-            if ImitationSettings.from_table(self.imitation).before_tanh and not (
-                self.imitate == "shield" and self.bounded_mean
-            ):
+            imitation = ImitationSettings.from_table(self.imitation)
+            if imitation.before_tanh and not (self.imitate == "shield" and self.bounded_mean):
                 raise ConfigError("imitation.before_tanh: distils the shield into a bounded_mean agent")
+            if imitation.hold_kept and not (self.imitate == "shield" and not self.bounded_mean):
+                raise ConfigError("imitation.hold_kept: distils the shield into an agent with a linear mean")
         elif self.imitation:
             raise ConfigError("imitation: settings given but imitate is not set")
 
