@@ -200,6 +200,7 @@ def test_distilling_before_the_tanh_needs_a_bounded_mean():
         ({"imitate": "classical", "bounded_mean": True, "imitation": {"before_tanh": True}}, "before_tanh"),
         ({"imitate": "shield", "init_from": "x", "bounded_mean": True, "imitation": {"hold_kept": True}}, "hold_kept"),
         ({"imitate": "classical", "imitation": {"hold_kept": True}}, "hold_kept"),
+        ({"imitate": "shield", "init_from": "x", "squashed_gaussian": True, "imitation": {"hold_kept": True}}, "kept"),
         ({"imitate": "classical", "init_from": "runs/x"}, "fresh PPO run"),
         ({"imitate": "classical", "algo": "sac"}, "fresh PPO run"),
         ({"imitation": {"rounds": 2}}, "imitate is not set"),

@@ -170,7 +170,8 @@ class TrainConfig:
             imitation = ImitationSettings.from_table(self.imitation)
             if imitation.before_tanh and not (self.imitate == "shield" and self.bounded_mean):
                 raise ConfigError("imitation.before_tanh: distils the shield into a bounded_mean agent")
-            if imitation.hold_kept and not (self.imitate == "shield" and not self.bounded_mean):
+            linear_mean = not (self.bounded_mean or self.squashed_gaussian)
+            if imitation.hold_kept and not (self.imitate == "shield" and linear_mean):
                 raise ConfigError("imitation.hold_kept: distils the shield into an agent with a linear mean")
         elif self.imitation:
             raise ConfigError("imitation: settings given but imitate is not set")
