@@ -302,3 +302,6 @@ def test_an_escape_is_held_while_it_passes_and_each_of_its_steps_is_checked():
         assert not terminated[0]
     held = next(i for i, a in enumerate(applied) if not np.array_equal(a, applied[0]))
     assert 5 <= held < len(applied) < 40  # one escape held for a few seconds, then safe actions again
+    # the example of docs/evaluation.md: f1 full astern and full tunnel thrust, azimuth 2 idle, for 8 s
+    np.testing.assert_array_equal(applied[0], [-1.0, 0.0, 1.0, 0.5, -0.5])
+    assert held == 8
