@@ -235,7 +235,7 @@ def _target_model_from_agent(source, phase="LP4", **overrides):
     settings = resolved_settings(config)
     venv = build_env(config, settings, None)
     model = build_model(config, settings, venv, None, seed=1)
-    transfer_initial_weights(model, venv, str(source), config_phase(config))
+    transfer_initial_weights(model, venv, str(source), config_phase(config), config.new_input_statistics)
     return model, venv
 
 
@@ -318,6 +318,39 @@ def test_freeze_obs_statistics_keeps_the_source_agent_normalisation(tmp_path, fr
     source = load_agent("LP4")
     same = np.array_equal(agent.obs_mean, source.obs_mean) and np.array_equal(agent.obs_var, source.obs_var)
     assert same == frozen
+
+
+@pytest.mark.parametrize("statistics", ["starts", "raw"])
+def test_the_wall_inputs_new_to_an_agent_take_the_statistics_asked_for(statistics):
+    from asvdock.agents import load_agent
+
+    agent = load_agent("LP4")
+    arch = {"pi": [64, 64], "vf": [64, 64]}
+    _, venv = _target_model_from_agent("LP4", "LP4-walls", net_arch=arch, new_input_statistics=statistics)
+    np.testing.assert_allclose(venv.obs_rms.mean[: agent.observation_dim], agent.obs_mean)
+    new_mean, new_var = venv.obs_rms.mean[agent.observation_dim :], venv.obs_rms.var[agent.observation_dim :]
+    if statistics == "raw":
+        np.testing.assert_array_equal(new_mean, 0.0)
+        np.testing.assert_array_equal(new_var, 1.0)
+    else:  # at the starts, mostly in open water, the wall inputs hardly vary
+        assert np.all(new_var < 0.1)
+
+
+@pytest.mark.parametrize(
+    ("overrides", "message"),
+    [
+        ({"new_input_statistics": "visited", "init_from": "LP4"}, "'starts' or 'raw'"),
+        ({"new_input_statistics": "raw"}, "init_from"),
+    ],
+)
+def test_new_input_statistics_is_checked(overrides, message):
+    with pytest.raises(ConfigError, match=message):
+        tiny_config(**overrides).validate()
+
+
+def test_new_input_statistics_applies_to_an_agent_file_only(lp4_run):
+    with pytest.raises(ConfigError, match="not from a run"):
+        _target_model_from_agent(lp4_run, "LP4", new_input_statistics="raw")
 
 
 def test_freeze_obs_statistics_needs_a_source():

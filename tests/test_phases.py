@@ -13,6 +13,7 @@ from asvdock.phases import (
     NEAR_FIELD_OBSERVATIONS,
     SPEED_LOG_OBSERVATIONS,
     STATE_VECTORS,
+    WALL_OBSERVATIONS,
     load_phase,
     observing,
 )
@@ -345,6 +346,17 @@ def test_observing_switches_on_the_zone_input_and_keeps_the_speed_log_last():
     assert everything.observation_names[-3:] == ("zone_gap", *SPEED_LOG_OBSERVATIONS)
     assert everything.zone_column == len(everything.observation_names) - 3
     assert zone.needs_zone_gap and replace(cached_phase("LP4"), zone_input=True).needs_zone_gap
+
+
+def test_observing_switches_on_the_wall_inputs_after_the_speed_log():
+    lp3 = cached_phase("LP3")
+    walls = cached_phase("LP3-walls")
+    assert walls.observation_names == (*cached_phase("LP3-near-field").observation_names, *WALL_OBSERVATIONS)
+    seen = observing(lp3, walls.observation_names)
+    assert seen.wall_input and seen.near_field and seen.start == lp3.start and seen.reward == lp3.reward
+    logged = replace(walls, speed_log=True)
+    assert logged.observation_names[-12:] == (*SPEED_LOG_OBSERVATIONS, *WALL_OBSERVATIONS)
+    assert observing(cached_phase("LP4"), cached_phase("LP4-walls").observation_names).wall_input
 
 
 @pytest.mark.parametrize(

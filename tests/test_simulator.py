@@ -231,6 +231,43 @@ def test_speed_log_inputs_are_the_velocity_through_the_water_and_show_the_curren
     np.testing.assert_allclose(obs[:, u_v] - obs[:, -2:], current_in_body, atol=1e-12)
 
 
+def test_wall_inputs_are_each_hull_vertex_clearance_and_its_closing_speed():
+    phase = cached_phase("LP4-walls")
+    states = np.array(
+        [
+            [600.0, 650.0, 0.3, 1.0, 0.2, 0.01],
+            [975.0, 660.0, 2.9, 0.4, -0.1, -0.02],
+            [700.0, 540.0, 3.0, -0.3, 0.0, 0.0],
+        ]
+    )
+    sim = DockingSimulator(phase, 3, current=(0.25, np.pi / 4))
+    obs = sim.reset(np.random.default_rng(0), states=states)
+    plain = DockingSimulator(replace(phase, wall_input=False), 3, current=(0.25, np.pi / 4))
+    np.testing.assert_allclose(obs[:, :-10], plain.reset(np.random.default_rng(0), states=states))
+    area = phase.harbour.docking_area
+    corners = body_to_world(sim.vessel.safety_hull, states[:, :3])  # (N, K, 2)
+    gaps = signed_distances(corners, area.A, area.b).min(axis=-1)
+    np.testing.assert_allclose(obs[:, -10:-5], np.maximum(1.0 - gaps / 20.0, 0.0), atol=1e-9)
+    assert np.any(gaps < 20.0) and np.any(gaps > 20.0)
+    # the closing speed is the rate at which each gap shrinks as the vessel moves on for 1 ms
+    nu = sim.measurements.nu
+    moved = states[:, :3] + 1e-3 * np.column_stack([velocity_in_world(states[:, 2], nu), nu[:, 2]])
+    later = signed_distances(body_to_world(sim.vessel.safety_hull, moved), area.A, area.b).min(axis=-1)
+    near = gaps < 20.0
+    np.testing.assert_allclose(obs[:, -5:][near], ((gaps - later) / 1e-3)[near], atol=1e-4)
+    np.testing.assert_array_equal(obs[:, -5:][~near], 0.0)
+    logged = DockingSimulator(replace(phase, speed_log=True), 3, current=(0.25, np.pi / 4))
+    both = logged.reset(np.random.default_rng(0), states=states)
+    np.testing.assert_allclose(both[:, -12:-10], states[:, 3:5])  # the speed log before the wall inputs
+    np.testing.assert_allclose(both[:, -10:], obs[:, -10:])
+
+
+def velocity_in_world(psi: np.ndarray, nu: np.ndarray) -> np.ndarray:
+    """(N, 2): the body velocity over ground ``nu`` [m/s] in NED."""
+    c, s = np.cos(psi), np.sin(psi)
+    return np.column_stack([c * nu[:, 0] - s * nu[:, 1], s * nu[:, 0] + c * nu[:, 1]])
+
+
 def test_velocity_observation_is_over_ground_with_current():
     phase = cached_phase("LP4")
     sim = DockingSimulator(phase, 1, current=(0.25, np.pi / 4))

@@ -28,7 +28,7 @@ from safetensors.torch import save_file
 from torch import nn
 
 from asvdock.config import data_path
-from asvdock.phases import NEAR_FIELD_OBSERVATIONS, SPEED_LOG_OBSERVATIONS, ZONE_OBSERVATIONS
+from asvdock.phases import NEAR_FIELD_OBSERVATIONS, SPEED_LOG_OBSERVATIONS, WALL_OBSERVATIONS, ZONE_OBSERVATIONS
 
 FORMAT = "asvdock-agent"
 FORMAT_VERSION = 1
@@ -155,7 +155,8 @@ class Agent:
             obs = obs[None]
         if obs.ndim != 2 or obs.shape[1] != self.observation_dim:
             hint = ""
-            if set(self.observation_names) & {*NEAR_FIELD_OBSERVATIONS, *ZONE_OBSERVATIONS, *SPEED_LOG_OBSERVATIONS}:
+            variant_inputs = {*NEAR_FIELD_OBSERVATIONS, *ZONE_OBSERVATIONS, *SPEED_LOG_OBSERVATIONS, *WALL_OBSERVATIONS}
+            if set(self.observation_names) & variant_inputs:
                 hint = "; build its environment's phase with asvdock.phases.observing(phase, agent.observation_names)"
             raise ValueError(
                 f"agent for {self.phase} expects observations of shape (N, {self.observation_dim}) "

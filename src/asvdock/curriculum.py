@@ -139,20 +139,27 @@ def transfer_normalisation(
     restore_normalisation(venv, {**state, "obs_mean": mean, "obs_var": var})
 
 
-def transfer_initial_weights(model: BaseAlgorithm, venv: VecNormalize, source: str, phase: Phase) -> None:
+def transfer_initial_weights(
+    model: BaseAlgorithm, venv: VecNormalize, source: str, phase: Phase, new_input_statistics: str = "starts"
+) -> None:
     """``init_from``: start ``model`` from a run directory's final checkpoint (:func:`transfer_from_run`),
-    else from an agent file or a bundled agent's name (:func:`transfer_from_agent`)."""
+    else from an agent file or a bundled agent's name (:func:`transfer_from_agent`, whose
+    ``new_input_statistics`` it passes on)."""
     if Path(source).is_dir():
+        if new_input_statistics != "starts":
+            raise ConfigError("new_input_statistics: applies to a transfer from an agent file, not from a run")
         transfer_from_run(model, venv, Path(source), phase)
         return
     try:
         agent = load_agent(source)
     except AgentFileError as error:
         raise ConfigError(f"init_from: '{source}' is not a run directory, and not an agent: {error}") from error
-    transfer_from_agent(model, venv, agent, phase)
+    transfer_from_agent(model, venv, agent, phase, new_input_statistics)
 
 
-def transfer_from_agent(model: BaseAlgorithm, venv: VecNormalize, agent: Agent, phase: Phase) -> None:
+def transfer_from_agent(
+    model: BaseAlgorithm, venv: VecNormalize, agent: Agent, phase: Phase, new_input_statistics: str = "starts"
+) -> None:
     """Start ``model`` (a fresh PPO for ``phase``) from a PPO agent's actor and observation statistics.
 
     The actor and log-std are matched by name as in :func:`transfer_state_dict`; the critic keeps its
@@ -160,7 +167,9 @@ def transfer_from_agent(model: BaseAlgorithm, venv: VecNormalize, agent: Agent, 
     samples as the agent was trained on, so that they move as slowly as they would in its own run; an
     input the agent lacks gets the mean and variance of ``START_SAMPLES`` starts of ``phase`` (with
     mean 0 and variance 1, as in a run transfer, a 200 m input such as ``zone_gap`` would sit at the
-    clip for as long as those statistics take to move).
+    clip for as long as those statistics take to move), or with ``new_input_statistics = "raw"``
+    mean 0 and variance 1, for inputs scaled to order one by design that a start hardly varies (the
+    wall inputs: 0 in open water, where nearly every start and most of every episode lie).
     """
     if agent.algorithm != "ppo" or not isinstance(model, PPO):
         raise ConfigError(f"init_from: transfer from an agent file needs PPO on both sides, got {agent.algorithm}")
@@ -194,7 +203,9 @@ def transfer_from_agent(model: BaseAlgorithm, venv: VecNormalize, agent: Agent, 
         "ret_var": venv.ret_rms.var,
         "ret_count": venv.ret_rms.count,
     }
-    samples = DockingSimulator(phase, START_SAMPLES).reset(np.random.default_rng(0))
+    samples = None
+    if new_input_statistics == "starts":
+        samples = DockingSimulator(phase, START_SAMPLES).reset(np.random.default_rng(0))
     transfer_normalisation(statistics, list(agent.observation_names), list(phase.observation_names), venv, samples)
 
 

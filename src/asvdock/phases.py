@@ -42,8 +42,9 @@ NEAR_FIELD_OBSERVATIONS = ("x_near", "y_near")
 """Inputs a phase with ``near_field = true`` appends to its state vector (not in the thesis): the
 target's body-frame position saturated, ``(x~, y~) / (1 + d_d / NEAR_FIELD_SCALE)`` [m]."""
 SPEED_LOG_OBSERVATIONS = ("u_r", "v_r")
-"""Inputs a phase with ``speed_log = true`` appends last (not in the thesis): surge and sway through the
-water [m/s], as a ship's speed log measures them; with ``u, v`` over ground (GNSS) they show the current."""
+"""Inputs a phase with ``speed_log = true`` appends after the near-field and zone inputs (not in the
+thesis): surge and sway through the water [m/s], as a ship's speed log measures them; with ``u, v`` over
+ground (GNSS) they show the current."""
 NEAR_FIELD_SCALE = 5.0
 """[m] Distance below which x_near, y_near follow x~, y~; beyond it they tend to 5 m x the bearing's
 cosine and sine, so that their running normalisation keeps metres readable at the berth."""
@@ -53,6 +54,17 @@ far [m] the hull still has to go to be inside the speed zone, 0 there (h = 1), s
 the distance to a speed-restricted area an electronic chart shows, which r_u and the limit act on."""
 ZONE_RANGE = 200.0
 """[m] Saturation of ``zone_gap``: beyond full astern's stopping distance from sea (75-85 s, under 200 m)."""
+WALL_OBSERVATIONS = (*(f"near_{k}" for k in range(5)), *(f"closing_{k}" for k in range(5)))
+"""Inputs a phase with ``wall_input = true`` appends last (not in the thesis): for each of the five
+safety-hull vertices (the bundled vessel's bow, starboard shoulder, starboard stern, port stern, port
+shoulder), its nearness to the closest docking-area edge, ``1 - gap / WALL_RANGE`` (1 at the edge, 0 at
+``WALL_RANGE`` and beyond), then the speed [m/s] at which it closes on that edge, yaw included
+(negative: away; 0 beyond ``WALL_RANGE``). ``d_obs`` and ``psi_tilde_obs`` give the distance and
+bearing of the closest obstacle, not how fast the hull closes on it (a stern corner that yaw swings
+into a wall, for example). Both are of order one and 0 in open water, where nearly every start lies,
+so that they need no statistics of their own (``new_input_statistics = "raw"``, docs/training.md)."""
+WALL_RANGE = 20.0
+"""[m] Distance from a docking-area edge beyond which the wall inputs of a vertex read 0."""
 
 
 @njit(cache=True)
@@ -91,11 +103,13 @@ VARIANT_PHASES = (
     "LP3-brake",
     "LP3-shield",
     "LP3-shielded",
+    "LP3-walls",
     "LP4-precise",
     "LP4-near-field",
     "LP4-brake",
     "LP4-brake-log",
     "LP4-brake-hull",
+    "LP4-walls",
     "LP4-shield",
     "LP4-penalty-precise",
     "LP4-extended-precise",
@@ -256,7 +270,9 @@ class Phase:
     zone_input: bool = False
     """True if :data:`ZONE_OBSERVATIONS` follow the state vector and near-field inputs (variants)."""
     speed_log: bool = False
-    """True if the observations end with :data:`SPEED_LOG_OBSERVATIONS` (variants)."""
+    """True if :data:`SPEED_LOG_OBSERVATIONS` follow the state vector, near-field and zone inputs (variants)."""
+    wall_input: bool = False
+    """True if the observations end with :data:`WALL_OBSERVATIONS` (variants)."""
     shielded: bool = False
     """True if every action passes the contact shield (asvdock.shield) before it is applied, as
     ``asvdock evaluate --shield`` does (variants: training behind the shield)."""
@@ -274,7 +290,8 @@ class Phase:
         near_field = NEAR_FIELD_OBSERVATIONS if self.near_field else ()
         zone = ZONE_OBSERVATIONS if self.zone_input else ()
         speed_log = SPEED_LOG_OBSERVATIONS if self.speed_log else ()
-        return STATE_VECTORS[self.state_vector] + near_field + zone + speed_log
+        walls = WALL_OBSERVATIONS if self.wall_input else ()
+        return STATE_VECTORS[self.state_vector] + near_field + zone + speed_log + walls
 
     @property
     def near_field_column(self) -> int | None:
@@ -303,14 +320,16 @@ class Phase:
 
 
 def observing(phase: Phase, observation_names: tuple[str, ...] | None) -> Phase:
-    """``phase``, with ``near_field``, ``zone_input`` and ``speed_log`` switched on where
-    ``observation_names`` read those inputs: an agent of a ``*-near-field``, zone or speed-log variant
-    judged on the phase it varies (the same starts, dynamics and success; more inputs)."""
+    """``phase``, with ``near_field``, ``zone_input``, ``speed_log`` and ``wall_input`` switched on where
+    ``observation_names`` read those inputs: an agent of a ``*-near-field``, zone, speed-log or wall
+    variant judged on the phase it varies (the same starts, dynamics and success; more inputs)."""
     if observation_names is None or tuple(observation_names) == phase.observation_names:
         return phase
-    flags = ((phase.near_field, True), (phase.zone_input, True), (phase.speed_log, True))
-    for near_field, zone_input, speed_log in itertools.product(*flags):
-        candidate = replace(phase, near_field=near_field, zone_input=zone_input, speed_log=speed_log)
+    flags = ((phase.near_field, True), (phase.zone_input, True), (phase.speed_log, True), (phase.wall_input, True))
+    for near_field, zone_input, speed_log, wall_input in itertools.product(*flags):
+        candidate = replace(
+            phase, near_field=near_field, zone_input=zone_input, speed_log=speed_log, wall_input=wall_input
+        )
         if candidate.observation_names == tuple(observation_names):
             return candidate
     return phase
@@ -402,6 +421,7 @@ def phase_from_table(table: dict[str, Any], where: str, harbour: str | Path | Ha
         near_field=as_bool(table.get("near_field", False), f"{where}: near_field"),
         zone_input=as_bool(table.get("zone_input", False), f"{where}: zone_input"),
         speed_log=as_bool(table.get("speed_log", False), f"{where}: speed_log"),
+        wall_input=as_bool(table.get("wall_input", False), f"{where}: wall_input"),
         shielded=as_bool(table.get("shielded", False), f"{where}: shielded"),
         fender_speed=as_float(table.get("fender_speed", 0.0), f"{where}: fender_speed", 0.0),
         source=where,

@@ -20,7 +20,7 @@ import numpy as np
 from numba import njit
 
 from asvdock.geometry import body_to_world, polygon_area, rotation_2d, signed_distances, wrap_angle, wrap_scalar
-from asvdock.phases import ZONE_RANGE, Phase, near_field_of
+from asvdock.phases import SPEED_LOG_OBSERVATIONS, WALL_OBSERVATIONS, WALL_RANGE, ZONE_RANGE, Phase, near_field_of
 from asvdock.rewards import PhaseReward
 from asvdock.vessel import VesselParams, euler_step, euler_step_of, load_vessel, thrust, thrust_of, velocity_over_ground
 
@@ -163,6 +163,22 @@ class Scene:
         quay = np.isin(np.arange(len(area.b)), self.quay_lines)
         crash = np.any(beyond & (~quay | (closing > fender_speed)), axis=(1, 2))
         return np.any(beyond, axis=(1, 2)) & ~crash & area.contains(body_to_world(self.vessel.hull, eta))
+
+    def vertex_gaps(self, eta: np.ndarray, nu: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """For vessels at ``eta`` with velocity over ground ``nu`` ``(N, 3)``: each safety-hull vertex's
+        signed distance [m] to its closest docking-area edge ``(N, K)`` (negative: beyond it), and the speed
+        [m/s] at which it moves towards that edge ``(N, K)``, yaw included (the inputs of
+        :data:`asvdock.phases.WALL_OBSERVATIONS`)."""
+        q = np.stack([np.ones(len(eta)), eta[:, 0], eta[:, 1], np.cos(eta[:, 2]), np.sin(eta[:, 2])], axis=1)
+        distances = (q @ self.distance_map[:, : self.area_rows]).reshape(len(eta), self.area_lines, self.vertices)
+        closest = np.argmin(distances, axis=1)  # (N, K): the edge closest to each vertex
+        gaps = np.take_along_axis(distances, closest[:, None, :], axis=1)[:, 0, :]
+        body_velocity = np.stack(
+            [nu[:, None, 0] - nu[:, None, 2] * self.hull_y, nu[:, None, 1] + nu[:, None, 2] * self.hull_x], axis=-1
+        )  # (N, K, 2): each vertex's velocity over ground in the body frame
+        world_velocity = np.einsum("nij,nkj->nki", rotation_2d(eta[:, 2]), body_velocity)
+        normals = self.lines_A[: self.area_lines][closest]  # (N, K, 2): outward unit normals
+        return gaps, np.sum(world_velocity * normals, axis=-1)
 
     def contact(self, eta: np.ndarray) -> np.ndarray:
         """``l`` of vessels at ``eta``: True where a safety-hull vertex lies outside S_s."""
@@ -536,6 +552,11 @@ class DockingSimulator:
         self.previous_f_a = np.zeros(n)
         self.f_a_dot = np.zeros(n)
         self.scene = Scene(self.vessel, phase)
+        if phase.wall_input and 2 * self.scene.vertices != len(WALL_OBSERVATIONS):
+            raise ValueError(
+                f"phase {phase.name}: wall_input observes {len(WALL_OBSERVATIONS) // 2} safety-hull vertices, "
+                f"the vessel's safety hull has {self.scene.vertices}"
+            )
         self.reward = PhaseReward(phase.reward, phase.harbour.speed_limit)
         self.measurements: Measurements | None = None
         self._action_shape = (n, len(self.action_indices))
@@ -853,7 +874,7 @@ class DockingSimulator:
         """Raw observations ``(N, d)`` in the order of the phase's state vector (spec table 4)."""
         m = self.measurements
         vector = self.phase.state_vector
-        if vector == "SV1" and not (self.phase.speed_log or self.phase.zone_input):
+        if vector == "SV1" and not (self.phase.speed_log or self.phase.zone_input or self.phase.wall_input):
             return np.ascontiguousarray(m.table[: NEAR_FIELD_ROWS.stop if self.phase.near_field else SV1_ROWS].T)
         obs = np.empty((len(self.observation_names), self.num_vessels))
         obs[:SV1_ROWS] = m.table[:SV1_ROWS]
@@ -870,5 +891,10 @@ class DockingSimulator:
         if self.phase.zone_input:
             obs[self.phase.zone_column] = np.minimum(m.zone_gap, ZONE_RANGE)
         if self.phase.speed_log:
-            obs[-2:] = self.nu_r[:, :2].T
+            column = self.observation_names.index(SPEED_LOG_OBSERVATIONS[0])
+            obs[column : column + 2] = self.nu_r[:, :2].T
+        if self.phase.wall_input:
+            gaps, closing = self.scene.vertex_gaps(self.eta, m.nu)
+            nearness = np.maximum(1.0 - gaps / WALL_RANGE, 0.0)  # 0 from WALL_RANGE on, as the closing speed
+            obs[-2 * self.scene.vertices :] = np.vstack([nearness.T, np.where(nearness > 0.0, closing, 0.0).T])
         return np.ascontiguousarray(obs.T)

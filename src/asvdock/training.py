@@ -113,6 +113,11 @@ class TrainConfig:
     squashed_gaussian: bool = False
     """PPO only: actions are tanh of a Gaussian sample, with the tanh's Jacobian in the log-likelihood
     (:class:`SquashedGaussianPolicy`, SAC's distribution), instead of a Gaussian clipped to the range."""
+    new_input_statistics: str = "starts"
+    """With init_from an agent file or name: where the observation statistics of the inputs the agent
+    lacks come from. ``"starts"``: the observations at ``START_SAMPLES`` starts of the phase; ``"raw"``:
+    none, mean 0 and variance 1 (the raw values), for inputs of order one by design that starts hardly
+    vary, such as the wall inputs, 0 in open water (asvdock.curriculum.transfer_from_agent)."""
     freeze_obs_statistics: bool = False
     """With init_from only: keep the observation normalisation statistics the run starts with (the
     source's, by name) instead of updating them with its own data, so that the transferred actor keeps
@@ -138,6 +143,10 @@ class TrainConfig:
         preset(self.preset, self.algo)
         if self.critic_warmup < 0 or (self.critic_warmup and self.algo != "ppo"):
             raise ConfigError(f"critic_warmup: a non-negative number of PPO interactions, got {self.critic_warmup}")
+        if self.new_input_statistics not in ("starts", "raw"):
+            raise ConfigError(f"new_input_statistics: 'starts' or 'raw', got '{self.new_input_statistics}'")
+        if self.new_input_statistics != "starts" and not self.init_from:
+            raise ConfigError("new_input_statistics: sets the statistics of inputs an init_from agent lacks")
         if self.freeze_obs_statistics and not self.init_from:
             raise ConfigError("freeze_obs_statistics: keeps the statistics of an init_from source; this run has none")
         if self.bounded_mean and self.algo != "ppo":
@@ -629,7 +638,7 @@ def _run_segment(
     elif config.init_from:
         from asvdock.curriculum import transfer_initial_weights
 
-        transfer_initial_weights(model, venv, config.init_from, config_phase(config))
+        transfer_initial_weights(model, venv, config.init_from, config_phase(config), config.new_input_statistics)
         if config.exploration_std is not None:
             with torch.no_grad():
                 model.policy.log_std.fill_(float(np.log(config.exploration_std)))
