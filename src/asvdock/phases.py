@@ -60,9 +60,9 @@ safety-hull vertices (the bundled vessel's bow, starboard shoulder, starboard st
 shoulder), its nearness to the closest docking-area edge, ``1 - gap / WALL_RANGE`` (1 at the edge, 0 at
 ``WALL_RANGE`` and beyond), then the speed [m/s] at which it closes on that edge, yaw included
 (negative: away; 0 beyond ``WALL_RANGE``). ``d_obs`` and ``psi_tilde_obs`` give the distance and
-bearing of the closest obstacle, not how fast the hull closes on it (a stern corner that yaw swings
-into a wall, for example). Both are of order one and 0 in open water, where nearly every start lies,
-so that they need no statistics of their own (``new_input_statistics = "raw"``, docs/training.md)."""
+bearing of the closest obstacle, not how fast the hull closes on it (a corner sliding or swinging
+into a wall). Both are of order one and 0 in open water, where nearly every start lies, so that mean 0
+and variance 1 suit them as statistics (``new_input_statistics = "raw"``, docs/training.md)."""
 WALL_RANGE = 20.0
 """[m] Distance from a docking-area edge beyond which the wall inputs of a vertex read 0."""
 
