@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import csv
 import json
 import os
 import signal
@@ -208,3 +209,66 @@ def test_tanh_gradient_floor_reaches_the_policy_and_needs_the_bounded_mean():
         tiny_config(tanh_gradient_floor=0.1).validate()
     with pytest.raises(ConfigError, match="tanh_gradient_floor"):
         tiny_config(bounded_mean=True, tanh_gradient_floor=1.5).validate()
+
+
+def test_kept_agents_are_the_actor_at_each_checkpoint(tmp_path):
+    from asvdock.training_curves import kept_agents
+
+    run = tmp_path / "run"
+    final = load_agent(train(tiny_config(steps=1536, keep_agents=True), run, progress=False))
+    kept = kept_agents(run)
+    steps = [interactions for interactions, _ in kept]
+    assert steps == sorted(steps) and len(steps) >= 3 and steps[-1] == final.metadata["trained_steps"]
+    assert len(list((run / "checkpoints").glob("step-*"))) == 2  # the checkpoints themselves are pruned
+    obs = np.random.default_rng(0).normal(0, 10, size=(8, final.observation_dim))
+    np.testing.assert_array_equal(load_agent(kept[-1][1]).raw_action(obs), final.raw_action(obs))
+    assert not np.array_equal(load_agent(kept[0][1]).raw_action(obs), final.raw_action(obs))
+    assert load_agent(kept[0][1]).metadata["trained_steps"] == steps[0]
+
+
+def test_progress_evaluates_every_kept_agent_on_the_same_starts(tmp_path):
+    from typer.testing import CliRunner
+
+    from asvdock.cli import app
+    from asvdock.evaluation import evaluate
+    from asvdock.training_curves import kept_agents
+
+    run = tmp_path / "run"
+    train(tiny_config(steps=1024, keep_agents=True), run, progress=False)
+    result = CliRunner().invoke(app, ["progress", str(run), "--episodes", "3", "--out", str(tmp_path / "p")])
+    assert result.exit_code == 0, result.output
+    with (tmp_path / "p" / "progress.csv").open() as handle:
+        rows = list(csv.DictReader(handle))
+    kept = kept_agents(run)
+    assert [int(row["interactions"]) for row in rows] == [interactions for interactions, _ in kept]
+    first = evaluate(load_agent(kept[0][1]), "LP1-eta", episodes=3, seed=1).summary
+    assert float(rows[0]["median_final_position_error_m"]) == pytest.approx(first["final_position_error_m"]["median"])
+    assert (tmp_path / "p" / "progress.png").stat().st_size > 1000
+
+
+def test_progress_of_a_run_without_kept_agents_says_how_to_keep_them(tmp_path):
+    from typer.testing import CliRunner
+
+    from asvdock.cli import app
+
+    train(tiny_config(steps=256), tmp_path / "run", progress=False)
+    result = CliRunner().invoke(app, ["progress", str(tmp_path / "run")])
+    assert result.exit_code == 2 and "keep_agents = true" in result.output
+
+
+def test_the_train_command_keeps_agents_when_asked(tmp_path):
+    from typer.testing import CliRunner
+
+    from asvdock.cli import app
+
+    config_file = tmp_path / "train.toml"
+    config_file.write_text(
+        'phase = "LP1-eta"\nsteps = 512\nn_envs = 4\ncheckpoint_every = 256\nmax_episode_steps = 200\n'
+        "[net_arch]\npi = [16, 16]\nvf = [16, 16]\n[hyperparameters]\nn_steps = 64\nbatch_size = 128\nn_epochs = 2\n"
+    )
+    args = ["train", "--config", str(config_file), "--no-progress"]
+    assert CliRunner().invoke(app, [*args, "--out", str(tmp_path / "kept"), "--keep-agents"]).exit_code == 0
+    assert CliRunner().invoke(app, [*args, "--out", str(tmp_path / "plain")]).exit_code == 0
+    assert len(list((tmp_path / "kept" / "agents").glob("step-*.safetensors"))) == 2
+    assert not (tmp_path / "plain" / "agents").exists()
+    assert json.loads((tmp_path / "kept" / "config.json").read_text())["config"]["keep_agents"] is True

@@ -61,6 +61,10 @@ def train(
     config: Annotated[str | None, typer.Option(help="TOML file overriding any TrainConfig field")] = None,
     n_envs: Annotated[int | None, typer.Option(help="Parallel vessels (default: the preset's)")] = None,
     checkpoint_every: Annotated[int | None, typer.Option(help="Interactions between checkpoints")] = None,
+    keep_agents: Annotated[
+        bool | None,
+        typer.Option("--keep-agents/--no-keep-agents", help="Keep the actor of every checkpoint (asvdock progress)"),
+    ] = None,
     resume: Annotated[
         str | None, typer.Option(help="Continue the run in this directory (with --steps: up to a new total)")
     ] = None,
@@ -82,6 +86,7 @@ def train(
                 "preset": preset,
                 "n_envs": n_envs,
                 "checkpoint_every": checkpoint_every,
+                "keep_agents": keep_agents,
             }
             if config:
                 run_config = training.load_train_config(config, **fields)
@@ -183,6 +188,46 @@ def evaluate(
         paths += _evaluation_figures(result, phase_obj.harbour, out)
     _print_evaluation(result)
     for path in paths:
+        typer.echo(f"wrote {path}")
+
+
+@app.command()
+def progress(
+    run: Annotated[str, typer.Argument(help="Run directory trained with keep_agents = true")],
+    phase: Annotated[
+        str | None, typer.Option(help="Phase name or file (default: the agents' evaluation phase)")
+    ] = None,
+    episodes: Annotated[int, typer.Option(help="Episodes per kept agent, the same starts for each")] = 300,
+    seed: Annotated[
+        int, typer.Option(help="Seed of the start states (default 1: seed 0's stay for the final report)")
+    ] = 1,
+    current: Annotated[
+        tuple[float, float] | None, typer.Option(help="Ocean current: SPEED [m/s] DIRECTION [deg, towards]")
+    ] = None,
+    out: Annotated[
+        str | None, typer.Option(help="Directory for progress.csv and the figure (default: RUN/progress)")
+    ] = None,
+) -> None:
+    """Evaluate the agents a run kept at its checkpoints: success, contact and precision vs interactions."""
+    from pathlib import Path
+
+    from asvdock.config import ConfigError
+    from asvdock.training_curves import evaluate_progress, write_progress
+
+    current_rad = None if current is None else (current[0], float(np.deg2rad(current[1])))
+    rows = []
+    try:
+        for row in evaluate_progress(run, phase, episodes=episodes, seed=seed, current=current_rad):
+            rows.append(row)
+            typer.echo(
+                f"{row['interactions']:>12,d} interactions: success {row['success_rate']:.1%}, contact "
+                f"{row['contact_rate']:.1%}, violation {row['violation_rate']:.1%}, median final error "
+                f"{row['median_final_position_error_m']:.3f} m"
+            )
+    except (ConfigError, FileNotFoundError, ValueError) as error:
+        typer.echo(f"error: {error}", err=True)
+        raise typer.Exit(2) from error
+    for path in write_progress(rows, Path(out) if out else Path(run) / "progress", title=Path(run).name):
         typer.echo(f"wrote {path}")
 
 

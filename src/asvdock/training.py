@@ -8,6 +8,7 @@ A run directory holds everything about one training run::
     DIR/checkpoints/step-N/    model.zip (weights + optimiser), normalisation.json, state.json,
                                replay_buffer.npz for off-policy algorithms; written atomically
     DIR/checkpoints/latest     name of the newest complete checkpoint
+    DIR/agents/step-N.safetensors  with keep_agents: the actor at every checkpoint, kept
     DIR/agent.safetensors      the final agent (see asvdock.agents)
     DIR/training_curve.png/svg return vs interactions (thesis figure 4.1)
 
@@ -71,6 +72,10 @@ class TrainConfig:
     """Parallel vessels; None = the preset's."""
     checkpoint_every: int = 100_000
     """Interactions between checkpoints (PPO checkpoints at the end of the rollout reaching it)."""
+    keep_agents: bool = False
+    """At each checkpoint also write the actor as an agent file ``DIR/agents/step-N.safetensors`` and keep
+    it (of the checkpoints only the last two are kept), to evaluate the run along the way
+    (``asvdock progress DIR``, asvdock.training_curves)."""
     max_episode_steps: int | None = None
     """Episode length; None = the phase's (1200)."""
     current: list[float] | None = None
@@ -526,6 +531,9 @@ class RunCallback(BaseCallback):
     def checkpoint(self) -> None:
         self.state["wall_seconds"] = self.state.get("wall_seconds_before", 0.0) + time.monotonic() - self.segment_start
         save_checkpoint(self.model, self.venv, self.run_dir, self.state)
+        if self.config.keep_agents:
+            snapshot = self.run_dir / "agents" / f"step-{self.model.num_timesteps:012d}.safetensors"
+            export_agent(self.model, self.venv, self.config, snapshot, self.state)
         self.next_checkpoint = self.model.num_timesteps + self.config.checkpoint_every
 
     def _on_training_end(self) -> None:

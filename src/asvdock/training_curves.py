@@ -1,13 +1,19 @@
-"""Training curves from a run's monitor files: mean episode return vs interactions (thesis figure 4.1)."""
+"""Training curves: mean episode return vs interactions from a run's monitor files (thesis figure 4.1),
+and success, contact and precision vs interactions from the agents a run keeps (``keep_agents``)."""
 
 from __future__ import annotations
 
 import csv
+import re
+from collections.abc import Iterator
 from pathlib import Path
 
 import numpy as np
 
-from asvdock.plotting import plt
+from asvdock.plotting import plt, save_figure
+
+SNAPSHOT_NAME = re.compile(r"step-(\d+)\.safetensors")
+"""File names of the agents a run keeps at its checkpoints (``DIR/agents/step-N.safetensors``)."""
 
 
 def read_monitor(run_dir: Path) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -61,3 +67,69 @@ def write_training_curve(run_dir: str | Path, window: int = 100) -> Path | None:
         fig.savefig(run_dir / f"training_curve.{suffix}", dpi=120)
     plt.close(fig)
     return run_dir / "training_curve.png"
+
+
+def kept_agents(run_dir: str | Path) -> list[tuple[int, Path]]:
+    """``(interactions, agent file)`` of every agent a run kept (``keep_agents``), oldest first."""
+    folder = Path(run_dir) / "agents"
+    paths = folder.glob("step-*.safetensors")
+    found = [(match, path) for path in paths if (match := SNAPSHOT_NAME.fullmatch(path.name))]
+    if not found:
+        raise FileNotFoundError(f"{folder}: no agents kept along the run (train it with keep_agents = true)")
+    return sorted((int(match.group(1)), path) for match, path in found)
+
+
+def evaluate_progress(
+    run_dir: str | Path,
+    phase: str | None = None,
+    episodes: int = 300,
+    seed: int = 1,
+    current: tuple[float, float] | None = None,
+) -> Iterator[dict[str, float]]:
+    """Evaluate every agent the run kept on the same ``episodes`` seeded starts of ``phase`` (default: the
+    agents' evaluation phase) under ``current`` (speed [m/s], direction [rad]); one row per agent, as each
+    is done: interactions, success, contact and speed-violation rates, median final position error [m]."""
+    from asvdock.agents import load_agent
+    from asvdock.evaluation import evaluate
+
+    for interactions, path in kept_agents(run_dir):
+        agent = load_agent(path)
+        result = evaluate(agent, phase or agent.evaluation_phase, episodes=episodes, seed=seed, current=current)
+        summary = result.summary
+        yield {
+            "interactions": interactions,
+            "success_rate": summary["success_rate"],
+            "contact_rate": summary["contact_rate"],
+            "violation_rate": summary["violation_rate"],
+            "median_final_position_error_m": summary["final_position_error_m"]["median"],
+        }
+
+
+def write_progress(rows: list[dict[str, float]], out: str | Path, title: str = "") -> list[Path]:
+    """``progress.csv`` and the figure ``progress.png`` / ``.svg`` (rates and median error vs interactions)."""
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    with (out / "progress.csv").open("w", newline="") as handle:
+        writer = csv.DictWriter(handle, fieldnames=list(rows[0]))
+        writer.writeheader()
+        writer.writerows(rows)
+    steps = np.array([row["interactions"] for row in rows], dtype=float)
+    fig, rates = plt.subplots(figsize=(7, 4))
+    for key, label, colour in (
+        ("success_rate", "success", "#27ae60"),
+        ("contact_rate", "contact", "#c0392b"),
+        ("violation_rate", "speed violation", "#8e44ad"),
+    ):
+        rates.plot(steps, [100 * row[key] for row in rows], "o-", ms=3, color=colour, label=label)
+    rates.set_xlabel("interactions (vessel-steps)")
+    rates.set_ylabel("share of episodes [%]")
+    rates.set_ylim(0, 100)
+    rates.grid(alpha=0.3)
+    error = rates.twinx()
+    error.plot(steps, [row["median_final_position_error_m"] for row in rows], "s--", ms=3, color="#2c3e50")
+    error.set_ylabel("median final position error [m] (dashed)")
+    error.set_ylim(bottom=0)
+    rates.legend(loc="center right")
+    rates.set_title(title)
+    fig.tight_layout()
+    return [out / "progress.csv", *save_figure(fig, out / "progress")]
