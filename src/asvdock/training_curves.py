@@ -113,23 +113,22 @@ def write_progress(rows: list[dict[str, float]], out: str | Path, title: str = "
         writer = csv.DictWriter(handle, fieldnames=list(rows[0]))
         writer.writeheader()
         writer.writerows(rows)
-    steps = np.array([row["interactions"] for row in rows], dtype=float)
-    fig, rates = plt.subplots(figsize=(7, 4))
-    for key, label, colour in (
-        ("success_rate", "success", "#27ae60"),
-        ("contact_rate", "contact", "#c0392b"),
-        ("violation_rate", "speed violation", "#8e44ad"),
-    ):
-        rates.plot(steps, [100 * row[key] for row in rows], "o-", ms=3, color=colour, label=label)
-    rates.set_xlabel("interactions (vessel-steps)")
-    rates.set_ylabel("share of episodes [%]")
-    rates.set_ylim(0, 100)
-    rates.grid(alpha=0.3)
-    error = rates.twinx()
-    error.plot(steps, [row["median_final_position_error_m"] for row in rows], "s--", ms=3, color="#2c3e50")
-    error.set_ylabel("median final position error [m] (dashed)")
+    millions = np.array([row["interactions"] for row in rows], dtype=float) / 1e6
+    fig, (success, failures, error) = plt.subplots(3, 1, figsize=(7, 6.5), sharex=True)
+    success.plot(millions, [100 * row["success_rate"] for row in rows], "o-", ms=3, color="#27ae60")
+    success.set_ylabel("success [%]")
+    failure_kinds = (("contact_rate", "contact", "#c0392b"), ("violation_rate", "speed violation", "#8e44ad"))
+    for key, label, colour in failure_kinds:
+        failures.plot(millions, [100 * row[key] for row in rows], "o-", ms=3, color=colour, label=label)
+    failures.set_ylabel("episodes [%]")
+    failures.set_ylim(bottom=0)
+    failures.legend(loc="lower right")
+    error.plot(millions, [row["median_final_position_error_m"] for row in rows], "s-", ms=3, color="#2c3e50")
+    error.set_ylabel("median final\nposition error [m]")
     error.set_ylim(bottom=0)
-    rates.legend(loc="center right")
-    rates.set_title(title)
+    error.set_xlabel("interactions [millions of vessel-steps]")
+    for ax in (success, failures, error):
+        ax.grid(alpha=0.3)
+    success.set_title(title)
     fig.tight_layout()
     return [out / "progress.csv", *save_figure(fig, out / "progress")]
