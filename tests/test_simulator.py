@@ -262,6 +262,13 @@ def test_wall_inputs_are_each_hull_vertex_clearance_and_its_closing_speed():
     np.testing.assert_allclose(both[:, -10:], obs[:, -10:])
 
 
+def test_wall_inputs_need_a_five_vertex_safety_hull():
+    four_corners = replace(load_vessel(), hull=load_vessel().hull[:4])
+    with pytest.raises(ValueError, match="safety hull has 4"):
+        DockingSimulator(cached_phase("LP4-walls"), 1, vessel=four_corners)
+    DockingSimulator(cached_phase("LP4"), 1, vessel=four_corners)  # without the wall inputs any hull will do
+
+
 def velocity_in_world(psi: np.ndarray, nu: np.ndarray) -> np.ndarray:
     """(N, 2): the body velocity over ground ``nu`` [m/s] in NED."""
     c, s = np.cos(psi), np.sin(psi)
