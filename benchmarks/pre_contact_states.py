@@ -11,9 +11,9 @@ deciding seconds are a small share of what it practises, and a stochastic policy
 them again. This replays the agent (deterministic, as the evaluation) from the start of every episode
 of the ``metrics.csv`` that ended in contact, on the evaluation's phase and current (``--phase``,
 ``--current SPEED DIRECTION`` [m/s, degrees towards], as ``asvdock evaluate``), and writes, for each
-lead L of ``--leads`` [s], the ship's state L seconds before the contact (pose and velocity relative
-to the water, the columns ``replay_file`` reads) with the episode's current; leads longer than the
-episode so far give its start. The episode's own start is written too unless ``--no-start``.
+lead L of ``--leads`` [s], the ship's state L seconds before the contact (pose, and velocity through
+the water: the columns ``replay_file`` reads) with the episode's current; a lead that reaches back to
+the start or before it is left out. The episode's own start is written too unless ``--no-start``.
 A training phase with ``replay_file`` set to the output then starts a share of its episodes from
 those states (``replay_jitter`` should be small there: a 5 m offset moves a ship beside a wall into it).
 """
@@ -43,18 +43,17 @@ def main() -> None:
     agent, phase, current = replay_setup(args)
     starts, targets = recorded_starts(rows)
     run = evaluate(agent, phase, starts=starts, targets=targets, current=current, keep=len(rows))
-    records, moved = [], 0
+    records, touched = [], 0
     for row, trajectory in zip(rows, run.trajectories, strict=True):
         contact = int(np.argmax(trajectory.l > 0.5))
         if trajectory.l[contact] < 0.5:
             continue  # the replay did not touch (a rare difference from the evaluation's run)
-        steps = sorted({max(contact - round(lead / trajectory.time_step), 0) for lead in args.leads})
-        steps = [step for step in steps if step > 0] + ([] if args.no_start else [0])
-        for step in sorted(set(steps)):
-            records.append(state_record(row, trajectory, step, contact))
-        moved += 1
+        steps = {contact - round(lead / trajectory.time_step) for lead in args.leads}
+        steps = {step for step in steps if step > 0} | (set() if args.no_start else {0})
+        records += [state_record(row, trajectory, step, contact) for step in sorted(steps)]
+        touched += 1
     write_csv(Path(args.out), records)
-    print(f"{len(records)} states from {moved} of {len(rows)} contacts written to {args.out}")
+    print(f"{len(records)} states from {touched} of {len(rows)} contacts written to {args.out}")
 
 
 def state_record(row: dict[str, str], trajectory, step: int, contact: int) -> dict[str, object]:
