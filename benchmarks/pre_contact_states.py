@@ -12,7 +12,7 @@ them again. This replays the agent (deterministic, as the evaluation) from the s
 of the ``metrics.csv`` that ended in contact, on the evaluation's phase and current (``--phase``,
 ``--current SPEED DIRECTION`` [m/s, degrees towards], as ``asvdock evaluate``), and writes, for each
 lead L of ``--leads`` [s], the ship's state L seconds before the contact (pose, and velocity through
-the water: the columns ``replay_file`` reads) with the episode's current; a lead that reaches back to
+the water: the columns ``replay_file`` reads) with the episode's current and target; a lead that reaches back to
 the start or before it is left out. The episode's own start is written too unless ``--no-start``.
 A training phase with ``replay_file`` set to the output then starts a share of its episodes from
 those states (``replay_jitter`` should be small there: a 5 m offset moves a ship beside a wall into it).
@@ -73,6 +73,9 @@ def state_record(row: dict[str, str], trajectory, step: int, contact: int) -> di
         "start_r": nu[2],
         "current_speed_m_s": speed,
         "current_direction_rad": direction,
+        "target_x": trajectory.target[0],
+        "target_y": trajectory.target[1],
+        "target_psi": trajectory.target[2],
         "success": False,
     }
 

@@ -101,6 +101,7 @@ def test_user_phase_extends_a_bundled_one(tmp_path):
         ('extends = "LP3"\n[start]\nreplay_fraction = 0.3', "replay_fraction: needs replay_file"),
         ('extends = "LP3"\n[start]\nreplay_jitter = [1.0, 0.1]', "replay_jitter: needs replay_file"),
         ('extends = "LP3"\n[start]\nreplay_current = true', "replay_current: needs replay_file"),
+        ('extends = "LP3"\n[start]\nreplay_target = true', "replay_target: needs replay_file"),
         ('extends = "LP3"\n[start]\nreplay_file = "absent.csv"', "replay_file: no file absent.csv"),
         ('extends = "LP4"\n[target]\nberth = 3', "target.berth: index 3"),
         ('extends = "LP4"\nepisode_steps = 0', "episode_steps"),
@@ -281,6 +282,45 @@ def test_replayed_starts_keep_their_recorded_current_where_the_phase_asks(tmp_pa
 def test_bad_replayed_currents_raise_config_error(tmp_path, rows, keep, message):
     with pytest.raises(ConfigError, match=message):
         _current_replay_phase(tmp_path, rows, keep)
+
+
+TARGET_HEADER = "start_x,start_y,start_psi,start_u,start_v,start_r,target_x,target_y,target_psi,success\n"
+
+
+def _target_replay_phase(tmp_path, rows: str, keep: str = "true"):
+    (tmp_path / "failed.csv").write_text(rows)
+    path = tmp_path / "LP4-replay.toml"
+    path.write_text(
+        f'extends = "LP4"\n[start]\nreplay_file = "{tmp_path / "failed.csv"}"\n'
+        f"replay_fraction = 0.4\nreplay_jitter = [0.0, 0.0]\nreplay_target = {keep}"
+    )
+    return load_phase(path)
+
+
+@pytest.mark.parametrize("keep", [True, False])
+def test_replayed_starts_keep_their_recorded_target_where_the_phase_asks(tmp_path, keep):
+    lp4 = cached_phase("LP4")
+    x, y, psi = lp4.target_pose
+    berth = np.array([x, y, np.angle(np.exp(1j * (psi + np.pi)))])  # the other of LP4's two berth headings
+    row = f"620.0,700.0,0.5,0.3,0.0,0.0,{berth[0]},{berth[1]},{berth[2]},False\n"
+    phase = _target_replay_phase(tmp_path, TARGET_HEADER + row, "true" if keep else "false")
+    assert len(phase.start.replay_targets) == (1 if keep else 0)
+    eta, _, target, _, _ = DockingSimulator(phase, 1000).sample_starts(np.random.default_rng(8), 1000)
+    replayed = np.all(eta == [620.0, 700.0, 0.5], axis=1)
+    assert replayed.mean() > 0.3
+    recorded = np.all(np.isclose(target, berth), axis=1)
+    if keep:
+        assert recorded[replayed].all()
+    else:
+        assert 0.2 < recorded[replayed].mean() < 0.8  # one of the two berth headings, drawn as usual
+    given = np.tile(lp4.target_pose, (50, 1))
+    explicit = DockingSimulator(phase, 50).sample_starts(np.random.default_rng(8), 50, given)
+    np.testing.assert_array_equal(explicit[2], given)  # targets given by the caller win
+
+
+def test_replay_target_needs_target_columns(tmp_path):
+    with pytest.raises(ConfigError, match="no column target_x"):
+        _target_replay_phase(tmp_path, REPLAY_HEADER + "620.0,700.0,0.5,0.3,0.0,0.0,False\n")
 
 
 def test_lp5_sea_starts_arrive_fast_and_can_brake(vessel):

@@ -240,8 +240,13 @@ class StartConfig:
     replay_currents: tuple[tuple[float, float], ...] = ()
     """With ``replay_current = true``: the recorded current (speed [m/s], direction [rad]) of each row of
     ``replay_states``, which a replayed start then keeps; empty: its current is drawn as usual."""
+    replay_targets: tuple[tuple[float, float, float], ...] = ()
+    """With ``replay_target = true``: the recorded target pose (x, y [m], psi [rad]) of each row of
+    ``replay_states``, which a replayed start then keeps (in a phase with several berth headings, so that
+    a replayed start heads for the berth it failed); empty: its target is drawn as usual."""
     replay_fraction: float = 0.0
-    """Share of draws that replay one of ``replay_states`` (its target drawn as usual); as with
+    """Share of draws that replay one of ``replay_states`` (its target drawn as usual unless
+    ``replay_target``); as with
     ``near_fraction``, the share of starts is larger where other draws are often redrawn."""
     replay_jitter: tuple[float, float] = (5.0, 0.1)
     """Half-widths of the uniform offsets added to a replayed x and y [m] and psi [rad]."""
@@ -501,12 +506,14 @@ REPLAY_COLUMNS = ("start_x", "start_y", "start_psi", "start_u", "start_v", "star
 """The columns of ``asvdock evaluate``'s metrics.csv that hold a start state."""
 REPLAY_CURRENT_COLUMNS = ("current_speed_m_s", "current_direction_rad")
 """The columns of ``asvdock evaluate``'s metrics.csv that hold an episode's current."""
+REPLAY_TARGET_COLUMNS = ("target_x", "target_y", "target_psi")
+"""The columns of ``asvdock evaluate``'s metrics.csv that hold an episode's target pose."""
 
 
 def _replay(table: dict[str, Any], where: str) -> dict[str, Any]:
     fraction = as_float(table.get("replay_fraction", 0.0), f"{where}.replay_fraction", 0.0, 1.0)
     if "replay_file" not in table:
-        for key in ("replay_fraction", "replay_jitter", "replay_current"):
+        for key in ("replay_fraction", "replay_jitter", "replay_current", "replay_target"):
             if key in table:
                 raise ConfigError(f"{where}.{key}: needs replay_file, the start states to replay")
         return {}
@@ -517,10 +524,13 @@ def _replay(table: dict[str, Any], where: str) -> dict[str, Any]:
     states = replay_states(path)
     keeps_current = as_bool(table.get("replay_current", False), f"{where}.replay_current")
     currents = replay_currents(path) if keeps_current else ()
+    keeps_target = as_bool(table.get("replay_target", False), f"{where}.replay_target")
+    targets = _failed_rows(path, REPLAY_TARGET_COLUMNS, "targets") if keeps_target else ()
     return {
         "replay_file": path,
         "replay_states": tuple(tuple(float(v) for v in row) for row in states),
         "replay_currents": tuple((float(speed), float(direction)) for speed, direction in currents),
+        "replay_targets": tuple((float(x), float(y), float(psi)) for x, y, psi in targets),
         "replay_fraction": fraction,
         "replay_jitter": (float(jitter[0]), float(jitter[1])),
     }

@@ -565,6 +565,7 @@ class DockingSimulator:
         self._shield_of_starts = None
         self._replay_states = np.asarray(phase.start.replay_states).reshape(-1, 6)
         self._replay_currents = np.asarray(phase.start.replay_currents).reshape(-1, 2)
+        self._replay_targets = np.asarray(phase.start.replay_targets).reshape(-1, 3)
         if "shield" in phase.reward.terms or phase.shielded:
             from asvdock.shield import ContactShield  # the shield predicts with this simulator
 
@@ -647,7 +648,8 @@ class DockingSimulator:
         pending = np.arange(n)
         for _ in range(MAX_REDRAWS):
             current = (drawn_speed[pending], drawn_direction[pending])
-            eta[pending], nu_r[pending], speed[pending], direction[pending] = self._draw(rng, target[pending], current)
+            drawn = self._draw(rng, target[pending], current, replay_targets=targets is None)
+            eta[pending], nu_r[pending], target[pending], speed[pending], direction[pending] = drawn
             valid = self.valid_starts(eta[pending], nu_r[pending], speed[pending], direction[pending], rng)
             pending = pending[~valid]
             if len(pending) == 0:
@@ -655,10 +657,17 @@ class DockingSimulator:
         raise RuntimeError(f"phase {self.phase.name}: no valid start found in {MAX_REDRAWS} draws; check [start]")
 
     def _draw(
-        self, rng: np.random.Generator, target: np.ndarray, current: tuple[np.ndarray, np.ndarray]
+        self,
+        rng: np.random.Generator,
+        target: np.ndarray,
+        current: tuple[np.ndarray, np.ndarray],
+        replay_targets: bool = True,
     ) -> tuple[np.ndarray, ...]:
-        """One draw of ``eta, nu_r, current_speed, current_direction`` for each target (``current`` as drawn)."""
+        """One draw of ``eta, nu_r, target, current_speed, current_direction`` for each target (``current``
+        as drawn); a replayed start takes its recorded target where the phase keeps it and
+        ``replay_targets`` (false: the caller fixed the targets)."""
         start, n = self.phase.start, len(target)
+        target = target.copy()
         eta = np.empty((n, 3))
         eta[:, 0] = target[:, 0] + rng.uniform(*start.x, size=n)
         eta[:, 1] = target[:, 1] + rng.uniform(*start.y, size=n)
@@ -678,8 +687,8 @@ class DockingSimulator:
         nu_r[:, 0] = np.where((ahead >= 0) | at_sea, speed, -speed)  # ships from sea move ahead (spec 7)
         current_speed, current_direction = current[0].copy(), current[1].copy()
         if start.replay_fraction > 0:
-            self._replay(rng, eta, nu_r, current_speed, current_direction)
-        return eta, nu_r, current_speed, current_direction
+            self._replay(rng, eta, nu_r, current_speed, current_direction, target if replay_targets else None)
+        return eta, nu_r, target, current_speed, current_direction
 
     def _replay(
         self,
@@ -688,9 +697,11 @@ class DockingSimulator:
         nu_r: np.ndarray,
         current_speed: np.ndarray,
         current_direction: np.ndarray,
+        target: np.ndarray | None,
     ) -> None:
-        """Replace a ``replay_fraction`` of the draws by jittered rows of the phase's ``replay_states``, and
-        their current by the recorded one where the phase keeps it (unless the simulator fixes the current)."""
+        """Replace a ``replay_fraction`` of the draws by jittered rows of the phase's ``replay_states``, their
+        current by the recorded one where the phase keeps it (unless the simulator fixes the current), and
+        their ``target`` by the recorded one where the phase keeps it (``target`` None: left alone)."""
         start = self.phase.start
         chosen = np.flatnonzero(rng.random(len(eta)) < start.replay_fraction)
         rows = rng.integers(len(self._replay_states), size=len(chosen))
@@ -701,6 +712,8 @@ class DockingSimulator:
         nu_r[chosen] = states[:, 3:]
         if len(self._replay_currents) and self.fixed_current is None:
             current_speed[chosen], current_direction[chosen] = self._replay_currents[rows].T
+        if len(self._replay_targets) and target is not None:
+            target[chosen] = self._replay_targets[rows]
 
     def valid_starts(
         self, eta: np.ndarray, nu_r: np.ndarray, speed: np.ndarray, direction: np.ndarray, rng: np.random.Generator
