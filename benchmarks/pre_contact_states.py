@@ -6,14 +6,15 @@
         --phase LP3-near-field --leads 5 15 30 --out configs/experiments/lp3-pre-contact-states.csv
 
 Replaying the starts an agent failed (``replay_file``) trains it on whole episodes again, but an LP3
-contact comes a median 146 s into the episode (of the 124 contacts in lp3-failed-starts-5.csv), so the
-deciding seconds are a small share of what it practises, and a stochastic policy may not even reach
-them again. This replays the agent (deterministic, as the evaluation) from the start of every episode
-of the ``metrics.csv`` that ended in contact, on the evaluation's phase and current (``--phase``,
-``--current SPEED DIRECTION`` [m/s, degrees towards], as ``asvdock evaluate``), and writes, for each
-lead L of ``--leads`` [s], the ship's state L seconds before the contact (pose, and velocity through
-the water: the columns ``replay_file`` reads) with the episode's current and target; a lead that reaches back to
-the start or before it is left out. The episode's own start is written too unless ``--no-start``.
+contact comes a median 146 s into the episode (of the 124 contacts in lp3-failed-starts-5.csv; this
+script prints it), so the deciding seconds are a small share of what it practises, and a stochastic
+policy may not even reach them again. This replays the agent (deterministic, as the evaluation) from the
+start of every episode of the ``metrics.csv`` that ended in contact, on the evaluation's phase and
+current (``--phase``, ``--current SPEED DIRECTION`` [m/s, degrees towards], as ``asvdock evaluate``),
+and writes, for each lead L of ``--leads`` [s], the ship's state L seconds before the contact (pose, and
+velocity through the water: the columns ``replay_file`` reads) with the episode's current and target; a
+lead that reaches back to the start or before it is left out. The episode's own start is written too
+unless ``--no-start``.
 A training phase with ``replay_file`` set to the output then starts a share of its episodes from
 those states (``replay_jitter`` should be small there: a 5 m offset moves a ship beside a wall into it).
 """
@@ -53,6 +54,8 @@ def main() -> None:
         records += [state_record(row, trajectory, step, contact) for step in sorted(steps)]
         touched += 1
     write_csv(Path(args.out), records)
+    median = np.median([float(row["contact_time_s"]) for row in rows])
+    print(f"{len(rows)} contacts, a median {median:.0f} s into the episode")
     print(f"{len(records)} states from {touched} of {len(rows)} contacts written to {args.out}")
 
 
