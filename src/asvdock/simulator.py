@@ -156,10 +156,7 @@ class Scene:
         """
         area = self.phase.harbour.docking_area
         beyond = signed_distances(body_to_world(self.vessel.safety_hull, eta), area.A, area.b) < 0.0  # (N, K, m)
-        body_velocity = np.stack(
-            [nu[:, None, 0] - nu[:, None, 2] * self.hull_y, nu[:, None, 1] + nu[:, None, 2] * self.hull_x], axis=-1
-        )  # each vertex's velocity over ground (N, K, 2), body frame
-        closing = np.einsum("nij,nkj->nki", rotation_2d(eta[:, 2]), body_velocity) @ area.A.T  # towards each edge
+        closing = self.vertex_velocities(eta, nu) @ area.A.T  # (N, K, m): towards each edge
         quay = np.isin(np.arange(len(area.b)), self.quay_lines)
         crash = np.any(beyond & (~quay | (closing > fender_speed)), axis=(1, 2))
         return np.any(beyond, axis=(1, 2)) & ~crash & area.contains(body_to_world(self.vessel.hull, eta))
@@ -173,12 +170,16 @@ class Scene:
         distances = (q @ self.distance_map[:, : self.area_rows]).reshape(len(eta), self.area_lines, self.vertices)
         closest = np.argmin(distances, axis=1)  # (N, K): the edge closest to each vertex
         gaps = np.take_along_axis(distances, closest[:, None, :], axis=1)[:, 0, :]
+        normals = self.lines_A[: self.area_lines][closest]  # (N, K, 2): outward unit normals
+        return gaps, np.sum(self.vertex_velocities(eta, nu) * normals, axis=-1)
+
+    def vertex_velocities(self, eta: np.ndarray, nu: np.ndarray) -> np.ndarray:
+        """``(N, K, 2)``: each safety-hull vertex's velocity over ground [m/s] in NED, yaw included, for
+        vessels at ``eta`` with body velocity over ground ``nu`` ``(N, 3)``."""
         body_velocity = np.stack(
             [nu[:, None, 0] - nu[:, None, 2] * self.hull_y, nu[:, None, 1] + nu[:, None, 2] * self.hull_x], axis=-1
-        )  # (N, K, 2): each vertex's velocity over ground in the body frame
-        world_velocity = np.einsum("nij,nkj->nki", rotation_2d(eta[:, 2]), body_velocity)
-        normals = self.lines_A[: self.area_lines][closest]  # (N, K, 2): outward unit normals
-        return gaps, np.sum(world_velocity * normals, axis=-1)
+        )
+        return np.einsum("nij,nkj->nki", rotation_2d(eta[:, 2]), body_velocity)
 
     def contact(self, eta: np.ndarray) -> np.ndarray:
         """``l`` of vessels at ``eta``: True where a safety-hull vertex lies outside S_s."""
