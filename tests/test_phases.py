@@ -244,14 +244,18 @@ def test_bad_replay_files_raise_config_error(tmp_path, rows, message):
 CURRENT_HEADER = "start_x,start_y,start_psi,start_u,start_v,start_r,current_speed_m_s,current_direction_rad,success\n"
 
 
-def _current_replay_phase(tmp_path, rows: str, keep: str = "true"):
+def _replay_phase(tmp_path, rows: str, start: str, extends: str = "LP4-brake"):
+    """A phase extending ``extends`` that replays ``rows`` (a CSV) with ``start``'s further settings."""
     (tmp_path / "failed.csv").write_text(rows)
-    path = tmp_path / "LP4-brake-replay.toml"
+    path = tmp_path / "replay.toml"
     path.write_text(
-        f'extends = "LP4-brake"\n[start]\nreplay_file = "{tmp_path / "failed.csv"}"\n'
-        f"replay_fraction = 0.4\nreplay_current = {keep}"
+        f'extends = "{extends}"\n[start]\nreplay_file = "{tmp_path / "failed.csv"}"\nreplay_fraction = 0.4\n{start}'
     )
     return load_phase(path)
+
+
+def _current_replay_phase(tmp_path, rows: str, keep: str = "true"):
+    return _replay_phase(tmp_path, rows, f"replay_current = {keep}")
 
 
 def test_replayed_starts_keep_their_recorded_current_where_the_phase_asks(tmp_path):
@@ -288,13 +292,7 @@ TARGET_HEADER = "start_x,start_y,start_psi,start_u,start_v,start_r,target_x,targ
 
 
 def _target_replay_phase(tmp_path, rows: str, keep: str = "true"):
-    (tmp_path / "failed.csv").write_text(rows)
-    path = tmp_path / "LP4-replay.toml"
-    path.write_text(
-        f'extends = "LP4"\n[start]\nreplay_file = "{tmp_path / "failed.csv"}"\n'
-        f"replay_fraction = 0.4\nreplay_jitter = [0.0, 0.0]\nreplay_target = {keep}"
-    )
-    return load_phase(path)
+    return _replay_phase(tmp_path, rows, f"replay_jitter = [0.0, 0.0]\nreplay_target = {keep}", extends="LP4")
 
 
 @pytest.mark.parametrize("keep", [True, False])
