@@ -231,6 +231,65 @@ def progress(
         typer.echo(f"wrote {path}")
 
 
+@app.command()
+def evolve(
+    agent: Annotated[str, typer.Argument(help="Bundled agent name or agent file to start from")],
+    out: Annotated[str, typer.Option(help="Run directory: evolution.json, evolution.csv, agents/step-N.safetensors")],
+    phase: Annotated[str | None, typer.Option(help="Phase to score on (default: the agent's evaluation phase)")] = None,
+    generations: Annotated[int, typer.Option(help="CMA-ES generations")] = 40,
+    population: Annotated[int, typer.Option(help="Candidates per generation")] = 16,
+    sigma: Annotated[float, typer.Option(help="Initial step size, in units of the actor's weights")] = 0.01,
+    layers: Annotated[str, typer.Option(help="Comma-separated linear layers of the actor to search (0 = input)")] = (
+        "0,1,2"
+    ),
+    episodes: Annotated[int, typer.Option(help="Fresh random starts per generation, shared by its candidates")] = 512,
+    replay_file: Annotated[
+        str | None, typer.Option(help="metrics.csv or failed-starts file whose failed starts are replayed too")
+    ] = None,
+    replay_episodes: Annotated[int, typer.Option(help="Replayed failed starts per generation")] = 128,
+    error_weight: Annotated[
+        float, typer.Option(help="Score lost per metre of mean final position error (each capped at 1 m)")
+    ] = 0.0,
+    seed: Annotated[int, typer.Option(help="Seed of the search and of its generations' starts")] = 0,
+) -> None:
+    """Fine-tune an agent's actor with CMA-ES on deterministic episodes (docs/training.md, "Evolution"):
+    each generation's candidates run on the same starts; the score is success less contact and violation
+    rates (mean return breaks ties; --error-weight adds the final position error). Evaluate the kept
+    means with `asvdock progress OUT`."""
+    from asvdock.agents import AgentFileError
+    from asvdock.evolution import EvolutionConfig, evolve
+
+    try:
+        config = EvolutionConfig(
+            agent=agent,
+            phase=phase,
+            generations=generations,
+            population=population,
+            sigma=sigma,
+            layers=tuple(int(layer) for layer in layers.split(",")),
+            episodes=episodes,
+            replay_file=replay_file,
+            replay_episodes=replay_episodes,
+            error_weight=error_weight,
+            seed=seed,
+        )
+
+        def report(result) -> None:
+            row = result.row()
+            typer.echo(
+                f"generation {row['generation']:>4d} ({row['interactions']:,d} interactions, "
+                f"{row['elapsed_s']:.0f} s): score {row['score']:.4f}, success {row['success_rate']:.1%}, "
+                f"contact {row['contact_rate']:.1%}, violation {row['violation_rate']:.1%}, "
+                f"best candidate {row['best_candidate_score']:.4f}, sigma {row['sigma']:.4f}"
+            )
+
+        path = evolve(config, out, progress=report)
+    except (AgentFileError, FileExistsError, FileNotFoundError, ValueError) as error:
+        typer.echo(f"error: {error}", err=True)
+        raise typer.Exit(2) from error
+    typer.echo(f"agent written to {path}")
+
+
 def _controller_and_phase(controller: str, phase: str | None):
     """The resolved controller and the phase to run it in (the agent's own phase by default)."""
     from asvdock.controllers import ControllerError, resolve_controller
