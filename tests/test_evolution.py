@@ -100,13 +100,19 @@ def test_evolve_writes_every_generation_and_its_mean_moves(tmp_path):
     evolved, start = load_agent(path), load_agent("LP1-eta")
     assert not torch.equal(evolved.actor[4].weight, start.actor[4].weight)
     assert torch.equal(evolved.actor[0].weight, start.actor[0].weight)
-    assert evolved.metadata["evolution"]["generation"] == 2
+    lineage = evolved.metadata["evolution"]
+    assert lineage["generation"] == 2 and lineage["interactions"] == int(rows[1]["interactions"])
+    assert lineage["settings"]["layers"] == [2] and lineage["previous"] is None
     record = json.loads((tmp_path / "run" / "evolution.json").read_text())
     assert record["generation"] == 2 and record["dimension"] == sum(p.numel() for p in start.actor[4].parameters())
     second = Scorer(config, "LP1-eta")(load_agent(kept[1][1]), 2)
     assert second.value == pytest.approx(float(rows[1]["score"]))
     with pytest.raises(FileExistsError):
         evolve(config, tmp_path / "run")
+    again = evolve(
+        EvolutionConfig(agent=str(path), generations=1, population=2, layers=(2,), episodes=2), tmp_path / "2"
+    )
+    assert load_agent(again).metadata["evolution"]["previous"] == lineage
 
 
 def test_the_evolve_command_reports_bad_layers_clearly(tmp_path):

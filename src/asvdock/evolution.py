@@ -237,6 +237,7 @@ def evolve(
         "verbose": -9,
     }
     strategy = cma.CMAEvolutionStrategy(start, config.sigma, options)
+    previous = agent.metadata.get("evolution")  # the start agent's own evolution, if it had one
     began, interactions = time.monotonic(), 0
     with (out / "evolution.csv").open("w", newline="") as handle:
         writer = csv.DictWriter(handle, fieldnames=EVOLUTION_COLUMNS)
@@ -261,7 +262,13 @@ def evolve(
                 float(strategy.sigma),
                 time.monotonic() - began,
             )
-            agent.metadata["evolution"] = {"generation": generation, "interactions": interactions, **asdict(config)}
+            agent.metadata["evolution"] = {
+                "generation": generation,
+                "interactions": interactions,
+                "wall_seconds": result.elapsed_s,
+                "settings": asdict(config),
+                "previous": previous,
+            }
             agent.save(out / "agents" / f"step-{interactions:012d}.safetensors")
             agent.save(out / "agent.safetensors")
             writer.writerow(result.row())
