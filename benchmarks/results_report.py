@@ -41,10 +41,12 @@ EVALUATION_PHASE = {
     "LP3": "LP3",
     "LP3-precise": "LP3",
     "LP3-thesis": "LP3",
+    "LP3-evolved": "LP3",
     "LP4": "LP4",
     "LP4-current": "LP4",
     "LP4-precise": "LP4",
     "LP4-thesis": "LP4",
+    "LP4-evolved": "LP4",
     "LP4-penalty": "LP4-penalty",
     "LP4-penalty-thesis": "LP4-penalty",
     "LP4-extended": "LP4-extended",
@@ -58,7 +60,7 @@ CRASH_STARTS = ((881.0, 611.0, -2.340, -0.33, 0.0, 0.0), (585.0, 566.0, -2.86, 0
 CLASSICAL_PHASES = ("LP2-eta", "LP4", "LP5")
 CURRENT_PHASES = ("LP4", "LP4-extended", "LP5")
 """Phases also evaluated under the thesis's 0.25 m/s current (LP4-extended has LP4's starts)."""
-SHIELDED = ("LP2-a", "LP2-eta", "LP3", "LP4", "LP4-current", "LP5")
+SHIELDED = ("LP2-a", "LP2-eta", "LP3", "LP3-evolved", "LP4", "LP4-evolved", "LP4-current", "LP5")
 """Bundled agents also evaluated with the contact shield (asvdock.shield): the phases with contact targets."""
 HAND_WRITTEN = "## Against the targets of issue 5"
 """Heading of the report's hand-written last section, which regeneration keeps."""
@@ -80,6 +82,23 @@ def thesis_rows(phase: str) -> list[dict[str, str]]:
 
 def _start_key(x: float, y: float, psi: float, u: float, current: float) -> tuple:
     return (round(x, 3), round(y, 3), round(psi, 3), round(u, 3), current > 0)
+
+
+def agent_row(name: str, meta: dict) -> str:
+    """The bundled-agents table's row: a PPO run's interactions and wall-clock, or for an agent fine-tuned by
+    ``asvdock evolve`` those of its CMA-ES stages (n/a where a stage's record lacks them)."""
+    algorithm, steps, wall = meta["algorithm"].upper(), f"{meta['trained_steps']:,}", meta.get("wall_seconds")
+    if "evolution" in meta:
+        stages, record = [], meta["evolution"]
+        while record:
+            stages.append(record)
+            record = record.get("previous")
+        algorithm += f" + CMA-ES ({len(stages)} stage{'s' if len(stages) > 1 else ''})"
+        steps = f"{sum(stage['interactions'] for stage in stages):,}"
+        walls = [stage.get("wall_seconds") for stage in stages]
+        wall = None if None in walls else sum(walls)
+    minutes = "n/a" if wall is None else f"{wall / 60:.1f}"
+    return f"| `{name}` | {meta['config']['phase']} | {algorithm} | {steps} | {minutes} | {EVALUATION_PHASE[name]} |"
 
 
 def thesis_comparison(agent: str, phase: str) -> tuple[list[str], Evaluation]:
@@ -169,12 +188,7 @@ def main() -> None:
         "|---|---|---|---:|---:|---|",
     ]
     for name, path in agents.items():
-        meta = load_agent(path).metadata
-        wall = meta.get("wall_seconds") or math.nan
-        out.append(
-            f"| `{name}` | {meta['config']['phase']} | {meta['algorithm'].upper()} | {meta['trained_steps']:,} | "
-            f"{wall / 60:.1f} | {EVALUATION_PHASE[name]} |"
-        )
+        out.append(agent_row(name, load_agent(path).metadata))
     out += [
         "",
         "The thesis needed 2-7.5 million interactions per phase and 'several hours to several days' per run "

@@ -82,7 +82,7 @@ def test_a_replay_file_without_failures_or_start_columns_is_refused(tmp_path):
 
 @pytest.mark.parametrize(
     ("settings", "message"),
-    [({"population": 1}, "population"), ({"sigma": 0.0}, "sigma"), ({"layers": (1, 1)}, "layers")],
+    [({"population": 3}, "population"), ({"sigma": 0.0}, "sigma"), ({"layers": (1, 1)}, "layers")],
 )
 def test_bad_settings_are_refused(settings, message):
     with pytest.raises(ValueError, match=message):
@@ -90,7 +90,7 @@ def test_bad_settings_are_refused(settings, message):
 
 
 def test_evolve_writes_every_generation_and_its_mean_moves(tmp_path):
-    config = EvolutionConfig(agent="LP1-eta", generations=2, population=3, sigma=0.05, layers=(2,), episodes=4)
+    config = EvolutionConfig(agent="LP1-eta", generations=2, population=4, sigma=0.05, layers=(2,), episodes=4)
     path = evolve(config, tmp_path / "run")
     with (tmp_path / "run" / "evolution.csv").open() as handle:
         rows = list(csv.DictReader(handle))
@@ -110,7 +110,7 @@ def test_evolve_writes_every_generation_and_its_mean_moves(tmp_path):
     with pytest.raises(FileExistsError):
         evolve(config, tmp_path / "run")
     again = evolve(
-        EvolutionConfig(agent=str(path), generations=1, population=2, layers=(2,), episodes=2), tmp_path / "2"
+        EvolutionConfig(agent=str(path), generations=1, population=4, layers=(2,), episodes=2), tmp_path / "2"
     )
     assert load_agent(again).metadata["evolution"]["previous"] == lineage
 
@@ -123,3 +123,22 @@ def test_the_evolve_command_reports_bad_layers_clearly(tmp_path):
     result = CliRunner().invoke(app, ["evolve", "LP1-eta", "--out", str(tmp_path / "e"), "--layers", "0,7"])
     assert result.exit_code == 2 and "linear layers 0-2" in result.output
     assert not (tmp_path / "e").exists()
+
+
+def test_the_lineage_script_rebuilds_the_chain_that_evolve_records(tmp_path):
+    import subprocess
+    import sys
+
+    first = evolve(
+        EvolutionConfig(agent="LP1-eta", generations=2, population=4, layers=(2,), episodes=2), tmp_path / "a"
+    )
+    second = evolve(
+        EvolutionConfig(agent=str(first), generations=1, population=4, layers=(2,), episodes=2), tmp_path / "b"
+    )
+    out = tmp_path / "lineage.safetensors"
+    script = ["benchmarks/evolution_lineage.py", str(second), str(tmp_path / "a"), str(tmp_path / "b")]
+    subprocess.run([sys.executable, *script, "--out", str(out)], check=True, capture_output=True)
+    rebuilt, recorded = load_agent(out), load_agent(second)
+    assert rebuilt.metadata["evolution"] == recorded.metadata["evolution"]
+    assert rebuilt.metadata["evolution"]["previous"]["generation"] == 2
+    assert torch.equal(rebuilt.actor[4].weight, recorded.actor[4].weight)

@@ -237,7 +237,7 @@ def evolve(
     out: Annotated[str, typer.Option(help="Run directory: evolution.json, evolution.csv, agents/step-N.safetensors")],
     phase: Annotated[str | None, typer.Option(help="Phase to score on (default: the agent's evaluation phase)")] = None,
     generations: Annotated[int, typer.Option(help="CMA-ES generations")] = 40,
-    population: Annotated[int, typer.Option(help="Candidates per generation")] = 16,
+    population: Annotated[int, typer.Option(help="Candidates per generation (at least 4)")] = 16,
     sigma: Annotated[float, typer.Option(help="Initial step size, in units of the actor's weights")] = 0.01,
     layers: Annotated[str, typer.Option(help="Comma-separated linear layers of the actor to search (0 = input)")] = (
         "0,1,2"

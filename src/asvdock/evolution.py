@@ -61,7 +61,7 @@ class EvolutionConfig:
     """Phase to score on (default: the agent's evaluation phase)."""
     generations: int = 40
     population: int = 16
-    """Candidates per generation (pycma's ``popsize``)."""
+    """Candidates per generation (pycma's ``popsize``; at least 4)."""
     sigma: float = 0.01
     """Initial step size, in units of the actor's weights."""
     layers: tuple[int, ...] = (0, 1, 2)
@@ -83,8 +83,8 @@ class EvolutionConfig:
 
     def validate(self) -> None:
         """Raise ValueError for settings the search cannot run with."""
-        if self.generations < 1 or self.population < 2:
-            raise ValueError(f"need generations >= 1 and population >= 2, got {self.generations}, {self.population}")
+        if self.generations < 1 or self.population < 4:
+            raise ValueError(f"need generations >= 1 and population >= 4, got {self.generations}, {self.population}")
         if not self.sigma > 0:
             raise ValueError(f"sigma must be positive, got {self.sigma}")
         if self.episodes < 1 and not self.replay_file:
