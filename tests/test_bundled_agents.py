@@ -12,7 +12,7 @@ from asvdock.agents import load_agent
 from asvdock.evaluation import THESIS_CURRENT, evaluate, evaluate_thesis_starts
 
 
-@pytest.mark.parametrize("name", ["LP1-eta", "LP1-a", "LP4"])
+@pytest.mark.parametrize("name", ["LP1-eta", "LP1-a", "LP4", "LP4-evolved"])
 def test_bundled_agent_succeeds_on_seeded_starts(name):
     agent = load_agent(name)
     result = evaluate(agent, agent.evaluation_phase, episodes=20, seed=0)
@@ -40,3 +40,20 @@ def test_bundled_lp4_current_docks_under_the_thesis_current():
     result = evaluate("LP4-current", "LP4", episodes=20, seed=0, current=THESIS_CURRENT)
     successes = sum(record["success"] for record in result.records)
     assert successes >= 18, f"LP4-current: {successes} of 20 seeded starts under the current succeeded"
+
+
+@pytest.mark.parametrize(
+    ("evolved", "source", "phase", "most_touching"),
+    [("LP4-evolved", "LP4", "LP4", 0), ("LP3-evolved", "LP3", "LP3", 13)],
+)
+def test_an_evolved_agent_keeps_clear_where_its_source_touched(evolved, source, phase, most_touching):
+    """The starts among the report's 500 test starts where the source agent touches (LP4: 5, LP3: 21):
+    LP4-evolved docks from all of them, LP3-evolved touches at 13 (docs/results.md)."""
+    from asvdock.evaluation import recorded_starts
+
+    touched = [record for record in evaluate(source, phase, episodes=500, seed=0).records if record["contact"]]
+    starts, targets = recorded_starts(touched)
+    again = evaluate(evolved, phase, starts=starts, targets=targets).records
+    assert touched and sum(record["contact"] for record in again) <= most_touching
+    if most_touching == 0:
+        assert all(record["success"] for record in again)
