@@ -18,6 +18,7 @@ import json
 from pathlib import Path
 
 from asvdock.agents import load_agent
+from asvdock.evolution import evolution_stages
 from asvdock.training_curves import SNAPSHOT_NAME
 
 
@@ -42,29 +43,27 @@ def stage_record(stage: Path, agent_file: Path, previous: dict | None) -> dict:
     }
 
 
+def start_agent(stage: Path) -> Path:
+    """The agent file the stage in ``stage`` started from (its ``evolution.json``)."""
+    return Path(json.loads((stage / "evolution.json").read_text())["config"]["agent"])
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("agent", type=Path, help="the last stage's agent file")
     parser.add_argument("stages", type=Path, nargs="+", help="the stages' run directories, oldest first")
     parser.add_argument("--out", type=Path, required=True)
     args = parser.parse_args()
+    handed_on = [start_agent(stage) for stage in args.stages[1:]] + [args.agent]
     previous = None
-    for index, stage in enumerate(args.stages):
-        handed_on = args.agent if index == len(args.stages) - 1 else Path(args.stages[index + 1])
-        if handed_on != args.agent:
-            start = json.loads((handed_on / "evolution.json").read_text())["config"]["agent"]
-            handed_on = Path(start)
-        if handed_on.resolve().parent not in (stage.resolve(), (stage / "agents").resolve()):
-            raise ValueError(f"{handed_on} is not an agent of the stage {stage}")
-        previous = stage_record(stage, handed_on, previous)
+    for stage, agent_file in zip(args.stages, handed_on, strict=True):
+        if agent_file.resolve().parent not in (stage.resolve(), (stage / "agents").resolve()):
+            raise ValueError(f"{agent_file} is not an agent of the stage {stage}")
+        previous = stage_record(stage, agent_file, previous)
     agent = load_agent(args.agent)
     agent.metadata["evolution"] = previous
     agent.save(args.out)
-    total = 0
-    record = previous
-    while record:
-        total += record["interactions"]
-        record = record["previous"]
+    total = sum(stage["interactions"] for stage in evolution_stages(agent.metadata))
     print(f"wrote {args.out}: {len(args.stages)} stages, {total:,} interactions")
 
 

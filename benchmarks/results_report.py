@@ -24,6 +24,7 @@ import numpy as np
 from asvdock.agents import bundled_agents, load_agent
 from asvdock.config import data_path
 from asvdock.evaluation import THESIS_CURRENT, Evaluation, evaluate, evaluate_thesis_starts
+from asvdock.evolution import evolution_stages
 from asvdock.figures import save_figure, trajectory_figure
 from asvdock.phases import load_phase
 
@@ -88,11 +89,8 @@ def agent_row(name: str, meta: dict) -> str:
     """The bundled-agents table's row: a PPO run's interactions and wall-clock, or for an agent fine-tuned by
     ``asvdock evolve`` those of its CMA-ES stages (n/a where a stage's record lacks them)."""
     algorithm, steps, wall = meta["algorithm"].upper(), f"{meta['trained_steps']:,}", meta.get("wall_seconds")
-    if "evolution" in meta:
-        stages, record = [], meta["evolution"]
-        while record:
-            stages.append(record)
-            record = record.get("previous")
+    stages = evolution_stages(meta)
+    if stages:
         algorithm += f" + CMA-ES ({len(stages)} stage{'s' if len(stages) > 1 else ''})"
         steps = f"{sum(stage['interactions'] for stage in stages):,}"
         walls = [stage.get("wall_seconds") for stage in stages]

@@ -15,6 +15,7 @@ from asvdock.evolution import (
     EVOLUTION_COLUMNS,
     EvolutionConfig,
     Scorer,
+    evolution_stages,
     evolve,
     get_vector,
     score,
@@ -105,7 +106,8 @@ def test_evolve_writes_every_generation_and_its_mean_moves(tmp_path):
     assert lineage["settings"]["layers"] == [2] and lineage["previous"] is None
     record = json.loads((tmp_path / "run" / "evolution.json").read_text())
     assert record["generation"] == 2 and record["dimension"] == sum(p.numel() for p in start.actor[4].parameters())
-    second = Scorer(config, "LP1-eta")(load_agent(kept[1][1]), 2)
+    scorer = Scorer(config, "LP1-eta")
+    second = scorer(load_agent(kept[1][1]), *scorer.generation_starts(2))
     assert second.value == pytest.approx(float(rows[1]["score"]))
     with pytest.raises(FileExistsError):
         evolve(config, tmp_path / "run")
@@ -113,6 +115,7 @@ def test_evolve_writes_every_generation_and_its_mean_moves(tmp_path):
         EvolutionConfig(agent=str(path), generations=1, population=4, layers=(2,), episodes=2), tmp_path / "2"
     )
     assert load_agent(again).metadata["evolution"]["previous"] == lineage
+    assert evolution_stages(load_agent(again).metadata)[1:] == [lineage] and evolution_stages(start.metadata) == []
 
 
 def test_the_evolve_command_reports_bad_layers_clearly(tmp_path):
@@ -123,6 +126,8 @@ def test_the_evolve_command_reports_bad_layers_clearly(tmp_path):
     result = CliRunner().invoke(app, ["evolve", "LP1-eta", "--out", str(tmp_path / "e"), "--layers", "0,7"])
     assert result.exit_code == 2 and "linear layers 0-2" in result.output
     assert not (tmp_path / "e").exists()
+    result = CliRunner().invoke(app, ["evolve", "LP1-eta", "--out", str(tmp_path / "e"), "--layers", "last"])
+    assert result.exit_code == 2 and "comma-separated layer indices" in result.output
 
 
 def test_the_lineage_script_rebuilds_the_chain_that_evolve_records(tmp_path):

@@ -266,7 +266,7 @@ def evolve(
             generations=generations,
             population=population,
             sigma=sigma,
-            layers=tuple(int(layer) for layer in layers.split(",")),
+            layers=_layer_indices(layers),
             episodes=episodes,
             replay_file=replay_file,
             replay_episodes=replay_episodes,
@@ -288,6 +288,14 @@ def evolve(
         typer.echo(f"error: {error}", err=True)
         raise typer.Exit(2) from error
     typer.echo(f"agent written to {path}")
+
+
+def _layer_indices(text: str) -> tuple[int, ...]:
+    """``--layers 0,1,2`` as indices; ValueError with the option named for anything else."""
+    try:
+        return tuple(int(layer) for layer in text.split(","))
+    except ValueError as error:
+        raise ValueError(f"--layers: comma-separated layer indices such as 0,1,2, got {text!r}") from error
 
 
 def _controller_and_phase(controller: str, phase: str | None):

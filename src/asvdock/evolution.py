@@ -123,6 +123,16 @@ class GenerationResult:
         }
 
 
+def evolution_stages(metadata: dict[str, Any]) -> list[dict[str, Any]]:
+    """The CMA-ES stages an agent file records (``metadata["evolution"]`` and its ``previous`` chain), the
+    last stage first; empty for an agent that was not evolved."""
+    stages, record = [], metadata.get("evolution")
+    while record:
+        stages.append(record)
+        record = record.get("previous")
+    return stages
+
+
 def searched_parameters(actor: nn.Sequential, layers: tuple[int, ...]) -> list[nn.Parameter]:
     """The weights and biases of the chosen linear layers of ``actor`` (0 = the first linear layer)."""
     linear = [module for module in actor if isinstance(module, nn.Linear)]
@@ -188,8 +198,8 @@ class Scorer:
             starts, targets = np.vstack([starts, replay_starts[rows]]), np.vstack([targets, replay_targets[rows]])
         return starts, targets
 
-    def __call__(self, agent: Agent, generation: int) -> Score:
-        starts, targets = self.generation_starts(generation)
+    def __call__(self, agent: Agent, starts: np.ndarray, targets: np.ndarray) -> Score:
+        """The :class:`Score` of ``agent`` on the starts and targets of :meth:`generation_starts`."""
         result = evaluate(agent, self.phase, starts=starts, targets=targets, chunk_size=len(starts))
         return score(result.records, self.config.return_weight, self.config.error_weight)
 
@@ -243,14 +253,15 @@ def evolve(
         writer = csv.DictWriter(handle, fieldnames=EVOLUTION_COLUMNS)
         writer.writeheader()
         for generation in range(1, config.generations + 1):
+            starts = scorer.generation_starts(generation)
             candidates = strategy.ask()
             scores = []
             for vector in candidates:
                 set_vector(parameters, vector)
-                scores.append(scorer(agent, generation))
+                scores.append(scorer(agent, *starts))
             strategy.tell(candidates, [-s.value for s in scores])  # pycma minimises
             set_vector(parameters, strategy.mean)
-            mean = scorer(agent, generation)
+            mean = scorer(agent, *starts)
             interactions += mean.interactions + sum(s.interactions for s in scores)
             result = GenerationResult(
                 generation,

@@ -1,0 +1,42 @@
+"""The median final position error per berth heading of one or more evaluations.
+
+    python benchmarks/final_error_by_heading.py DIR/metrics.csv [...]
+
+LP2, LP4 and LP5 draw the berth heading from two (spec section 7), and an agent may come to rest at a
+different point for each: the median over all episodes then flips with the share of each heading among
+the starts. For each file this prints, per target heading, the successful episodes and their median
+final position error [m] (``asvdock evaluate ... --out DIR`` writes the metrics.csv).
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+from collections import defaultdict
+from pathlib import Path
+
+import numpy as np
+
+
+def errors_by_heading(path: Path) -> dict[float, list[float]]:
+    """Final position errors [m] of the successful episodes of a metrics.csv, by target heading [rad]."""
+    by_heading: dict[float, list[float]] = defaultdict(list)
+    with path.open(newline="") as handle:
+        for row in csv.DictReader(handle):
+            if row["success"] == "True":
+                by_heading[round(float(row["target_psi"]), 4)].append(float(row["final_position_error_m"]))
+    return dict(sorted(by_heading.items()))
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("metrics", type=Path, nargs="+")
+    for path in parser.parse_args().metrics:
+        for heading, errors in errors_by_heading(path).items():
+            print(
+                f"{path}: target heading {heading:+.4f} rad: {len(errors)} successes, median {np.median(errors):.3f} m"
+            )
+
+
+if __name__ == "__main__":
+    main()
