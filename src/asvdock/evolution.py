@@ -35,7 +35,7 @@ from asvdock.agents import Agent, load_agent
 from asvdock.envs.common import build_simulator
 from asvdock.evaluation import evaluate, recorded_starts, summarise
 from asvdock.phases import load_phase
-from asvdock.training import _write_atomically, environment_versions, git_commit
+from asvdock.provenance import environment_versions, git_commit, write_text_atomically
 
 EVOLUTION_COLUMNS = (
     "generation",
@@ -299,4 +299,4 @@ def _write_settings(out: Path, config: EvolutionConfig, phase: str, dimension: i
         "versions": environment_versions(),
         "commit": git_commit(),
     }
-    _write_atomically(out / "evolution.json", json.dumps(record, indent=2))
+    write_text_atomically(out / "evolution.json", json.dumps(record, indent=2))

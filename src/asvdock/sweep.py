@@ -36,6 +36,7 @@ from pathlib import Path
 from typing import Any
 
 from asvdock.config import ConfigError, deep_merge, read_toml
+from asvdock.provenance import write_text_atomically
 
 DISTRIBUTIONS = ("grid", "choice", "uniform", "loguniform", "randint")
 """Search distributions: grid and choice take a list; uniform, loguniform [low, high] (floats);
@@ -323,9 +324,7 @@ def train_to(config_table: dict[str, Any], run_dir: Path, steps: int) -> Path:
         return training.train(training.TrainConfig(**{**config_table, "steps": steps}), run_dir, progress=False)
     record = json.loads(record_path.read_text())
     record["config"]["steps"] = steps
-    temporary = record_path.with_name(".config.json.tmp")
-    temporary.write_text(json.dumps(record, indent=2, default=str))
-    os.replace(temporary, record_path)
+    write_text_atomically(record_path, json.dumps(record, indent=2, default=str))
     return training.resume(run_dir, progress=False)
 
 

@@ -20,9 +20,7 @@ from __future__ import annotations
 
 import json
 import os
-import platform
 import shutil
-import subprocess
 import sys
 import time
 from dataclasses import asdict, dataclass, field, fields
@@ -43,12 +41,12 @@ from stable_baselines3.common.running_mean_std import RunningMeanStd
 from stable_baselines3.common.vec_env import VecMonitor, VecNormalize
 from torch import nn
 
-import asvdock
 from asvdock.agents import write_agent_file
 from asvdock.config import ConfigError, read_toml
 from asvdock.envs import DockingVectorEnv, SB3VecEnv
 from asvdock.phases import Phase, load_phase, phase_table
 from asvdock.presets import ALGORITHMS, preset
+from asvdock.provenance import environment_versions, write_text_atomically
 
 ALGORITHM_CLASSES: dict[str, type[BaseAlgorithm]] = {"ppo": PPO, "ddpg": DDPG, "td3": TD3, "sac": SAC}
 ACTIVATION_CLASSES = {"relu": nn.ReLU, "tanh": nn.Tanh}
@@ -407,7 +405,7 @@ def save_checkpoint(model: BaseAlgorithm, venv: VecNormalize, run_dir: Path, sta
     final = folder / name
     shutil.rmtree(final, ignore_errors=True)
     os.replace(temporary, final)
-    _write_atomically(folder / "latest", name)
+    write_text_atomically(folder / "latest", name)
     for old in sorted(p for p in folder.glob("step-*") if p.is_dir())[:-CHECKPOINTS_KEPT]:
         shutil.rmtree(old, ignore_errors=True)
     return final
@@ -472,15 +470,6 @@ def load_replay_buffer(model: OffPolicyAlgorithm, path: Path) -> None:
         buffer.pos, buffer.full = int(data["pos"]), bool(data["full"])
 
 
-def _write_atomically(path: Path, text: str) -> None:
-    temporary = path.with_name(f".{path.name}.tmp")
-    with temporary.open("w") as stream:
-        stream.write(text)
-        stream.flush()
-        os.fsync(stream.fileno())
-    os.replace(temporary, path)
-
-
 def _fsync_tree(folder: Path) -> None:
     for item in folder.iterdir():
         with item.open("rb") as stream:
@@ -542,40 +531,6 @@ class RunCallback(BaseCallback):
 
 
 # --------------------------------------------------------------------------- runs
-def environment_versions() -> dict[str, str]:
-    """Versions of asvdock, Python and the libraries a run depends on, and the git commit."""
-    import gymnasium
-    import stable_baselines3
-
-    return {
-        "asvdock": asvdock.__version__,
-        "python": platform.python_version(),
-        "numpy": np.__version__,
-        "torch": torch.__version__,
-        "gymnasium": gymnasium.__version__,
-        "stable_baselines3": stable_baselines3.__version__,
-        "git_commit": git_commit(),
-    }
-
-
-def git_commit() -> str:
-    """The commit of the asvdock checkout (``+dirty`` if modified), or ``unknown``."""
-    source = Path(asvdock.__file__).resolve().parent
-    try:
-        commit = subprocess.run(
-            ["git", "rev-parse", "HEAD"], cwd=source, capture_output=True, text=True, check=True, timeout=10
-        ).stdout.strip()
-        dirty = subprocess.run(
-            ["git", "status", "--porcelain", "--untracked-files=no"],
-            cwd=source,
-            capture_output=True,
-            text=True,
-            check=True,
-            timeout=10,
-        ).stdout.strip()
-    except (OSError, subprocess.SubprocessError):
-        return "unknown"
-    return commit + ("+dirty" if dirty else "")
 
 
 def train(config: TrainConfig, out: str | Path, progress: bool = True) -> Path:
@@ -597,7 +552,7 @@ def train(config: TrainConfig, out: str | Path, progress: bool = True) -> Path:
         "command": sys.argv,
         "started": time.strftime("%Y-%m-%dT%H:%M:%S%z"),
     }
-    (run_dir / "config.json").write_text(json.dumps(record, indent=2, default=str))
+    write_text_atomically(run_dir / "config.json", json.dumps(record, indent=2, default=str))
     return _run_segment(config, settings, run_dir, checkpoint=None, progress=progress)
 
 
@@ -617,7 +572,7 @@ def resume(run_dir: str | Path, progress: bool = True, steps: int | None = None)
             raise ConfigError(f"steps: {steps} is below the run's total of {config.steps}")
         record.setdefault("extended_from_steps", []).append(config.steps)
         config.steps = record["config"]["steps"] = steps
-        _write_atomically(run_dir / "config.json", json.dumps(record, indent=2, default=str))
+        write_text_atomically(run_dir / "config.json", json.dumps(record, indent=2, default=str))
     return _run_segment(config, record["settings"], run_dir, checkpoint=latest_checkpoint(run_dir), progress=progress)
 
 

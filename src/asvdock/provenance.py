@@ -1,0 +1,60 @@
+"""What a run directory records about where it came from, and how its records are written.
+
+Training (``config.json``), sweeps and evolution runs (``evolution.json``) record the versions of
+asvdock, Python and the libraries they ran with and the git commit of the checkout, so that a result
+can be traced to the code that made it. Their records are replaced atomically, so that a crash
+while writing leaves the previous record, never half of one.
+"""
+
+from __future__ import annotations
+
+import os
+import platform
+import subprocess
+from pathlib import Path
+
+import asvdock
+
+
+def environment_versions() -> dict[str, str]:
+    """Versions of asvdock, Python and the libraries a run depends on, and the git commit."""
+    import gymnasium  # imported here: a module that only writes records need not load torch
+    import numpy as np
+    import stable_baselines3
+    import torch
+
+    return {
+        "asvdock": asvdock.__version__,
+        "python": platform.python_version(),
+        "numpy": np.__version__,
+        "torch": torch.__version__,
+        "gymnasium": gymnasium.__version__,
+        "stable_baselines3": stable_baselines3.__version__,
+        "git_commit": git_commit(),
+    }
+
+
+def git_commit() -> str:
+    """The commit of the asvdock checkout (``+dirty`` if modified), or ``unknown`` outside one."""
+    source = Path(asvdock.__file__).resolve().parent
+    try:
+        commit = _git(source, "rev-parse", "HEAD")
+        dirty = _git(source, "status", "--porcelain", "--untracked-files=no")
+    except (OSError, subprocess.SubprocessError):
+        return "unknown"
+    return commit + ("+dirty" if dirty else "")
+
+
+def _git(folder: Path, *arguments: str) -> str:
+    completed = subprocess.run(["git", *arguments], cwd=folder, capture_output=True, text=True, check=True, timeout=10)
+    return completed.stdout.strip()
+
+
+def write_text_atomically(path: Path, text: str) -> None:
+    """Replace ``path`` by ``text`` in one step: written to a hidden file beside it, synced, renamed."""
+    temporary = path.with_name(f".{path.name}.tmp")
+    with temporary.open("w") as stream:
+        stream.write(text)
+        stream.flush()
+        os.fsync(stream.fileno())
+    os.replace(temporary, path)
