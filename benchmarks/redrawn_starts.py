@@ -9,6 +9,13 @@ shield cannot keep clear, for ``LP5-braking-margin`` the sea starts that full as
     python benchmarks/redrawn_starts.py LP4 LP4-recoverable --current 0.25 45
     python benchmarks/redrawn_starts.py LP5 LP5-braking-margin
 
+``--write FILE`` writes the redrawn starts as a CSV with the start and target columns of an
+evaluation's ``metrics.csv``, which ``asvdock evolve --replay-file`` and a phase's ``replay_file``
+read (every row counts: the file has no ``success`` column)::
+
+    python benchmarks/redrawn_starts.py LP5 LP5-braking-margin --starts 200000 --seed 21 \
+        --write configs/experiments/lp5-tight-braking-starts.csv
+
 ``--figure STEM`` also draws the harbour with the redrawn starts' hulls (STEM.png and STEM.svg)::
 
     python benchmarks/redrawn_starts.py LP2-a LP2-a-recoverable \
@@ -20,10 +27,12 @@ Used in docs/results.md.
 from __future__ import annotations
 
 import argparse
+from pathlib import Path
 
 import matplotlib.pyplot as plt
 import numpy as np
 
+from asvdock.evaluation import write_csv
 from asvdock.phases import load_phase
 from asvdock.plotting import draw_harbour, draw_vessel, save_figure
 from asvdock.simulator import DockingSimulator
@@ -40,18 +49,37 @@ def main() -> None:
     parser.add_argument("--seed", type=int, default=7)
     parser.add_argument("--current", nargs=2, type=float, metavar=("SPEED", "DIRECTION"), help="[m/s, degrees]")
     parser.add_argument("--figure", metavar="STEM", help="draw the redrawn starts (STEM.png, STEM.svg)")
+    parser.add_argument("--write", metavar="FILE", help="write the redrawn starts as a replay CSV")
     args = parser.parse_args()
     current = None if args.current is None else (args.current[0], float(np.deg2rad(args.current[1])))
     rng = np.random.default_rng(args.seed)
     drawn = DockingSimulator(load_phase(args.phase), args.starts, current=current).sample_starts(rng, args.starts)
-    eta, nu_r, _, speed, direction = drawn
+    eta, nu_r, target, speed, direction = drawn
     variant = DockingSimulator(load_phase(args.variant), args.starts, current=current)
     redrawn = ~variant.valid_starts(eta, nu_r, speed, direction, rng)
     print(f"{args.variant} redraws {redrawn.sum()} of {args.starts} starts of {args.phase} ({redrawn.mean():.2%})")
+    if args.write:
+        write_starts(args.write, eta[redrawn], nu_r[redrawn], target[redrawn], speed[redrawn], direction[redrawn])
+        print("wrote", args.write)
     if args.figure:
         title = f"{args.phase}: the {redrawn.sum()} of {args.starts} starts {args.variant} redraws"
         paths = save_figure(redrawn_figure(variant, eta[redrawn], nu_r[redrawn, 0], title), args.figure)
         print("wrote", *paths)
+
+
+COLUMNS = (
+    *("start_x", "start_y", "start_psi", "start_u", "start_v", "start_r"),
+    *("target_x", "target_y", "target_psi", "current_speed_m_s", "current_direction_rad"),
+)
+
+
+def write_starts(
+    path: str, eta: np.ndarray, nu_r: np.ndarray, target: np.ndarray, speed: np.ndarray, direction: np.ndarray
+) -> None:
+    """Starts as rows of ``metrics.csv``'s start, target and current columns [m, rad, m/s]."""
+    rows = np.column_stack([eta, nu_r, target, speed, direction])
+    records = [{"episode": i, **dict(zip(COLUMNS, map(float, row), strict=True))} for i, row in enumerate(rows)]
+    write_csv(Path(path), records)
 
 
 def redrawn_figure(sim: DockingSimulator, eta: np.ndarray, surge: np.ndarray, title: str) -> plt.Figure:

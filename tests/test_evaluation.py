@@ -20,6 +20,7 @@ from asvdock.evaluation import (
     episode_metrics,
     evaluate,
     evaluate_thesis_starts,
+    read_starts_file,
     recorded_starts,
     summarise,
     thesis_starts,
@@ -248,6 +249,35 @@ def test_failed_starts_file_holds_the_failed_episodes_as_replay_states(tmp_path)
     np.testing.assert_allclose(states[:, 3], [r["start_u"] for r in kept])
 
 
+def test_a_starts_file_gives_every_row_or_only_the_failed_ones(tmp_path):
+    result = evaluate(constant_controller([0, 0, 0, 0, 0]), "LP4", episodes=4, max_steps=10)
+    result.records[2]["success"] = True
+    _, metrics = result.write(tmp_path)
+    starts, targets = read_starts_file(metrics)
+    np.testing.assert_allclose(starts[:, 1], [r["start_y"] for r in result.records])
+    np.testing.assert_allclose(targets[:, 2], [r["target_psi"] for r in result.records])
+    failed, _ = read_starts_file(metrics, failed_only=True)
+    np.testing.assert_allclose(failed[:, 1], [r["start_y"] for r in result.records if not r["success"]])
+
+
+def test_a_starts_file_without_rows_or_columns_is_refused(tmp_path):
+    with pytest.raises(FileNotFoundError, match="starts file: no file"):
+        read_starts_file(tmp_path / "none.csv")
+    empty = tmp_path / "empty.csv"
+    empty.write_text("episode,start_x\n")
+    with pytest.raises(ValueError, match="no rows to run"):
+        read_starts_file(empty)
+    columns = tmp_path / "columns.csv"
+    columns.write_text("episode,start_x\n0,1.0\n")
+    with pytest.raises(ValueError, match="lacks the column 'start_y'"):
+        read_starts_file(columns, role="--starts-file")
+    numbers = tmp_path / "numbers.csv"
+    header = "start_x,start_y,start_psi,start_u,start_v,start_r,target_x,target_y,target_psi"
+    numbers.write_text(f"{header}\n1,2,3,4,5,six,7,8,9\n")
+    with pytest.raises(ValueError, match=r"numbers\.csv"):
+        read_starts_file(numbers)
+
+
 @pytest.fixture
 def user_module(tmp_path, monkeypatch):
     (tmp_path / "my_controllers.py").write_text(
@@ -277,6 +307,22 @@ def test_cli_evaluate_writes_the_failed_starts_on_request(tmp_path, user_module)
     assert result.exit_code == 0, result.output
     assert f"wrote {failed}" in result.output
     assert len(replay_states(failed)) == 3  # nothing docks in 20 s
+
+
+def test_cli_evaluate_runs_the_starts_of_a_file(tmp_path, user_module):
+    first, again = tmp_path / "first", tmp_path / "again"
+    args = ["evaluate", user_module, "--phase", "LP4", "--max-steps", "5"]
+    assert CliRunner().invoke(app, [*args, "--episodes", "3", "--seed", "4", "--out", str(first)]).exit_code == 0
+    metrics = first / "metrics.csv"
+    result = CliRunner().invoke(app, [*args, "--starts-file", str(metrics), "--out", str(again)])
+    assert result.exit_code == 0, result.output
+    before, after = (json.loads((d / "metrics.json").read_text())["episodes"] for d in (first, again))
+    assert [e["start_x"] for e in after] == pytest.approx([e["start_x"] for e in before])
+    assert [e["final_x_m"] for e in after] == pytest.approx([e["final_x_m"] for e in before])
+    both = CliRunner().invoke(app, [*args, "--starts-file", str(metrics), "--thesis-states"])
+    assert both.exit_code == 2 and "give one" in both.output
+    missing = CliRunner().invoke(app, [*args, "--starts-file", str(tmp_path / "none.csv")])
+    assert missing.exit_code == 2 and "--starts-file: no file" in missing.output
 
 
 def test_cli_evaluate_thesis_states_with_current(tmp_path, user_module):

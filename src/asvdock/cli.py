@@ -150,6 +150,10 @@ def evaluate(
         ),
     ] = None,
     thesis_states: Annotated[bool, typer.Option(help="Run the thesis's test starts of the phase instead")] = False,
+    starts_file: Annotated[
+        str | None,
+        typer.Option(help="Run every row's start and target of this CSV instead (a metrics.csv or replay file)"),
+    ] = None,
     max_steps: Annotated[int | None, typer.Option(help="Episode length [steps of 1 s]")] = None,
     position_tolerance: Annotated[float, typer.Option(help="Success: final position error [m]")] = 1.0,
     heading_tolerance: Annotated[float, typer.Option(help="Success: final heading error [rad]")] = 0.05,
@@ -164,7 +168,7 @@ def evaluate(
     """Evaluate a controller over seeded episodes (batched); write metrics.json and metrics.csv and print a table."""
     from asvdock.config import ConfigError
     from asvdock.controllers import ControllerError
-    from asvdock.evaluation import SuccessCriteria, evaluate_thesis_starts
+    from asvdock.evaluation import SuccessCriteria, evaluate_thesis_starts, read_starts_file
     from asvdock.evaluation import evaluate as run_evaluation
 
     criteria = SuccessCriteria(position_tolerance=position_tolerance, heading_tolerance=heading_tolerance)
@@ -174,11 +178,16 @@ def evaluate(
         ctrl, phase_obj = _controller_and_phase(controller, phase)
         options = {"current": current_rad, "max_steps": max_steps, "sse": compensation, "shield": shield}
         options |= {"fender_speed": fender_speed, "criteria": criteria, "keep": 1}
+        if thesis_states and starts_file:
+            raise ValueError("--thesis-states and --starts-file each choose the starts: give one")
         if thesis_states:
             result = evaluate_thesis_starts(ctrl, phase_obj, **options)
+        elif starts_file:
+            starts, targets = read_starts_file(starts_file, role="--starts-file")
+            result = run_evaluation(ctrl, phase_obj, starts=starts, targets=targets, **options)
         else:
             result = run_evaluation(ctrl, phase_obj, episodes=episodes, seed=seed, **options)
-    except (ConfigError, ControllerError, ValueError) as error:
+    except (ConfigError, ControllerError, FileNotFoundError, ValueError) as error:
         typer.echo(f"error: {error}", err=True)
         raise typer.Exit(2) from error
     paths = list(result.write(out))

@@ -471,6 +471,26 @@ def recorded_starts(rows: list[dict[str, Any]]) -> tuple[np.ndarray, np.ndarray]
     return np.array(starts).reshape(-1, 6), np.array(targets).reshape(-1, 3)
 
 
+def read_starts_file(path: str | Path, failed_only: bool = False, role: str = "starts file") -> tuple[np.ndarray, ...]:
+    """The start states ``(E, 6)`` and targets ``(E, 3)`` of a CSV of episode rows: an evaluation's
+    ``metrics.csv``, a ``--failed-starts`` file or any CSV with the ``start_*`` and ``target_*`` columns.
+    ``failed_only``: only rows whose ``success`` column is not True (all rows where there is none).
+    Raises ``FileNotFoundError`` or ``ValueError`` naming ``role`` and the file."""
+    file = Path(path)
+    if not file.is_file():
+        raise FileNotFoundError(f"{role}: no file {file}")
+    with file.open(newline="") as handle:
+        rows = [row for row in csv.DictReader(handle) if not (failed_only and row.get("success") == "True")]
+    if not rows:
+        raise ValueError(f"{role} {file}: no {'failed episodes' if failed_only else 'rows'} to run")
+    try:
+        return recorded_starts(rows)
+    except KeyError as error:
+        raise ValueError(f"{role} {file}: lacks the column {error} of an evaluation's metrics.csv") from error
+    except ValueError as error:
+        raise ValueError(f"{role} {file}: {error}") from error
+
+
 def with_fenders(phase: Phase, fender_speed: float | None) -> Phase:
     """``phase`` with its quay's fender speed [m/s] replaced (``None``: as it is)."""
     if fender_speed is None:

@@ -33,7 +33,7 @@ from torch import nn
 
 from asvdock.agents import Agent, load_agent
 from asvdock.envs.common import build_simulator
-from asvdock.evaluation import evaluate, recorded_starts, summarise
+from asvdock.evaluation import evaluate, read_starts_file, summarise
 from asvdock.phases import load_phase
 from asvdock.provenance import environment_versions, git_commit, write_text_atomically
 
@@ -179,7 +179,9 @@ class Scorer:
 
     def __init__(self, config: EvolutionConfig, phase: str) -> None:
         self.config, self.phase = config, phase
-        self.replay = _replayed_rows(config.replay_file) if config.replay_file else None
+        self.replay = (
+            read_starts_file(config.replay_file, failed_only=True, role="replay_file") if config.replay_file else None
+        )
         self.sampler = build_simulator(load_phase(phase), max(config.episodes, 1), None, None, None)
 
     def generation_starts(self, generation: int) -> tuple[np.ndarray, np.ndarray]:
@@ -204,27 +206,14 @@ class Scorer:
         return score(result.records, self.config.return_weight, self.config.error_weight)
 
 
-def _replayed_rows(path: str) -> tuple[np.ndarray, np.ndarray]:
-    file = Path(path)
-    if not file.is_file():
-        raise FileNotFoundError(f"replay_file: no file {file}")
-    with file.open(newline="") as handle:
-        rows = [row for row in csv.DictReader(handle) if row.get("success", "False") != "True"]
-    if not rows:
-        raise ValueError(f"replay_file {file}: no failed episodes to replay")
-    try:
-        return recorded_starts(rows)
-    except KeyError as error:
-        raise ValueError(f"replay_file {file}: lacks the column {error} of an evaluation's metrics.csv") from error
-
-
 def evolve(
     config: EvolutionConfig, out: str | Path, progress: Callable[[GenerationResult], None] | None = None
 ) -> Path:
     """Run the CMA-ES search of ``config`` into the directory ``out``; returns the last mean's agent file.
 
-    Each generation writes its mean as ``agents/gen-N.safetensors`` and a row of ``evolution.csv`` before the
-    next starts, so a stopped search loses at most one generation (continue it from its last agent file).
+    Each generation writes its mean as ``agents/step-N.safetensors`` (N its interactions so far) and a row
+    of ``evolution.csv`` before the next starts, so a stopped search loses at most one generation (continue
+    it from its last agent file).
     ``progress`` is called with each generation's result.
     """
     import cma
