@@ -244,6 +244,15 @@ def test_progress_evaluates_every_kept_agent_on_the_same_starts(tmp_path):
     first = evaluate(load_agent(kept[0][1]), "LP1-eta", episodes=3, seed=1).summary
     assert float(rows[0]["median_final_position_error_m"]) == pytest.approx(first["final_position_error_m"]["median"])
     assert (tmp_path / "p" / "progress.png").stat().st_size > 1000
+    _, metrics = evaluate(load_agent(kept[0][1]), "LP1-eta", episodes=2, seed=9).write(tmp_path / "e")
+    result = CliRunner().invoke(
+        app, ["progress", str(run), "--starts-file", str(metrics), "--out", str(tmp_path / "q")]
+    )
+    assert result.exit_code == 0, result.output
+    with (tmp_path / "q" / "progress.csv").open() as handle:
+        again = list(csv.DictReader(handle))
+    first = evaluate(load_agent(kept[0][1]), "LP1-eta", episodes=2, seed=9).summary
+    assert float(again[0]["median_final_position_error_m"]) == pytest.approx(first["final_position_error_m"]["median"])
 
 
 def test_progress_of_a_run_without_kept_agents_says_how_to_keep_them(tmp_path):

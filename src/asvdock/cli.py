@@ -213,6 +213,10 @@ def progress(
     current: Annotated[
         tuple[float, float] | None, typer.Option(help="Ocean current: SPEED [m/s] DIRECTION [deg, towards]")
     ] = None,
+    starts_file: Annotated[
+        str | None,
+        typer.Option(help="Run every row's start and target of this CSV instead (a metrics.csv or replay file)"),
+    ] = None,
     out: Annotated[
         str | None, typer.Option(help="Directory for progress.csv and the figure (default: RUN/progress)")
     ] = None,
@@ -226,7 +230,7 @@ def progress(
     current_rad = None if current is None else (current[0], float(np.deg2rad(current[1])))
     rows = []
     try:
-        for row in evaluate_progress(run, phase, episodes=episodes, seed=seed, current=current_rad):
+        for row in evaluate_progress(run, phase, episodes, seed, current_rad, starts_file):
             rows.append(row)
             typer.echo(
                 f"{row['interactions']:>12,d} interactions: success {row['success_rate']:.1%}, contact "

@@ -85,16 +85,22 @@ def evaluate_progress(
     episodes: int = 300,
     seed: int = 1,
     current: tuple[float, float] | None = None,
+    starts_file: str | Path | None = None,
 ) -> Iterator[dict[str, float]]:
     """Evaluate every agent the run kept on the same ``episodes`` seeded starts of ``phase`` (default: the
-    agents' evaluation phase) under ``current`` (speed [m/s], direction [rad]); one row per agent, as each
-    is done: interactions, success, contact and speed-violation rates, median final position error [m]."""
+    agents' evaluation phase), or on every start of ``starts_file`` (:func:`asvdock.evaluation.read_starts_file`),
+    under ``current`` (speed [m/s], direction [rad]); one row per agent, as each is done: interactions,
+    success, contact and speed-violation rates, median final position error [m]."""
     from asvdock.agents import load_agent
-    from asvdock.evaluation import evaluate
+    from asvdock.evaluation import evaluate, read_starts_file
 
+    starts = {}
+    if starts_file is not None:
+        starts = dict(zip(("starts", "targets"), read_starts_file(starts_file, role="--starts-file"), strict=True))
     for interactions, path in kept_agents(run_dir):
         agent = load_agent(path)
-        result = evaluate(agent, phase or agent.evaluation_phase, episodes=episodes, seed=seed, current=current)
+        where = phase or agent.evaluation_phase
+        result = evaluate(agent, where, episodes=episodes, seed=seed, current=current, **starts)
         summary = result.summary
         yield {
             "interactions": interactions,
