@@ -70,6 +70,18 @@ def test_generation_starts_are_shared_within_a_generation_and_fresh_across_them(
     assert all(tuple(np.round(row, 6)) in replayed for row in starts[6:])
 
 
+def test_a_current_is_applied_to_every_scored_episode():
+    current = (0.25, np.pi / 4)
+    with_current = Scorer(EvolutionConfig(agent="LP4", episodes=3, current=current), "LP4")
+    starts, targets = with_current.generation_starts(1)
+    agent = load_agent("LP4")
+    records = with_current(agent, starts, targets).summary
+    expected = evaluate(agent, "LP4", starts=starts, targets=targets, current=current, chunk_size=3).summary
+    calm = evaluate(agent, "LP4", starts=starts, targets=targets, chunk_size=3).summary
+    assert records["final_position_error_m"] == expected["final_position_error_m"]
+    assert records["final_position_error_m"] != calm["final_position_error_m"]
+
+
 def test_a_replay_file_without_failures_or_start_columns_is_refused(tmp_path):
     passed = tmp_path / "passed.csv"
     passed.write_text("episode,success,start_x\n0,True,1.0\n")
@@ -83,7 +95,13 @@ def test_a_replay_file_without_failures_or_start_columns_is_refused(tmp_path):
 
 @pytest.mark.parametrize(
     ("settings", "message"),
-    [({"population": 3}, "population"), ({"sigma": 0.0}, "sigma"), ({"layers": (1, 1)}, "layers")],
+    [
+        ({"population": 3}, "population"),
+        ({"sigma": 0.0}, "sigma"),
+        ({"layers": (1, 1)}, "layers"),
+        ({"current": (-0.1, 0.0)}, "speed must be zero or positive"),
+        ({"current": (0.2, float("nan"))}, "current"),
+    ],
 )
 def test_bad_settings_are_refused(settings, message):
     with pytest.raises(ValueError, match=message):

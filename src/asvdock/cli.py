@@ -263,6 +263,10 @@ def evolve(
     error_weight: Annotated[
         float, typer.Option(help="Score lost per metre of mean final position error (each capped at 1 m)")
     ] = 0.0,
+    current: Annotated[
+        tuple[float, float] | None,
+        typer.Option(help="Ocean current of every episode: SPEED [m/s] DIRECTION [deg, towards]"),
+    ] = None,
     seed: Annotated[int, typer.Option(help="Seed of the search and of its generations' starts")] = 0,
 ) -> None:
     """Fine-tune an agent's actor with CMA-ES on deterministic episodes (docs/training.md, "Evolution"):
@@ -284,6 +288,7 @@ def evolve(
             replay_file=replay_file,
             replay_episodes=replay_episodes,
             error_weight=error_weight,
+            current=None if current is None else (current[0], float(np.deg2rad(current[1]))),
             seed=seed,
         )
 

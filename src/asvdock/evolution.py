@@ -79,10 +79,16 @@ class EvolutionConfig:
     error_weight: float = 0.0
     """Weight per metre of the mean final position error, each capped at 1 m, subtracted from the score
     (the rates and the thesis's return hardly see where inside the 1 m tolerance a ship rests)."""
+    current: tuple[float, float] | None = None
+    """Ocean current of every episode: speed [m/s], direction [rad, towards] (default: the phase's own)."""
     seed: int = 0
 
     def validate(self) -> None:
         """Raise ValueError for settings the search cannot run with."""
+        if self.current is not None and not (len(self.current) == 2 and np.all(np.isfinite(self.current))):
+            raise ValueError(f"current: (speed [m/s], direction [rad]), got {self.current}")
+        if self.current is not None and self.current[0] < 0:
+            raise ValueError(f"current: the speed must be zero or positive [m/s], got {self.current[0]}")
         if self.generations < 1 or self.population < 4:
             raise ValueError(f"need generations >= 1 and population >= 4, got {self.generations}, {self.population}")
         if not self.sigma > 0:
@@ -182,7 +188,7 @@ class Scorer:
         self.replay = (
             read_starts_file(config.replay_file, failed_only=True, role="replay_file") if config.replay_file else None
         )
-        self.sampler = build_simulator(load_phase(phase), max(config.episodes, 1), None, None, None)
+        self.sampler = build_simulator(load_phase(phase), max(config.episodes, 1), None, config.current, None)
 
     def generation_starts(self, generation: int) -> tuple[np.ndarray, np.ndarray]:
         """The start states ``(E, 6)`` and targets ``(E, 3)`` of ``generation``: ``episodes`` drawn from the
@@ -202,7 +208,8 @@ class Scorer:
 
     def __call__(self, agent: Agent, starts: np.ndarray, targets: np.ndarray) -> Score:
         """The :class:`Score` of ``agent`` on the starts and targets of :meth:`generation_starts`."""
-        result = evaluate(agent, self.phase, starts=starts, targets=targets, chunk_size=len(starts))
+        current = self.config.current
+        result = evaluate(agent, self.phase, starts=starts, targets=targets, current=current, chunk_size=len(starts))
         return score(result.records, self.config.return_weight, self.config.error_weight)
 
 
