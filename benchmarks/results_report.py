@@ -54,6 +54,7 @@ EVALUATION_PHASE = {
     "LP5": "LP5",
     "LP5-precise": "LP5",
     "LP5-thesis": "LP5",
+    "LP5-evolved": "LP5",
 }
 """Bundled agent -> the thesis phase it is evaluated on (variants on the phase they vary)."""
 CRASH_STARTS = ((881.0, 611.0, -2.340, -0.33, 0.0, 0.0), (585.0, 566.0, -2.86, 0.23, 0.0, 0.0))
@@ -61,7 +62,7 @@ CRASH_STARTS = ((881.0, 611.0, -2.340, -0.33, 0.0, 0.0), (585.0, 566.0, -2.86, 0
 CLASSICAL_PHASES = ("LP2-eta", "LP4", "LP5")
 CURRENT_PHASES = ("LP4", "LP4-extended", "LP5")
 """Phases also evaluated under the thesis's 0.25 m/s current (LP4-extended has LP4's starts)."""
-SHIELDED = ("LP2-a", "LP2-eta", "LP3", "LP3-evolved", "LP4", "LP4-evolved", "LP4-current", "LP5")
+SHIELDED = ("LP2-a", "LP2-eta", "LP3", "LP3-evolved", "LP4", "LP4-evolved", "LP4-current", "LP5", "LP5-evolved")
 """Bundled agents also evaluated with the contact shield (asvdock.shield): the phases with contact targets."""
 HAND_WRITTEN = "## Against the targets of issue 5"
 """Heading of the report's hand-written last section, which regeneration keeps."""

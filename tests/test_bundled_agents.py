@@ -20,8 +20,9 @@ def test_bundled_agent_succeeds_on_seeded_starts(name):
     assert successes >= 18, f"{name}: {successes} of 20 seeded starts succeeded"
 
 
-def test_bundled_lp5_docks_from_every_thesis_start():
-    result = evaluate_thesis_starts("LP5", "LP5")
+@pytest.mark.parametrize("name", ["LP5", "LP5-evolved"])
+def test_bundled_lp5_docks_from_every_thesis_start(name):
+    result = evaluate_thesis_starts(name, "LP5")
     assert len(result.records) == 6
     assert all(record["success"] for record in result.records)
     assert not any(record["contact"] for record in result.records)
@@ -44,11 +45,11 @@ def test_bundled_lp4_current_docks_under_the_thesis_current():
 
 @pytest.mark.parametrize(
     ("evolved", "source", "phase", "most_touching"),
-    [("LP4-evolved", "LP4", "LP4", 0), ("LP3-evolved", "LP3", "LP3", 13)],
+    [("LP4-evolved", "LP4", "LP4", 0), ("LP3-evolved", "LP3", "LP3", 13), ("LP5-evolved", "LP5", "LP5", 0)],
 )
 def test_an_evolved_agent_keeps_clear_where_its_source_touched(evolved, source, phase, most_touching):
-    """The starts among the report's 500 test starts where the source agent touches (LP4: 5, LP3: 21):
-    LP4-evolved docks from all of them, LP3-evolved touches at 13 (docs/results.md)."""
+    """The starts among the report's 500 test starts where the source agent touches (LP4: 5, LP3: 21,
+    LP5: 5): LP4-evolved and LP5-evolved dock from all of them, LP3-evolved touches at 13 (docs/results.md)."""
     from asvdock.evaluation import recorded_starts
 
     touched = [record for record in evaluate(source, phase, episodes=500, seed=0).records if record["contact"]]
