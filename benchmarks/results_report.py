@@ -45,6 +45,7 @@ EVALUATION_PHASE = {
     "LP3-evolved": "LP3",
     "LP4": "LP4",
     "LP4-current": "LP4",
+    "LP4-current-evolved": "LP4",
     "LP4-precise": "LP4",
     "LP4-thesis": "LP4",
     "LP4-evolved": "LP4",

@@ -37,10 +37,11 @@ def test_with_fenders_the_bundled_lp2_eta_rests_on_the_quay_and_docks_where_it_c
     assert not fendered["contact"] and fendered["success"] and fendered["fender_touch_s"] > 0.0
 
 
-def test_bundled_lp4_current_docks_under_the_thesis_current():
-    result = evaluate("LP4-current", "LP4", episodes=20, seed=0, current=THESIS_CURRENT)
+@pytest.mark.parametrize("name", ["LP4-current", "LP4-current-evolved"])
+def test_bundled_lp4_current_docks_under_the_thesis_current(name):
+    result = evaluate(name, "LP4", episodes=20, seed=0, current=THESIS_CURRENT)
     successes = sum(record["success"] for record in result.records)
-    assert successes >= 18, f"LP4-current: {successes} of 20 seeded starts under the current succeeded"
+    assert successes >= 18, f"{name}: {successes} of 20 seeded starts under the current succeeded"
 
 
 @pytest.mark.parametrize(
