@@ -471,7 +471,9 @@ def recorded_starts(rows: list[dict[str, Any]]) -> tuple[np.ndarray, np.ndarray]
     return np.array(starts).reshape(-1, 6), np.array(targets).reshape(-1, 3)
 
 
-def read_starts_file(path: str | Path, failed_only: bool = False, role: str = "starts file") -> tuple[np.ndarray, ...]:
+def read_starts_file(
+    path: str | Path, failed_only: bool = False, role: str = "starts file"
+) -> tuple[np.ndarray, np.ndarray]:
     """The start states ``(E, 6)`` and targets ``(E, 3)`` of a CSV of episode rows: an evaluation's
     ``metrics.csv``, a ``--failed-starts`` file or any CSV with the ``start_*`` and ``target_*`` columns.
     ``failed_only``: only rows whose ``success`` column is not True (all rows where there is none).
