@@ -15,6 +15,7 @@ from asvdock.evolution import (
     EVOLUTION_COLUMNS,
     EvolutionConfig,
     Scorer,
+    current_episodes,
     evolution_stages,
     evolve,
     get_vector,
@@ -82,6 +83,23 @@ def test_a_current_is_applied_to_every_scored_episode():
     assert records["final_position_error_m"] != calm["final_position_error_m"]
 
 
+def test_a_current_share_runs_that_share_of_the_episodes_under_the_current():
+    current = (0.25, np.pi / 4)
+    mixed = Scorer(EvolutionConfig(agent="LP4", episodes=4, current=current, current_share=0.5), "LP4")
+    starts, targets = mixed.generation_starts(1)
+    agent = load_agent("LP4")
+    errors = [r["final_position_error_m"] for r in evaluate_mixed(agent, starts, targets, current)]
+    assert current_episodes(4, 0.5).tolist() == [False, True, False, True]
+    assert mixed(agent, starts, targets).summary["final_position_error_m"]["median"] == pytest.approx(np.median(errors))
+
+
+def evaluate_mixed(agent, starts, targets, current):
+    calm = evaluate(agent, "LP4", starts=starts[::2], targets=targets[::2], chunk_size=2).records
+    return (
+        calm + evaluate(agent, "LP4", starts=starts[1::2], targets=targets[1::2], current=current, chunk_size=2).records
+    )
+
+
 def test_a_replay_file_without_failures_or_start_columns_is_refused(tmp_path):
     passed = tmp_path / "passed.csv"
     passed.write_text("episode,success,start_x\n0,True,1.0\n")
@@ -101,6 +119,8 @@ def test_a_replay_file_without_failures_or_start_columns_is_refused(tmp_path):
         ({"layers": (1, 1)}, "layers"),
         ({"current": (-0.1, 0.0)}, "speed must be zero or positive"),
         ({"current": (0.2, float("nan"))}, "current"),
+        ({"current": (0.2, 0.0), "current_share": 1.5}, "current_share"),
+        ({"current_share": 0.5}, "not given"),
     ],
 )
 def test_bad_settings_are_refused(settings, message):

@@ -267,6 +267,9 @@ def evolve(
         tuple[float, float] | None,
         typer.Option(help="Ocean current of every episode: SPEED [m/s] DIRECTION [deg, towards]"),
     ] = None,
+    current_share: Annotated[
+        float, typer.Option(help="Share of the episodes run under --current, the others without (0-1)")
+    ] = 1.0,
     seed: Annotated[int, typer.Option(help="Seed of the search and of its generations' starts")] = 0,
 ) -> None:
     """Fine-tune an agent's actor with CMA-ES on deterministic episodes (docs/training.md, "Evolution"):
@@ -289,6 +292,7 @@ def evolve(
             replay_episodes=replay_episodes,
             error_weight=error_weight,
             current=None if current is None else (current[0], float(np.deg2rad(current[1]))),
+            current_share=current_share,
             seed=seed,
         )
 

@@ -81,6 +81,10 @@ class EvolutionConfig:
     (the rates and the thesis's return hardly see where inside the 1 m tolerance a ship rests)."""
     current: tuple[float, float] | None = None
     """Ocean current of every episode: speed [m/s], direction [rad, towards] (default: the phase's own)."""
+    current_share: float = 1.0
+    """With ``current``: the share of each generation's episodes run under it, spread evenly over its
+    fresh and replayed starts; the others run without current (so that a search under a current does
+    not unlearn calm water)."""
     seed: int = 0
 
     def validate(self) -> None:
@@ -89,6 +93,10 @@ class EvolutionConfig:
             raise ValueError(f"current: (speed [m/s], direction [rad]), got {self.current}")
         if self.current is not None and self.current[0] < 0:
             raise ValueError(f"current: the speed must be zero or positive [m/s], got {self.current[0]}")
+        if not 0.0 <= self.current_share <= 1.0:
+            raise ValueError(f"current_share: a share in [0, 1] of the episodes, got {self.current_share}")
+        if self.current_share < 1.0 and self.current is None:
+            raise ValueError("current_share: the share of the episodes under --current, which is not given")
         if self.generations < 1 or self.population < 4:
             raise ValueError(f"need generations >= 1 and population >= 4, got {self.generations}, {self.population}")
         if not self.sigma > 0:
@@ -208,9 +216,19 @@ class Scorer:
 
     def __call__(self, agent: Agent, starts: np.ndarray, targets: np.ndarray) -> Score:
         """The :class:`Score` of ``agent`` on the starts and targets of :meth:`generation_starts`."""
-        current = self.config.current
-        result = evaluate(agent, self.phase, starts=starts, targets=targets, current=current, chunk_size=len(starts))
-        return score(result.records, self.config.return_weight, self.config.error_weight)
+        under_current = current_episodes(len(starts), self.config.current_share if self.config.current else 0.0)
+        records = []
+        for chosen, current in ((~under_current, None), (under_current, self.config.current)):
+            if chosen.any():
+                options = {"starts": starts[chosen], "targets": targets[chosen], "chunk_size": int(chosen.sum())}
+                records += evaluate(agent, self.phase, current=current, **options).records
+        return score(records, self.config.return_weight, self.config.error_weight)
+
+
+def current_episodes(episodes: int, share: float) -> np.ndarray:
+    """``(episodes,)``: True for the episodes run under the current, ``share`` of them spread evenly."""
+    index = np.arange(episodes)
+    return np.floor((index + 1) * share) > np.floor(index * share)
 
 
 def evolve(
