@@ -45,17 +45,25 @@ def test_bundled_lp4_current_docks_under_the_thesis_current(name):
 
 
 @pytest.mark.parametrize(
-    ("evolved", "source", "phase", "most_touching"),
-    [("LP4-evolved", "LP4", "LP4", 0), ("LP3-evolved", "LP3", "LP3", 13), ("LP5-evolved", "LP5", "LP5", 0)],
+    ("evolved", "source", "current", "most_touching"),
+    [
+        ("LP4-evolved", "LP4", None, 0),
+        ("LP3-evolved", "LP3", None, 13),
+        ("LP5-evolved", "LP5", None, 0),
+        ("LP4-current-evolved", "LP4-current", THESIS_CURRENT, 14),
+    ],
 )
-def test_an_evolved_agent_keeps_clear_where_its_source_touched(evolved, source, phase, most_touching):
+def test_an_evolved_agent_keeps_clear_where_its_source_touched(evolved, source, current, most_touching):
     """The starts among the report's 500 test starts where the source agent touches (LP4: 5, LP3: 21,
-    LP5: 5): LP4-evolved and LP5-evolved dock from all of them, LP3-evolved touches at 13 (docs/results.md)."""
+    LP5: 5; LP4-current under the thesis's current: 19): LP4-evolved and LP5-evolved dock from all of them,
+    LP3-evolved touches at 13 and LP4-current-evolved at 14 (docs/results.md)."""
     from asvdock.evaluation import recorded_starts
 
-    touched = [record for record in evaluate(source, phase, episodes=500, seed=0).records if record["contact"]]
+    phase = load_agent(source).evaluation_phase
+    run = evaluate(source, phase, episodes=500, seed=0, current=current)
+    touched = [record for record in run.records if record["contact"]]
     starts, targets = recorded_starts(touched)
-    again = evaluate(evolved, phase, starts=starts, targets=targets).records
+    again = evaluate(evolved, phase, starts=starts, targets=targets, current=current).records
     assert touched and sum(record["contact"] for record in again) <= most_touching
     if most_touching == 0:
         assert all(record["success"] for record in again)

@@ -274,7 +274,7 @@ def evolve(
 ) -> None:
     """Fine-tune an agent's actor with CMA-ES on deterministic episodes (docs/training.md, "Evolution"):
     each generation's candidates run on the same starts; the score is success less contact and violation
-    rates (mean return breaks ties; --error-weight adds the final position error). Evaluate the kept
+    rates plus 1e-4 x the mean return (--error-weight adds the final position error). Evaluate the kept
     means with `asvdock progress OUT`."""
     from asvdock.agents import AgentFileError
     from asvdock.evolution import EvolutionConfig, evolve

@@ -75,7 +75,8 @@ class EvolutionConfig:
     replay_episodes: int = 128
     """Replayed rows per generation, drawn afresh from the file's failed rows each generation."""
     return_weight: float = 1e-4
-    """Weight of the mean episode return in the score (a tie-breaker beside the rates)."""
+    """Weight of the mean episode return in the score. Not only a tie-breaker: with returns in the thousands,
+    16 points of mean return weigh as much as one of 640 episodes' success."""
     error_weight: float = 0.0
     """Weight per metre of the mean final position error, each capped at 1 m, subtracted from the score
     (the rates and the thesis's return hardly see where inside the 1 m tolerance a ship rests)."""
@@ -253,7 +254,9 @@ def evolve(
     start = get_vector(parameters)
     scorer = Scorer(config, phase)
     (out / "agents").mkdir(parents=True, exist_ok=True)
-    _write_settings(out, config, phase, len(start), generation=0)
+    record = {"config": asdict(config), "phase": phase, "dimension": len(start), "generation": 0}
+    record |= {"versions": environment_versions(), "commit": git_commit()}
+    write_text_atomically(out / "evolution.json", json.dumps(record, indent=2))
     options = {
         "popsize": config.population,
         "seed": config.seed + 1,  # pycma reads seed 0 as "random"
@@ -298,19 +301,8 @@ def evolve(
             agent.save(out / "agent.safetensors")
             writer.writerow(result.row())
             handle.flush()
-            _write_settings(out, config, phase, len(start), generation=generation)
+            record["generation"] = generation
+            write_text_atomically(out / "evolution.json", json.dumps(record, indent=2))
             if progress is not None:
                 progress(result)
     return out / "agent.safetensors"
-
-
-def _write_settings(out: Path, config: EvolutionConfig, phase: str, dimension: int, generation: int) -> None:
-    record = {
-        "config": asdict(config),
-        "phase": phase,
-        "dimension": dimension,
-        "generation": generation,
-        "versions": environment_versions(),
-        "commit": git_commit(),
-    }
-    write_text_atomically(out / "evolution.json", json.dumps(record, indent=2))

@@ -94,13 +94,11 @@ def evaluate_progress(
     from asvdock.agents import load_agent
     from asvdock.evaluation import evaluate, read_starts_file
 
-    starts = {}
-    if starts_file is not None:
-        starts = dict(zip(("starts", "targets"), read_starts_file(starts_file, role="--starts-file"), strict=True))
+    starts, targets = read_starts_file(starts_file, role="--starts-file") if starts_file else (None, None)
     for interactions, path in kept_agents(run_dir):
         agent = load_agent(path)
         where = phase or agent.evaluation_phase
-        result = evaluate(agent, where, episodes=episodes, seed=seed, current=current, **starts)
+        result = evaluate(agent, where, episodes=episodes, seed=seed, current=current, starts=starts, targets=targets)
         summary = result.summary
         yield {
             "interactions": interactions,
