@@ -37,8 +37,10 @@ EVALUATION_PHASE = {
     "LP1-eta-thesis": "LP1-eta",
     "LP2-a": "LP2-a",
     "LP2-a-thesis": "LP2-a",
+    "LP2-a-evolved": "LP2-a",
     "LP2-eta": "LP2-eta",
     "LP2-eta-thesis": "LP2-eta",
+    "LP2-eta-evolved": "LP2-eta",
     "LP3": "LP3",
     "LP3-precise": "LP3",
     "LP3-thesis": "LP3",
@@ -63,7 +65,19 @@ CRASH_STARTS = ((881.0, 611.0, -2.340, -0.33, 0.0, 0.0), (585.0, 566.0, -2.86, 0
 CLASSICAL_PHASES = ("LP2-eta", "LP4", "LP5")
 CURRENT_PHASES = ("LP4", "LP4-extended", "LP5")
 """Phases also evaluated under the thesis's 0.25 m/s current (LP4-extended has LP4's starts)."""
-SHIELDED = ("LP2-a", "LP2-eta", "LP3", "LP3-evolved", "LP4", "LP4-evolved", "LP4-current", "LP5", "LP5-evolved")
+SHIELDED = (
+    "LP2-a",
+    "LP2-a-evolved",
+    "LP2-eta",
+    "LP2-eta-evolved",
+    "LP3",
+    "LP3-evolved",
+    "LP4",
+    "LP4-evolved",
+    "LP4-current",
+    "LP5",
+    "LP5-evolved",
+)
 """Bundled agents also evaluated with the contact shield (asvdock.shield): the phases with contact targets."""
 HAND_WRITTEN = "## Against the targets of issue 5"
 """Heading of the report's hand-written last section, which regeneration keeps."""
@@ -171,6 +185,8 @@ def main() -> None:
     parser.add_argument("--figures", type=Path, default=Path("docs/figures/results"))
     args = parser.parse_args()
     agents = {name: path for name, path in bundled_agents().items() if name in EVALUATION_PHASE}
+    if missing := sorted(set(EVALUATION_PHASE) - set(agents)):
+        raise SystemExit(f"not bundled, though EVALUATION_PHASE lists them: {', '.join(missing)}")
     out: list[str] = [
         "# Results",
         "",
