@@ -50,7 +50,7 @@ def test_bundled_lp4_current_docks_under_the_thesis_current(name):
         ("LP2-a-evolved", "LP2-a", None, 2),
         ("LP2-eta-evolved", "LP2-eta", None, 2),
         ("LP4-evolved", "LP4", None, 0),
-        ("LP3-evolved", "LP3", None, 13),
+        ("LP3-evolved", "LP3", None, 12),
         ("LP5-evolved", "LP5", None, 0),
         ("LP4-current-evolved", "LP4-current", THESIS_CURRENT, 14),
     ],
@@ -58,7 +58,7 @@ def test_bundled_lp4_current_docks_under_the_thesis_current(name):
 def test_an_evolved_agent_keeps_clear_where_its_source_touched(evolved, source, current, most_touching):
     """The starts among the report's 500 test starts where the source agent touches (LP2-a: 3, LP2-eta: 4,
     LP4: 5, LP3: 21, LP5: 5; LP4-current under the thesis's current: 19): LP4-evolved and LP5-evolved dock
-    from all of them, LP2-a-evolved and LP2-eta-evolved touch at 2, LP3-evolved at 13 and
+    from all of them, LP2-a-evolved and LP2-eta-evolved touch at 2, LP3-evolved at 12 and
     LP4-current-evolved at 14 (docs/results.md)."""
     from asvdock.evaluation import recorded_starts
 
