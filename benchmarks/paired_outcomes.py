@@ -43,7 +43,9 @@ def read_outcomes(path: Path) -> list[dict[str, str]]:
     """The rows of a metrics.csv written by ``asvdock evaluate --out``."""
     with path.open(newline="") as handle:
         rows = list(csv.DictReader(handle))
-    missing = {"success", "contact", *START_COLUMNS} - set(rows[0] if rows else ())
+    if not rows:
+        raise SystemExit(f"{path}: no episodes")
+    missing = {"success", "contact", *START_COLUMNS} - set(rows[0])
     if missing:
         raise SystemExit(f"{path}: not an asvdock metrics.csv (missing columns: {', '.join(sorted(missing))})")
     return rows

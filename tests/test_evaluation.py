@@ -445,3 +445,11 @@ def test_paired_outcomes_refuses_evaluations_of_different_starts(tmp_path):
     result = run_paired_outcomes(base, other)
     assert result.returncode != 0
     assert "episode 2 starts differently" in result.stderr
+
+
+def test_paired_outcomes_refuses_a_file_without_episodes(tmp_path):
+    empty = tmp_path / "empty.csv"
+    empty.write_text("episode,success,contact\n")
+    result = run_paired_outcomes(empty, empty)
+    assert result.returncode != 0
+    assert "no episodes" in result.stderr
