@@ -17,9 +17,12 @@ import csv
 from dataclasses import dataclass
 from pathlib import Path
 
+import numpy as np
 from scipy.stats import binomtest
 
-START_COLUMNS = ("episode", "start_x", "start_y", "start_psi", "start_u", "target_x", "target_y", "target_psi")
+from asvdock.evaluation import read_starts_file
+
+OUTCOMES = ("success", "contact")
 
 
 @dataclass(frozen=True)
@@ -39,35 +42,48 @@ class PairedOutcome:
         return binomtest(self.only_other, discordant, 0.5).pvalue if discordant else 1.0
 
 
-def read_outcomes(path: Path) -> list[dict[str, str]]:
-    """The rows of a metrics.csv written by ``asvdock evaluate --out``."""
+@dataclass(frozen=True)
+class Evaluation:
+    """The starts ``(E, 6)``, targets ``(E, 3)`` and outcome flags of one metrics.csv."""
+
+    starts: np.ndarray
+    targets: np.ndarray
+    flags: dict[str, np.ndarray]
+
+
+def read_evaluation(path: Path) -> Evaluation:
+    """A metrics.csv written by ``asvdock evaluate --out``; a SystemExit says what is wrong with it."""
+    try:
+        starts, targets = read_starts_file(path, role="evaluation")
+    except (FileNotFoundError, ValueError) as error:
+        raise SystemExit(str(error)) from error
     with path.open(newline="") as handle:
         rows = list(csv.DictReader(handle))
-    if not rows:
-        raise SystemExit(f"{path}: no episodes")
-    missing = {"success", "contact", *START_COLUMNS} - set(rows[0])
-    if missing:
-        raise SystemExit(f"{path}: not an asvdock metrics.csv (missing columns: {', '.join(sorted(missing))})")
-    return rows
+    if missing := [column for column in OUTCOMES if column not in rows[0]]:
+        raise SystemExit(f"evaluation {path}: lacks the column {missing[0]!r} of an evaluation's metrics.csv")
+    flags = {column: np.array([row[column] == "True" for row in rows]) for column in OUTCOMES}
+    return Evaluation(starts, targets, flags)
 
 
-def paired_outcome(base: list[dict[str, str]], other: list[dict[str, str]], column: str) -> PairedOutcome:
-    """Count where ``column`` ("success" or "contact") is true in either evaluation; both must hold the
-    same starts in the same order, else a SystemExit names the first that differs."""
-    if len(base) != len(other):
-        raise SystemExit(f"the evaluations hold {len(base)} and {len(other)} episodes: not the same starts")
-    for base_row, other_row in zip(base, other, strict=True):
-        if any(base_row[key] != other_row[key] for key in START_COLUMNS):
-            raise SystemExit(f"episode {base_row['episode']} starts differently: not the same starts")
-    base_flags = [row[column] == "True" for row in base]
-    other_flags = [row[column] == "True" for row in other]
-    pairs = list(zip(base_flags, other_flags, strict=True))
+def check_same_starts(base: Evaluation, other: Evaluation) -> None:
+    """A SystemExit unless both evaluations ran the same starts and targets in the same order."""
+    if len(base.starts) != len(other.starts):
+        raise SystemExit(
+            f"the evaluations hold {len(base.starts)} and {len(other.starts)} episodes: not the same starts"
+        )
+    same = np.all(base.starts == other.starts, axis=1) & np.all(base.targets == other.targets, axis=1)
+    if not same.all():
+        raise SystemExit(f"episode {int(np.flatnonzero(~same)[0])} starts differently: not the same starts")
+
+
+def paired_outcome(base: np.ndarray, other: np.ndarray) -> PairedOutcome:
+    """Count where one outcome's flags are true in either of two evaluations of the same starts."""
     return PairedOutcome(
-        episodes=len(pairs),
-        base_count=sum(base_flags),
-        other_count=sum(other_flags),
-        only_base=sum(b and not o for b, o in pairs),
-        only_other=sum(o and not b for b, o in pairs),
+        episodes=len(base),
+        base_count=int(base.sum()),
+        other_count=int(other.sum()),
+        only_base=int((base & ~other).sum()),
+        only_other=int((other & ~base).sum()),
     )
 
 
@@ -76,9 +92,10 @@ def main() -> None:
     parser.add_argument("base", type=Path)
     parser.add_argument("other", type=Path)
     args = parser.parse_args()
-    base, other = read_outcomes(args.base), read_outcomes(args.other)
-    for column in ("success", "contact"):
-        outcome = paired_outcome(base, other, column)
+    base, other = read_evaluation(args.base), read_evaluation(args.other)
+    check_same_starts(base, other)
+    for column in OUTCOMES:
+        outcome = paired_outcome(base.flags[column], other.flags[column])
         print(
             f"{column}: base {outcome.base_count} / {outcome.episodes} ({outcome.base_count / outcome.episodes:.2%}), "
             f"other {outcome.other_count} ({outcome.other_count / outcome.episodes:.2%}); "

@@ -411,7 +411,8 @@ def test_recorded_starts_run_the_same_episodes_again():
 
 def write_outcomes(path, successes, start_x=(1.0, 2.0, 3.0, 4.0)):
     """A metrics.csv of four episodes with the given success flags (a failure is a contact)."""
-    columns = ("episode", "start_x", "start_y", "start_psi", "start_u", "target_x", "target_y", "target_psi")
+    states = ("x", "y", "psi", "u", "v", "r")
+    columns = ("episode", *(f"start_{k}" for k in states), "target_x", "target_y", "target_psi")
     rows = [
         {**dict.fromkeys(columns, "0"), "episode": str(i), "start_x": str(x), "success": str(s), "contact": str(not s)}
         for i, (x, s) in enumerate(zip(start_x, successes, strict=True))
@@ -452,4 +453,4 @@ def test_paired_outcomes_refuses_a_file_without_episodes(tmp_path):
     empty.write_text("episode,success,contact\n")
     result = run_paired_outcomes(empty, empty)
     assert result.returncode != 0
-    assert "no episodes" in result.stderr
+    assert "no rows" in result.stderr
