@@ -15,9 +15,10 @@ import argparse
 import json
 from pathlib import Path
 
-from asvdock.agents import load_agent
-from asvdock.evaluation import evaluate
-from asvdock.training import TrainConfig, resume, train
+from asvdock.agents.files import load_agent
+from asvdock.evaluation.rollout import evaluate
+from asvdock.rl.config import TrainConfig
+from asvdock.rl.runner import resume, train
 
 PHASES = ("LP1-eta", "LP2-eta", "LP3")
 ALGORITHMS = ("ppo", "ddpg", "td3", "sac")

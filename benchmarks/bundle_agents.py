@@ -12,8 +12,8 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from asvdock.agents import load_agent
-from asvdock.config import data_path
+from asvdock.agents.files import load_agent
+from asvdock.util.config import data_path
 
 BUNDLE = {
     "LP1-a": ("lp1-a-precise-sdd1/agent.safetensors", "LP1-a"),

@@ -16,8 +16,8 @@ import time
 import numpy as np
 
 from asvdock.control import ClassicalController
-from asvdock.phases import load_phase
-from asvdock.simulator import DockingSimulator
+from asvdock.sim.phase import load_phase
+from asvdock.sim.simulator import DockingSimulator
 
 POSITION_TOLERANCE = 1.0  # [m]
 HEADING_TOLERANCE = 0.05  # [rad]

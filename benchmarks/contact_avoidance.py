@@ -21,8 +21,8 @@ import itertools
 
 import numpy as np
 
-from asvdock.phases import load_phase
-from asvdock.simulator import DockingSimulator
+from asvdock.sim.phase import load_phase
+from asvdock.sim.simulator import DockingSimulator
 
 SECONDS, PIECES, SEQUENCES, LEVELS = 60, 6, 20_000, 5
 

@@ -23,9 +23,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from asvdock.evaluation import evaluate, recorded_starts, with_fenders
-from asvdock.geometry import body_to_world
-from asvdock.simulator import DockingSimulator
+from asvdock.evaluation.rollout import evaluate, recorded_starts, with_fenders
+from asvdock.model.geometry import body_to_world
+from asvdock.sim.simulator import DockingSimulator
 from replays import metric_rows, replay_parser, replay_setup
 
 CLOSE = 2.0

@@ -17,9 +17,9 @@ import csv
 import json
 from pathlib import Path
 
-from asvdock.agents import load_agent
-from asvdock.evolution import evolution_stages
-from asvdock.training_curves import SNAPSHOT_NAME
+from asvdock.agents.files import load_agent
+from asvdock.evaluation.progress import SNAPSHOT_NAME
+from asvdock.rl.evolution import evolution_stages
 
 
 def stage_record(stage: Path, agent_file: Path, previous: dict | None) -> dict:

@@ -31,7 +31,7 @@ from torch import nn
 from asvdock.explain import analysis, states
 from asvdock.explain.policy import from_module, physical_head, policy_from_actor
 from asvdock.explain.shapley import deep_shap, exact_shap, kernel_shap
-from asvdock.phases import load_phase
+from asvdock.sim.phase import load_phase
 
 
 def actor(d: int, width: int, activation: type[nn.Module], k: int = 5, seed: int = 0) -> nn.Sequential:

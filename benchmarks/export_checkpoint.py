@@ -1,4 +1,4 @@
-"""Export a training checkpoint as an agent file, to evaluate a run part-way (asvdock.training.export_checkpoint).
+"""Export a training checkpoint as an agent file, to evaluate a run part-way (asvdock.rl.runner.export_checkpoint).
 
     python benchmarks/export_checkpoint.py runs/NAME/checkpoints/step-000009142272 /tmp/at-9M.safetensors
     asvdock evaluate /tmp/at-9M.safetensors --phase LP5 --episodes 1000 --seed 1
@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import argparse
 
-from asvdock.training import export_checkpoint
+from asvdock.rl.runner import export_checkpoint
 
 
 def main() -> None:

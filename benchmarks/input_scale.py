@@ -13,7 +13,7 @@ import argparse
 
 import numpy as np
 
-from asvdock.agents import load_agent
+from asvdock.agents.files import load_agent
 
 POSITION_INPUTS = ("x_tilde", "y_tilde", "x_near", "y_near")
 

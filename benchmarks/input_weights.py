@@ -15,7 +15,7 @@ import argparse
 
 from torch import nn
 
-from asvdock.agents import load_agent
+from asvdock.agents.files import load_agent
 
 
 def input_weight_norms(agent) -> dict[str, float]:

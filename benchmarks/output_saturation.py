@@ -20,9 +20,9 @@ import csv
 import numpy as np
 import torch
 
-from asvdock.agents import load_agent
-from asvdock.phases import load_phase, observing
-from asvdock.training import CLIP_SATURATION_BOUND, TANH_SATURATION_BOUND
+from asvdock.agents.files import load_agent
+from asvdock.rl.policies import CLIP_SATURATION_BOUND, TANH_SATURATION_BOUND
+from asvdock.sim.phase import load_phase, observing
 from sea_starts import started
 
 

@@ -25,8 +25,8 @@ from pathlib import Path
 
 import numpy as np
 
-from asvdock.evaluation import evaluate, recorded_starts, write_csv
-from asvdock.vessel import current_in_body_of
+from asvdock.evaluation.rollout import evaluate, recorded_starts, write_csv
+from asvdock.model.vessel import current_in_body_of
 from replays import metric_rows, replay_parser, replay_setup
 
 

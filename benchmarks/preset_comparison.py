@@ -16,9 +16,10 @@ from pathlib import Path
 
 import numpy as np
 
-from asvdock.plotting import plt
-from asvdock.training import TrainConfig, resume, train
-from asvdock.training_curves import read_monitor, smoothed
+from asvdock.chart.plotting import plt
+from asvdock.rl.config import TrainConfig
+from asvdock.rl.runner import resume, train
+from asvdock.viz.curves import read_monitor, smoothed
 
 THESIS_CONVERGED_RETURN = 4800.0
 

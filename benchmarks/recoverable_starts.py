@@ -2,7 +2,7 @@
 
 A start is recoverable where the shield's backup manoeuvre from it (stopping; under a current,
 station keeping) keeps the ship clear of the walls and under the speed limit for the shield's
-horizon (``asvdock.shield.ContactShield.recoverable``); the ``*-recoverable`` phase variants redraw
+horizon (``asvdock.safety.shield.ContactShield.recoverable``); the ``*-recoverable`` phase variants redraw
 the others (``benchmarks/redrawn_starts.py`` counts them). For each episode of an evaluation
 (``asvdock evaluate --out DIR``) that ended in contact, this says whether its start was recoverable,
 with that episode's target and current; PHASE is the evaluation's::
@@ -19,10 +19,10 @@ import argparse
 
 import numpy as np
 
-from asvdock.evaluation import recorded_starts
-from asvdock.phases import REPLAY_CURRENT_COLUMNS, load_phase
-from asvdock.shield import ContactShield
-from asvdock.simulator import DockingSimulator
+from asvdock.evaluation.rollout import recorded_starts
+from asvdock.safety.shield import ContactShield
+from asvdock.sim.phase import REPLAY_CURRENT_COLUMNS, load_phase
+from asvdock.sim.simulator import DockingSimulator
 from replays import metric_rows
 
 

@@ -32,10 +32,10 @@ from pathlib import Path
 import matplotlib.pyplot as plt
 import numpy as np
 
-from asvdock.evaluation import write_csv
-from asvdock.phases import load_phase
-from asvdock.plotting import draw_harbour, draw_vessel, save_figure
-from asvdock.simulator import DockingSimulator
+from asvdock.chart.plotting import draw_harbour, draw_vessel, save_figure
+from asvdock.evaluation.rollout import write_csv
+from asvdock.sim.phase import load_phase
+from asvdock.sim.simulator import DockingSimulator
 
 ZOOM_MARGIN = 60.0
 """[m] Chart around the drawn starts."""

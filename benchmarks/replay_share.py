@@ -16,9 +16,9 @@ import argparse
 
 import numpy as np
 
-from asvdock.geometry import wrap_angle
-from asvdock.simulator import DockingSimulator
-from asvdock.training import config_phase, load_train_config
+from asvdock.model.geometry import wrap_angle
+from asvdock.rl.config import config_phase, load_train_config
+from asvdock.sim.simulator import DockingSimulator
 
 
 def replayed_share(config_path: str, starts: int, seed: int) -> float:

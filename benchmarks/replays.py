@@ -13,8 +13,8 @@ from collections.abc import Callable
 
 import numpy as np
 
-from asvdock.agents import Agent, load_agent
-from asvdock.phases import Phase, load_phase, observing
+from asvdock.agents.files import Agent, load_agent
+from asvdock.sim.phase import Phase, load_phase, observing
 
 
 def replay_parser(doc: str) -> argparse.ArgumentParser:

@@ -3,7 +3,7 @@
     python benchmarks/results_report.py --episodes 500 --out docs/results.md
 
 Every number in the report is computed here, from the bundled agent files
-(``src/asvdock/data/agents``), ``asvdock.evaluation`` with its default success
+(``src/asvdock/data/agents``), ``asvdock.evaluation.rollout`` with its default success
 definition, the thesis's test tables (``thesis_tables.csv``) and, if present,
 ``benchmarks/algorithm_comparison.py`` (its own page, docs/algorithms.md). The hand-written
 comparison with the issue's targets at the end of an existing report (from
@@ -22,12 +22,12 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from asvdock.agents import bundled_agents, load_agent
-from asvdock.config import data_path
-from asvdock.evaluation import THESIS_CURRENT, Evaluation, evaluate, evaluate_thesis_starts
-from asvdock.evolution import evolution_stages
-from asvdock.figures import save_figure, trajectory_figure
-from asvdock.phases import load_phase
+from asvdock.agents.files import bundled_agents, load_agent
+from asvdock.evaluation.rollout import THESIS_CURRENT, Evaluation, evaluate, evaluate_thesis_starts
+from asvdock.rl.evolution import evolution_stages
+from asvdock.sim.phase import load_phase
+from asvdock.util.config import data_path
+from asvdock.viz.figures import save_figure, trajectory_figure
 
 EVALUATION_PHASE = {
     "LP1-a": "LP1-a",
@@ -79,7 +79,7 @@ SHIELDED = (
     "LP5",
     "LP5-evolved",
 )
-"""Bundled agents also evaluated with the contact shield (asvdock.shield): the phases with contact targets."""
+"""Bundled agents also evaluated with the contact shield (asvdock.safety.shield): the phases with contact targets."""
 HAND_WRITTEN = "## Against the targets of issue 5"
 """Heading of the report's hand-written last section, which regeneration keeps."""
 
@@ -262,10 +262,10 @@ def main() -> None:
         "at the target moves the network's input by 0.01-0.03 (`python benchmarks/input_scale.py LP3-precise "
         "LP4-precise LP5-precise LP3 LP4 LP5`). The `*-near-field` variants append the target "
         "position saturated beyond 5 m, `x_near, y_near = (x~, y~) / (1 + d_d / 5 m)` "
-        "(`asvdock.phases.NEAR_FIELD_OBSERVATIONS`), in whose statistics a metre is 0.6-0.9; the new inputs "
+        "(`asvdock.sim.phase.NEAR_FIELD_OBSERVATIONS`), in whose statistics a metre is 0.6-0.9; the new inputs "
         "start with zero weight, so a continued agent starts exactly where its source was. An agent that reads "
         "them is evaluated (and explained) on the thesis phase with the two inputs computed there: the same "
-        "starts, dynamics and success (`asvdock.phases.observing`).",
+        "starts, dynamics and success (`asvdock.sim.phase.observing`).",
         "- **Nothing warns a fast ship before a wall.** The obstacle Gaussian (s_obs = 0.3-1 m) is felt about a "
         "metre before a wall and the crash penalty at it; a ship from sea at 2-3.5 m/s needs about 75 s of full "
         "astern to stop. The `*-brake` variants add r_brake = -1 per step while the closing speed c on the "
@@ -334,7 +334,7 @@ def main() -> None:
         "Starts from each phase's own distribution (`asvdock evaluate AGENT --phase P "
         f"--episodes {args.episodes} --seed {args.seed}`); the classical controller of `asvdock.control` on the "
         "same starts. The '+ shield' rows (`--shield`; not in the thesis) run the same agent behind the contact "
-        "shield of `asvdock.shield`: before each step it predicts, with the simulator's own model and current, "
+        "shield of `asvdock.safety.shield`: before each step it predicts, with the simulator's own model and current, "
         "the agent's action followed by a backup manoeuvre for 120 s (velocity damping; under a current, station "
         "keeping), and wherever that prediction touches a wall or speeds inside the harbour applies instead the "
         "nearest safe one of 8 random perturbations of the action, or the backup manoeuvre; a ship held for 15 s "

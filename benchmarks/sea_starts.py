@@ -19,10 +19,10 @@ import csv
 
 import numpy as np
 
-from asvdock.agents import load_agent
-from asvdock.evaluation import recorded_starts
-from asvdock.phases import load_phase, observing
-from asvdock.simulator import DockingSimulator
+from asvdock.agents.files import load_agent
+from asvdock.evaluation.rollout import recorded_starts
+from asvdock.sim.phase import load_phase, observing
+from asvdock.sim.simulator import DockingSimulator
 
 BRAKING_SECONDS = 200
 SATURATED = 1.5

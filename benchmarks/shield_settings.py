@@ -24,8 +24,8 @@ from typing import Any
 
 import numpy as np
 
-from asvdock.agents import load_agent
-from asvdock.evaluation import evaluate
+from asvdock.agents.files import load_agent
+from asvdock.evaluation.rollout import evaluate
 
 WORDS = {"none": None, "true": True, "false": False}
 

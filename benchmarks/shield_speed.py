@@ -23,9 +23,9 @@ import time  # noqa: E402
 import numpy as np  # noqa: E402
 
 from asvdock.envs import DockingVectorEnv  # noqa: E402
-from asvdock.phases import load_phase  # noqa: E402
-from asvdock.shield import ContactShield  # noqa: E402
-from asvdock.simulator import DockingSimulator  # noqa: E402
+from asvdock.safety.shield import ContactShield  # noqa: E402
+from asvdock.sim.phase import load_phase  # noqa: E402
+from asvdock.sim.simulator import DockingSimulator  # noqa: E402
 
 PAIRS = (("LP3-near-field", "LP3-shield"), ("LP4-brake", "LP4-shield"), ("LP5-brake", "LP5-shield"))
 """(phase, the same phase with the shield term)."""

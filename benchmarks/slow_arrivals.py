@@ -14,7 +14,7 @@ docs/results.md.
 
 from __future__ import annotations
 
-from asvdock.evaluation import evaluate, recorded_starts
+from asvdock.evaluation.rollout import evaluate, recorded_starts
 from replays import metric_rows, replay_parser, replay_setup
 
 REPORT_EVERY = 600

@@ -31,11 +31,11 @@ from pathlib import Path
 
 import numpy as np
 
-from asvdock.agents import load_agent
-from asvdock.controllers import constant_controller
-from asvdock.evaluation import evaluate, recorded_starts, write_csv
-from asvdock.phases import load_phase, observing
-from asvdock.vessel import ACTION_NAMES, load_vessel, thrust
+from asvdock.agents.controllers import constant_controller
+from asvdock.agents.files import load_agent
+from asvdock.evaluation.rollout import evaluate, recorded_starts, write_csv
+from asvdock.model.vessel import ACTION_NAMES, load_vessel, thrust
+from asvdock.sim.phase import load_phase, observing
 from sea_starts import started
 
 BANDS = (0.0, 0.02, 0.03, 0.04, 0.05, np.inf)
@@ -89,7 +89,7 @@ def replay_violations(agent, phase, rows: list[dict[str, str]]) -> tuple[list[st
 
 def astern_first(agent, astern: np.ndarray, seconds: int):
     """A controller that holds the action ``astern`` for the first ``seconds`` steps of the episodes, then
-    lets the agent sail (all episodes start together, as in :func:`asvdock.evaluation.evaluate`)."""
+    lets the agent sail (all episodes start together, as in :func:`asvdock.evaluation.rollout.evaluate`)."""
     steps = [0]
 
     def act(observations: np.ndarray) -> np.ndarray:

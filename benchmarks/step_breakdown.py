@@ -30,7 +30,7 @@ import timeit  # noqa: E402
 import numpy as np  # noqa: E402
 
 from asvdock.envs import DockingEnv, DockingVectorEnv  # noqa: E402
-from asvdock.vessel import euler_step, thrust  # noqa: E402
+from asvdock.model.vessel import euler_step, thrust  # noqa: E402
 
 
 def main() -> None:

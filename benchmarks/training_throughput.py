@@ -19,7 +19,8 @@ import tempfile
 import time
 from pathlib import Path
 
-from asvdock.training import TrainConfig, train
+from asvdock.rl.config import TrainConfig
+from asvdock.rl.runner import train
 
 
 def measure(
@@ -40,7 +41,7 @@ def measure(
         start = time.perf_counter()
         agent = train(config, Path(folder) / "run", progress=False)
         seconds = time.perf_counter() - start
-        from asvdock.agents import load_agent
+        from asvdock.agents.files import load_agent
 
         trained = load_agent(agent).metadata["trained_steps"]
     return trained, seconds

@@ -8,10 +8,10 @@ import functools
 import numpy as np
 import pytest
 
-from asvdock.config import data_path
-from asvdock.harbour import load_harbour
-from asvdock.phases import load_phase
-from asvdock.vessel import load_vessel
+from asvdock.model.harbour import load_harbour
+from asvdock.model.vessel import load_vessel
+from asvdock.sim.phase import load_phase
+from asvdock.util.config import data_path
 
 
 @functools.cache

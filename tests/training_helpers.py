@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from asvdock.training import TrainConfig
+from asvdock.rl.config import TrainConfig
 
 TINY_HYPERPARAMETERS = {
     "ppo": {"n_steps": 64, "batch_size": 128, "n_epochs": 2},

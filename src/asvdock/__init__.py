@@ -4,14 +4,15 @@ Importing the package registers the Gymnasium ids ``asvdock/LP1a-v0`` ... ``asvd
 """
 
 from asvdock.envs.registration import register_envs
+from asvdock.util.provenance import asvdock_version
 
-__version__ = "0.1.0"
+__version__ = asvdock_version()
 
 register_envs()
 
 
 def load_agent(path_or_name, phase=None):
-    """Load an agent file or a bundled agent by name (see :func:`asvdock.agents.load_agent`)."""
-    from asvdock.agents import load_agent as _load_agent
+    """Load an agent file or a bundled agent by name (see :func:`asvdock.agents.files.load_agent`)."""
+    from asvdock.agents.files import load_agent as _load_agent
 
     return _load_agent(path_or_name, phase)

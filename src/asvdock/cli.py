@@ -71,12 +71,14 @@ def train(
     progress: Annotated[bool, typer.Option(help="Show a progress bar")] = True,
 ) -> None:
     """Train an agent on a phase with Stable-Baselines3; writes a run directory and agent.safetensors."""
-    from asvdock import training
-    from asvdock.config import ConfigError
+    from asvdock.rl.config import TrainConfig, load_train_config
+    from asvdock.rl.runner import resume as resume_run
+    from asvdock.rl.runner import train as train_run
+    from asvdock.util.config import ConfigError
 
     try:
         if resume:
-            agent = training.resume(resume, progress=progress, steps=steps)
+            agent = resume_run(resume, progress=progress, steps=steps)
         else:
             fields = {
                 "phase": phase,
@@ -89,12 +91,12 @@ def train(
                 "keep_agents": keep_agents,
             }
             if config:
-                run_config = training.load_train_config(config, **fields)
+                run_config = load_train_config(config, **fields)
             else:
-                run_config = training.TrainConfig(**{k: v for k, v in fields.items() if v is not None})
+                run_config = TrainConfig(**{k: v for k, v in fields.items() if v is not None})
             if run_config.phase is None:
                 raise ConfigError("give a PHASE (or phase in --config)")
-            agent = training.train(
+            agent = train_run(
                 run_config, out or f"runs/{run_config.phase}-{run_config.algo}-{run_config.seed}", progress=progress
             )
     except (ConfigError, FileExistsError, FileNotFoundError, ValueError) as error:
@@ -113,9 +115,9 @@ def curriculum(
     progress: Annotated[bool, typer.Option(help="Show a progress bar")] = True,
 ) -> None:
     """Run the progressive methodology (thesis fig. 3.10), each phase starting from the one before it."""
-    from asvdock.config import ConfigError
-    from asvdock.curriculum import DEFAULT_CHAIN, load_curriculum_config, run_curriculum
-    from asvdock.training import TrainConfig
+    from asvdock.rl.config import TrainConfig
+    from asvdock.rl.curriculum import DEFAULT_CHAIN, load_curriculum_config, run_curriculum
+    from asvdock.util.config import ConfigError
 
     try:
         per_phase, chain, hyperparameters = load_curriculum_config(config) if config else ({}, DEFAULT_CHAIN, {})
@@ -140,7 +142,7 @@ def evaluate(
     sse: Annotated[bool, typer.Option(help="Steady-state error compensation (thesis 3.3.6)")] = False,
     sse_mode: Annotated[str, typer.Option(help="Compensation settings: thesis (table 3.6) or gated")] = "thesis",
     shield: Annotated[
-        bool, typer.Option(help="Filter the actions with the contact shield (asvdock.shield; not in the thesis)")
+        bool, typer.Option(help="Filter the actions with the contact shield (asvdock.safety.shield; not in the thesis)")
     ] = False,
     fender_speed: Annotated[
         float | None,
@@ -166,10 +168,10 @@ def evaluate(
     ] = None,
 ) -> None:
     """Evaluate a controller over seeded episodes (batched); write metrics.json and metrics.csv and print a table."""
-    from asvdock.config import ConfigError
-    from asvdock.controllers import ControllerError
-    from asvdock.evaluation import SuccessCriteria, evaluate_thesis_starts, read_starts_file
-    from asvdock.evaluation import evaluate as run_evaluation
+    from asvdock.agents.controllers import ControllerError
+    from asvdock.evaluation.rollout import SuccessCriteria, evaluate_thesis_starts, read_starts_file
+    from asvdock.evaluation.rollout import evaluate as run_evaluation
+    from asvdock.util.config import ConfigError
 
     criteria = SuccessCriteria(position_tolerance=position_tolerance, heading_tolerance=heading_tolerance)
     current_rad = None if current is None else (current[0], float(np.deg2rad(current[1])))
@@ -224,8 +226,9 @@ def progress(
     """Evaluate the agents a run kept at its checkpoints: success, contact and precision vs interactions."""
     from pathlib import Path
 
-    from asvdock.config import ConfigError
-    from asvdock.training_curves import evaluate_progress, write_progress
+    from asvdock.evaluation.progress import evaluate_progress
+    from asvdock.util.config import ConfigError
+    from asvdock.viz.curves import write_progress
 
     current_rad = None if current is None else (current[0], float(np.deg2rad(current[1])))
     rows = []
@@ -276,8 +279,8 @@ def evolve(
     each generation's candidates run on the same starts; the score is success less contact and violation
     rates plus 1e-4 x the mean return (--error-weight adds the final position error). Evaluate the kept
     means with `asvdock progress OUT`."""
-    from asvdock.agents import AgentFileError
-    from asvdock.evolution import EvolutionConfig, evolve
+    from asvdock.agents.files import AgentFileError
+    from asvdock.rl.evolution import EvolutionConfig, evolve
 
     try:
         config = EvolutionConfig(
@@ -322,8 +325,8 @@ def _layer_indices(text: str) -> tuple[int, ...]:
 
 def _controller_and_phase(controller: str, phase: str | None):
     """The resolved controller and the phase to run it in (the agent's own phase by default)."""
-    from asvdock.controllers import ControllerError, resolve_controller
-    from asvdock.phases import load_phase
+    from asvdock.agents.controllers import ControllerError, resolve_controller
+    from asvdock.sim.phase import load_phase
 
     if phase is not None:
         phase_obj = load_phase(phase)
@@ -340,8 +343,8 @@ def _evaluation_figures(result, harbour, out: str) -> list:
     """The summary figure and the first episode's trajectory, state, thruster and reward figures."""
     from pathlib import Path
 
-    from asvdock.figures import episode_figures, summary_figure
-    from asvdock.plotting import save_figure
+    from asvdock.chart.plotting import save_figure
+    from asvdock.viz.figures import episode_figures, summary_figure
 
     paths = []
     if result.trajectories:
@@ -422,17 +425,19 @@ def dock(
     steps: Annotated[int, typer.Option(help="Episode length [s] (the thesis's LP5 tests last 2000 s)")] = 2000,
     out: Annotated[str, typer.Option(help="Output directory")] = "asvdock-out",
     frame_every: Annotated[float, typer.Option(help="Seconds of simulation between animation frames")] = 10.0,
-    shield: Annotated[bool, typer.Option(help="Behind the contact shield (asvdock.shield; not in the thesis)")] = False,
+    shield: Annotated[
+        bool, typer.Option(help="Behind the contact shield (asvdock.safety.shield; not in the thesis)")
+    ] = False,
 ) -> None:
     """Dock the ship once (by default the bundled LP5 agent from the thesis's sea start); print its metrics and
     write the trajectory figure, time series and the animation to ./asvdock-out/."""
     from pathlib import Path
 
-    from asvdock.animation import animate
-    from asvdock.config import ConfigError
-    from asvdock.controllers import ControllerError
-    from asvdock.evaluation import evaluate as run_evaluation
-    from asvdock.figures import episode_figures
+    from asvdock.agents.controllers import ControllerError
+    from asvdock.evaluation.rollout import evaluate as run_evaluation
+    from asvdock.util.config import ConfigError
+    from asvdock.viz.animation import animate
+    from asvdock.viz.figures import episode_figures
 
     name = controller or phase
     current_rad = None if current is None else (current[0], float(np.deg2rad(current[1])))
@@ -494,11 +499,11 @@ def explain(
 ) -> None:
     """Explain an agent with Shapley values: general contribution of every state to every action, fidelity of the
     explanation and, with --episode, contributions along one docking episode; CSV, JSON and figures in --out."""
-    from asvdock.agents import AgentFileError
-    from asvdock.config import ConfigError
+    from asvdock.agents.files import AgentFileError
     from asvdock.explain import agent_subject
     from asvdock.explain import compare as compare_agents
     from asvdock.explain import run as run_explanation
+    from asvdock.util.config import ConfigError
 
     samples: int | str = int(nsamples) if nsamples.isdigit() else nsamples
     if threads:
@@ -555,10 +560,10 @@ def sweep(
     """Sweep seeds, hyperparameters and reward weights with Ray Tune (needs `pip install asvdock[sweep]`):
     every trial trains in chunks, is evaluated after each and may be stopped early; writes results.csv,
     sweep.png and best.toml (for `asvdock train --config`) into --out."""
-    from asvdock.config import ConfigError
+    from asvdock.util.config import ConfigError
 
     try:
-        from asvdock import sweep as sweeps
+        from asvdock.rl import sweep as sweeps
 
         sweep_config = sweeps.load_sweep_config(config, trials=trials)
         import ray  # noqa: F401  (checked here for a clear message)

@@ -17,7 +17,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from asvdock.vessel import VesselParams
+from asvdock.model.vessel import VesselParams
 
 
 class ThrustAllocator:

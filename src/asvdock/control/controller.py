@@ -19,8 +19,8 @@ from asvdock.control.allocation import ThrustAllocator, normalised_action
 from asvdock.control.dp import DynamicPositioning, HeadingReference
 from asvdock.control.gains import ControllerGains
 from asvdock.control.guidance import ApproachGuidance
-from asvdock.phases import Phase, load_phase
-from asvdock.vessel import VesselParams, load_vessel
+from asvdock.model.vessel import VesselParams, load_vessel
+from asvdock.sim.phase import Phase, load_phase
 
 
 class ClassicalController:

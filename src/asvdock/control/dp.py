@@ -14,8 +14,8 @@ from __future__ import annotations
 import numpy as np
 
 from asvdock.control.gains import ControllerGains, pid_matrices
-from asvdock.geometry import ned_to_body, wrap_angle
-from asvdock.vessel import VesselParams
+from asvdock.model.geometry import ned_to_body, wrap_angle
+from asvdock.model.vessel import VesselParams
 
 
 class HeadingReference:

@@ -28,8 +28,8 @@ from __future__ import annotations
 import numpy as np
 
 from asvdock.control.gains import ControllerGains
-from asvdock.geometry import wrap_angle
-from asvdock.harbour import Harbour
+from asvdock.model.geometry import wrap_angle
+from asvdock.model.harbour import Harbour
 
 CLEAR, TRANSIT, TURN, FINAL = 0, 1, 2, 3
 STAGE_NAMES = ("clear", "transit", "turn", "final")

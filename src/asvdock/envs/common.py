@@ -8,12 +8,12 @@ from pathlib import Path
 import numpy as np
 from gymnasium import spaces
 
-from asvdock.harbour import Harbour, load_harbour
-from asvdock.phases import ZONE_RANGE, Phase, load_phase
-from asvdock.simulator import DockingSimulator
-from asvdock.vessel import VesselParams, load_vessel
-
-BOUNDED_OBSERVATIONS = {"l": (0.0, 1.0), "h": (0.0, 1.0), "f_a": (0.0, 1.0), "zone_gap": (0.0, ZONE_RANGE)}
+from asvdock.model.harbour import Harbour, load_harbour
+from asvdock.model.vessel import VesselParams, load_vessel
+from asvdock.safety import shielded_simulator
+from asvdock.sim.observations import FEATURES
+from asvdock.sim.phase import Phase, load_phase
+from asvdock.sim.simulator import DockingSimulator
 
 
 def build_simulator(
@@ -35,13 +35,13 @@ def build_simulator(
         if not (np.isfinite(speed) and np.isfinite(direction)) or speed < 0:
             raise ValueError(f"current must be (speed >= 0 m/s, direction rad), got {current}")
         current = (speed, direction)
-    return DockingSimulator(phase, num_vessels, vessel, current)
+    return shielded_simulator(phase, num_vessels, vessel, current)
 
 
 def observation_space(names: tuple[str, ...]) -> spaces.Box:
-    """Box of raw observations: l, h and f_a in [0, 1], zone_gap in [0, ZONE_RANGE] m, everything else unbounded."""
-    low = np.array([BOUNDED_OBSERVATIONS.get(n, (-np.inf, np.inf))[0] for n in names], dtype=np.float32)
-    high = np.array([BOUNDED_OBSERVATIONS.get(n, (-np.inf, np.inf))[1] for n in names], dtype=np.float32)
+    """Box of raw observations, each feature within its bounds (``Feature.low``, ``Feature.high``)."""
+    low = np.array([FEATURES[n].low for n in names], dtype=np.float32)
+    high = np.array([FEATURES[n].high for n in names], dtype=np.float32)
     return spaces.Box(low, high, dtype=np.float32)
 
 

@@ -1,7 +1,7 @@
 """``DockingEnv``: one vessel docking in a harbour, a ``gymnasium.Env`` over the batched core with N = 1.
 
 ## Observation
-The raw quantities of the phase's state vector (docking-model.md section 4), float32:
+The raw quantities of the phase's state vector (docs/model.md section 4), float32:
 
 | index | SV1 name | unit | meaning |
 |---|---|---|---|
@@ -33,7 +33,7 @@ Every reward component (``r_obs``, ``r_dd`` ...), ``d_d``, ``d_d_dot``, ``psi_ti
 body velocity over ground ``nu`` and the applied physical action ``action`` [kN, kN, kN, rad, rad].
 
 ## Version history
-- v0: the thesis model as restored in docking-model.md.
+- v0: the thesis model as restored in docs/model.md.
 """
 
 from __future__ import annotations
@@ -44,9 +44,9 @@ import gymnasium as gym
 import numpy as np
 
 from asvdock.envs.common import action_space, build_simulator, observation_space, reset_options
-from asvdock.harbour import Harbour
-from asvdock.phases import Phase
-from asvdock.vessel import VesselParams
+from asvdock.model.harbour import Harbour
+from asvdock.model.vessel import VesselParams
+from asvdock.sim.phase import Phase
 
 
 class DockingEnv(gym.Env):

@@ -5,9 +5,9 @@ from __future__ import annotations
 import matplotlib.pyplot as plt
 import numpy as np
 
-from asvdock.harbour import Harbour
-from asvdock.plotting import HULL, draw_harbour, draw_pose, draw_thrust, draw_vessel, figure_to_array
-from asvdock.vessel import VesselParams
+from asvdock.chart.plotting import HULL, draw_harbour, draw_pose, draw_thrust, draw_vessel, figure_to_array
+from asvdock.model.harbour import Harbour
+from asvdock.model.vessel import VesselParams
 
 FRAME_SIZE = (6.4, 4.8)  # [inch] at 100 dpi: 640 x 480 pixels
 

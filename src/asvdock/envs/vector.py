@@ -17,9 +17,9 @@ from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
 from asvdock.envs.common import action_space, build_simulator, observation_space, reset_options
-from asvdock.harbour import Harbour
-from asvdock.phases import Phase
-from asvdock.vessel import VesselParams
+from asvdock.model.harbour import Harbour
+from asvdock.model.vessel import VesselParams
+from asvdock.sim.phase import Phase
 
 
 class DockingVectorEnv(VectorEnv):

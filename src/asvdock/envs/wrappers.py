@@ -1,4 +1,4 @@
-"""Steady-state error compensation (docking-model.md section 8, thesis 3.3.6, table 3.6), for evaluation.
+"""Steady-state error compensation (docs/model.md section 8, thesis 3.3.6, table 3.6), for evaluation.
 
 An integrator on the position error shifts the target the agent sees, so that a
 constant disturbance (a current) that leaves a steady offset is compensated:
@@ -15,7 +15,7 @@ from __future__ import annotations
 import gymnasium as gym
 import numpy as np
 
-from asvdock.phases import near_field
+from asvdock.model.scene import near_fields
 
 THESIS_GAINS = (1e-4, 1e-5)
 """k_i for (x~, y~) [1/s] (table 3.6)."""
@@ -72,7 +72,7 @@ class SteadyStateCompensator:
         compensated[:, :2] += self.error
         column = self.near_field_column
         if column is not None:
-            compensated[:, column : column + 2] = near_field(compensated[:, 0], compensated[:, 1]).T
+            compensated[:, column : column + 2] = near_fields(compensated[:, 0], compensated[:, 1]).T
         return compensated
 
 

@@ -12,9 +12,9 @@ from __future__ import annotations
 import numpy as np
 
 from asvdock.explain.shapley import Explanation
-from asvdock.phases import Phase
-from asvdock.simulator import Scene
-from asvdock.vessel import VesselParams, load_vessel
+from asvdock.model.vessel import VesselParams, load_vessel
+from asvdock.sim.phase import Phase
+from asvdock.sim.simulator import phase_scene
 
 SIDE_PAIRS = (("f1", "f2"), ("a1", "a2"))
 """The two azimuths' forces and angles; in the thesis vessel azimuth 1 sits at y_b = +7 m, azimuth 2 at -7 m."""
@@ -62,7 +62,7 @@ def quay_side(phase: Phase, targets: np.ndarray, vessel: VesselParams | None = N
     obstacle west: bearing -pi/2).
     """
     targets = np.asarray(targets, dtype=float).reshape(-1, 3)
-    measured = Scene(vessel or load_vessel(), phase).measure(targets, np.zeros_like(targets), targets)
+    measured = phase_scene(vessel or load_vessel(), phase).measure(targets, np.zeros_like(targets), targets)
     return np.where(measured.psi_tilde_obs > 0, "port", "starboard")
 
 

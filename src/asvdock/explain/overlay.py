@@ -13,13 +13,13 @@ import imageio.v3 as iio
 import matplotlib.pyplot as plt
 import numpy as np
 
+from asvdock.chart.plotting import HULL, draw_harbour, draw_pose, draw_vessel, figure_to_array
 from asvdock.explain.analysis import relative_contribution
 from asvdock.explain.figures import OUTPUT_LABELS, STATE_LABELS
 from asvdock.explain.shapley import Explanation
 from asvdock.explain.states import Episode
-from asvdock.harbour import Harbour
-from asvdock.plotting import HULL, draw_harbour, draw_pose, draw_vessel, figure_to_array
-from asvdock.vessel import VesselParams, load_vessel
+from asvdock.model.harbour import Harbour
+from asvdock.model.vessel import VesselParams, load_vessel
 
 
 def contribution_frames(

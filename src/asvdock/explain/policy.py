@@ -4,7 +4,7 @@ By default a docking agent is explained through the action the ship receives,
 in physical units (thesis 3.5, "the SHAP values are calculated based on raw and
 unscaled data of the thrusters"): the network's output is saturated to
 [-1, 1] and mapped affinely to ``action_mean + action_scale * a`` [kN, rad]
-(spec section 5, :meth:`asvdock.simulator.DockingSimulator.physical_action`),
+(spec section 5, :meth:`asvdock.sim.simulator.DockingSimulator.physical_action`),
 for the columns the phase controls. ``output="raw"`` explains the network's
 mean output before saturation instead (``agent.raw_action``).
 
@@ -25,8 +25,8 @@ import numpy as np
 import torch
 from torch import nn
 
-from asvdock.phases import Phase
-from asvdock.vessel import VesselParams, load_vessel
+from asvdock.model.vessel import VesselParams, load_vessel
+from asvdock.sim.phase import Phase
 
 OUTPUT_KINDS = ("physical", "raw")
 UNITS = {"f1": "kN", "f2": "kN", "f3": "kN", "a1": "rad", "a2": "rad"}
@@ -219,7 +219,7 @@ def policy_from_actor(
 
 
 def policy_from_agent(agent, phase: Phase, output: str = "physical", vessel: VesselParams | None = None):
-    """The :class:`PolicyFunction` of an agent from :func:`asvdock.agents.load_agent`.
+    """The :class:`PolicyFunction` of an agent from :func:`asvdock.agents.files.load_agent`.
 
     Agents with a torch ``actor`` and normalisation statistics (``obs_mean``,
     ``obs_var``, ``epsilon``, ``clip_obs``) become a torch module; any other

@@ -27,7 +27,7 @@ from asvdock.explain.figures import plot_comparison, plot_episode, plot_fidelity
 from asvdock.explain.policy import PolicyFunction, policy_from_agent
 from asvdock.explain.shapley import METHODS, Background, Explanation, explain
 from asvdock.explain.states import Controller, background_and_test, run_episode
-from asvdock.phases import Phase, load_phase, observing
+from asvdock.sim.phase import Phase, load_phase, observing
 
 
 @dataclass
@@ -41,13 +41,13 @@ class Subject:
 
 
 def agent_subject(agent_or_path, phase: str | Phase | None = None, output: str = "physical") -> Subject:
-    """A :class:`Subject` from an agent file / bundled name (via ``asvdock.agents.load_agent``) or agent object.
+    """A :class:`Subject` from an agent file / bundled name (via ``asvdock.agents.files.load_agent``) or agent object.
 
     Without ``phase`` the agent's ``evaluation_phase`` is used (its own phase if it has none).
     """
     agent, label = agent_or_path, type(agent_or_path).__name__
     if isinstance(agent_or_path, str | Path):
-        from asvdock.agents import load_agent
+        from asvdock.agents.files import load_agent
 
         agent = load_agent(agent_or_path)
         path = Path(agent_or_path)

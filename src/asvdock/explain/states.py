@@ -18,9 +18,9 @@ from dataclasses import dataclass
 import numpy as np
 
 from asvdock.explain.shapley import Background
-from asvdock.phases import Phase
-from asvdock.simulator import DockingSimulator
-from asvdock.vessel import VesselParams
+from asvdock.model.vessel import VesselParams
+from asvdock.safety import shielded_simulator
+from asvdock.sim.phase import Phase
 
 SWAY_RANGE = (-0.05, 0.05)
 """[m/s] sway added to the start states (thesis table 3.7)."""
@@ -45,7 +45,7 @@ class StateSet:
 def observe(phase: Phase, states: np.ndarray, targets: np.ndarray, vessel: VesselParams | None = None) -> np.ndarray:
     """Raw observations ``(n, d)`` of vessels in ``states`` ``(n, 6)`` heading for ``targets`` ``(n, 3)``."""
     states = np.asarray(states, dtype=float)
-    simulator = DockingSimulator(phase, len(states), vessel)
+    simulator = shielded_simulator(phase, len(states), vessel)
     return simulator.reset(np.random.default_rng(0), states=states, targets=np.asarray(targets, dtype=float))
 
 
@@ -60,7 +60,7 @@ def valid_states(
     """``n`` states from the phase's start distribution plus uniform sway and yaw rate (table 3.7)."""
     if n < 1:
         raise ValueError(f"need at least one state, got n={n}")
-    simulator = DockingSimulator(phase, n, vessel)
+    simulator = shielded_simulator(phase, n, vessel)
     eta, nu_r, targets, _, _ = simulator.sample_starts(rng, n)
     nu_r[:, 1] = rng.uniform(*sway, size=n)
     nu_r[:, 2] = rng.uniform(*yaw_rate, size=n)
@@ -83,7 +83,7 @@ def rollout_states(
     (default: the phase's episode length) or until contact.
     """
     steps = int(steps or phase.episode_steps)
-    simulator = DockingSimulator(phase, episodes, vessel)
+    simulator = shielded_simulator(phase, episodes, vessel)
     obs = simulator.reset(rng)
     alive = np.ones(episodes, dtype=bool)
     seen_obs, seen_states, seen_targets = [], [], []
@@ -201,7 +201,7 @@ def run_episode(
         raise ValueError("start state contains NaN or infinity")
     steps = int(steps or phase.episode_steps)
     goal = np.asarray(phase.target_pose if target is None else target, dtype=float).reshape(1, 3)
-    simulator = DockingSimulator(phase, 1, vessel)
+    simulator = shielded_simulator(phase, 1, vessel)
     obs = simulator.reset(rng or np.random.default_rng(0), states=start, targets=goal)
     seen, actions, poses, contact = [], [], [], False
     for _ in range(steps):

@@ -1,0 +1,522 @@
+"""Learning phases as declarative configs (docs/model.md sections 4-7).
+
+A phase is a TOML file naming its state vector, action set, reward terms with
+weights, target, start-state distribution and episode length. The nine
+thesis phases are bundled in ``asvdock/data/phases``; a user's own file may
+``extends = "LP4"`` (or a path) and override only what differs::
+
+    extends = "LP4"
+    name = "LP4-soft"
+    [reward]
+    C_psi = 1.0
+"""
+
+from __future__ import annotations
+
+import csv
+from dataclasses import dataclass, field, fields, replace
+from difflib import get_close_matches
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from asvdock.model.harbour import Harbour, load_harbour
+from asvdock.model.vessel import ACTION_NAMES
+from asvdock.sim.observations import expand, state_vector_of
+from asvdock.util.config import (
+    ConfigError,
+    as_array,
+    as_bool,
+    as_float,
+    as_range,
+    data_path,
+    deep_merge,
+    read_toml,
+    require,
+)
+
+REWARD_TERMS = ("obs", "dd", "psi", "fa", "ddot", "u", "rate", "brake", "shield", "brake_hull")
+"""Reward components of spec section 6, by the suffix of their name (``r_obs`` ...)."""
+
+BUNDLED_PHASES = ("LP1-a", "LP1-eta", "LP2-a", "LP2-eta", "LP3", "LP4", "LP4-penalty", "LP4-extended", "LP5")
+"""The thesis's phases, unchanged."""
+VARIANT_PHASES = (
+    "LP1-a-precise",
+    "LP1-eta-precise",
+    "LP2-a-precise",
+    "LP2-eta-precise",
+    "LP3-precise",
+    "LP3-near-field",
+    "LP3-brake",
+    "LP3-shield",
+    "LP3-shielded",
+    "LP3-walls",
+    "LP4-precise",
+    "LP4-near-field",
+    "LP4-brake",
+    "LP4-brake-log",
+    "LP4-brake-hull",
+    "LP4-walls",
+    "LP4-shield",
+    "LP4-penalty-precise",
+    "LP4-extended-precise",
+    "LP4-extended-brake",
+    "LP5-precise",
+    "LP5-near-field",
+    "LP5-brake",
+    "LP5-brake-zone",
+    "LP5-shield",
+    "LP5-shielded",
+    "LP2-a-recoverable",
+    "LP2-eta-recoverable",
+    "LP3-recoverable",
+    "LP4-recoverable",
+    "LP5-braking-margin",
+)
+"""Bundled variants that are not in the thesis (each file says what it changes and why)."""
+KNOWN_PHASES = BUNDLED_PHASES + VARIANT_PHASES
+
+
+@dataclass(frozen=True)
+class RewardConfig:
+    """Reward terms and weights (spec section 6, thesis table 3.3)."""
+
+    terms: tuple[str, ...]
+    """Which components are summed: a subset of :data:`REWARD_TERMS`."""
+    C_obsT: float = -600.0
+    """Reward on contact (l = 1), which ends the episode."""
+    C_obs: float = -2.5
+    """Scale of the obstacle-proximity Gaussian."""
+    s_obs: float = 1.0
+    """Width of the obstacle Gaussian [m]."""
+    C_dd: float = 2.5
+    """Scale of the distance-to-target Gaussian."""
+    s_dd: float = 10.0
+    """Width of the distance Gaussian [m] (30 for DDPG, table 3.4)."""
+    C_psi: float = 2.5
+    """Scale of the heading Gaussian."""
+    s_psi: float = 0.17
+    """Width of the heading Gaussian [rad]."""
+    C_fa: float = 5.0
+    """Scale of the overlap Gaussian."""
+    s_fa: float = 0.4
+    """Width of the overlap Gaussian (in units of f_a)."""
+    C_ddot: float = 1.0
+    """Reward per m/s of approach speed, saturated at ddot_saturation."""
+    ddot_saturation: float = 1.0
+    """Approach speed [m/s] above which r_ddot stays at C_ddot."""
+    C_u: float = -5.0
+    """Reward per step for surge above the limit inside the harbour."""
+    speed_margin: float = 0.0
+    """r_u also applies this far [m] outside the harbour (0: inside only, the thesis). Thesis 5.3
+    proposes penalising speed already while the vessel gets closer to the harbour."""
+    zone_deceleration: float = 0.0
+    """[m/s^2] With a > 0, r_u also applies outside the harbour wherever slowing down at a could no longer
+    bring the surge to the limit by the zone's edge, u^2 > limit^2 + 2 a zone_gap (variants; not in the
+    thesis): the braking term's test for a wall, applied to the speed zone. 0: off."""
+    speed_limit_margin: float = 0.0
+    """[m/s] r_u already applies to surge above the harbour's limit less this (variants; not in the
+    thesis): a margin below the limit the agent is judged on, as a pilot keeps, so that a small overshoot
+    of its target speed stays legal. The evaluation's speed violation keeps the harbour's own limit."""
+    C_f: float = -0.15
+    """Rate penalty per unit of |f_dot| / f_range (thesis 4.7)."""
+    C_a: float = -0.15
+    """Rate penalty per unit of |alpha_dot| / alpha_range (thesis 4.7)."""
+    C_brake: float = -1.0
+    """Reward per step while the vessel closes on the closest obstacle too fast to stop before it
+    (variants; not in the thesis)."""
+    brake_deceleration: float = 0.04
+    """[m/s^2] Deceleration the braking terms assume: too fast is closing speed^2 > 2 a d_obs (r_brake,
+    and r_brake_hull with C_brake for the closing speed of the hull's closest vertex)."""
+    C_shield: float = -1.0
+    """Reward each step whose action leaves no safe way to stop: one step of it, then the contact
+    shield's stopping manoeuvre, predicts a contact or speeding in the zone (asvdock.safety.shield; variants)."""
+
+
+@dataclass(frozen=True)
+class StartConfig:
+    """Start-state distribution (spec section 7, table 3.5); offsets are from the target."""
+
+    x: tuple[float, float]
+    """Offset of x from the target [m]."""
+    y: tuple[float, float]
+    """Offset of y from the target [m]."""
+    psi: tuple[float, float]
+    """Offset of psi from psi_d [rad]."""
+    surge: tuple[float, float]
+    """|u| [m/s]; its sign points the vessel towards its target."""
+    target_heading_offsets: tuple[float, ...] = (0.0,)
+    """psi_d is drawn uniformly from psi_target + these [rad] (quay on port or starboard)."""
+    sea_surge: tuple[float, float] | None = None
+    """If set, starts outside the speed zone get forward surge in this range [m/s] (LP5)."""
+    sea_heading: tuple[float, float] | None = None
+    """Absolute heading range [rad] of sea starts (LP5)."""
+    admissible_braking: bool = False
+    """Keep a sea start only if full astern stops it without contact or speeding (spec 7)."""
+    admissible_margin: float = 0.0
+    """[m/s] With ``admissible_braking``: full astern must keep the surge this far under the speed limit
+    in the zone (variants; the spec's rule, 0, admits starts that only full astern from the first
+    second keeps, by a few centimetres per second, under the limit)."""
+    recoverable: bool = False
+    """Keep a start only if the contact shield's backup manoeuvre from it stops the vessel without contact
+    or speeding (:meth:`asvdock.safety.shield.ContactShield.recoverable`; variants: the thesis's distribution
+    puts a few ships so close to a wall for their speed that no stop keeps them off it)."""
+    current_speed: tuple[float, float] = (0.0, 0.0)
+    """Per-episode current speed range [m/s] (variants; the thesis phases have none)."""
+    current_direction: tuple[float, float] = (0.0, 0.0)
+    """Per-episode current direction range [rad] (direction the water moves towards)."""
+    near_fraction: float = 0.0
+    """Share of draws placed close to the target instead (variants: practice of the last metres); the
+    share of starts is larger where far draws are often redrawn (in contact)."""
+    near_offset: tuple[float, float] = (-10.0, 10.0)
+    """Offset range of x and y from the target [m] of those close starts."""
+    harbour_keep: float = 1.0
+    """With sea starts: the share of starts inside the speed zone kept, the rest redrawn (variants: more
+    practice arriving from sea while the sea starts keep their distribution)."""
+    open_keep: float = 1.0
+    """The share kept of the starts whose safety hull is farther than ``open_clearance`` from the docking
+    area's edges, the rest redrawn (variants: more practice beside the walls)."""
+    open_clearance: float = 30.0
+    """[m] Clearance beyond which a start counts as in open water for ``open_keep``."""
+    replay_file: str | None = None
+    """CSV of start states to practise again (variants; a path from the working directory): the
+    ``metrics.csv`` of ``asvdock evaluate``, or the file its ``--failed-starts`` writes; where it has a
+    ``success`` column only the failed rows count."""
+    replay_states: tuple[tuple[float, ...], ...] = ()
+    """The [x, y, psi, u, v, r] rows read from ``replay_file``."""
+    replay_currents: tuple[tuple[float, float], ...] = ()
+    """With ``replay_current = true``: the recorded current (speed [m/s], direction [rad]) of each row of
+    ``replay_states``, which a replayed start then keeps; empty: its current is drawn as usual."""
+    replay_targets: tuple[tuple[float, float, float], ...] = ()
+    """With ``replay_target = true``: the recorded target pose (x, y [m], psi [rad]) of each row of
+    ``replay_states``, which a replayed start then keeps (in a phase with several berth headings, so that
+    a replayed start heads for the berth it failed); empty: its target is drawn as usual."""
+    replay_fraction: float = 0.0
+    """Share of draws that replay one of ``replay_states`` (its target drawn as usual unless
+    ``replay_target``); as with
+    ``near_fraction``, the share of starts is larger where other draws are often redrawn."""
+    replay_jitter: tuple[float, float] = (5.0, 0.1)
+    """Half-widths of the uniform offsets added to a replayed x and y [m] and psi [rad]."""
+
+
+@dataclass(frozen=True)
+class Phase:
+    """One learning phase: what the agent sees, does and is paid for, and where it starts."""
+
+    name: str
+    description: str
+    observations: tuple[str, ...]
+    """The agent's inputs by feature name (:data:`asvdock.sim.observations.FEATURES`), in order."""
+    actions: tuple[str, ...]
+    """Names of the controlled physical actions, a subset of ``f1, f2, f3, a1, a2`` in that order."""
+    reward: RewardConfig
+    start: StartConfig
+    harbour: Harbour
+    target_pose: np.ndarray
+    """(3,): target (x, y, psi) [m, m, rad] before the heading offset is drawn."""
+    position_only: bool = False
+    """True if only the position is the objective (LP3)."""
+    episode_steps: int = 1200
+    """Default episode length [steps of h seconds]."""
+    shielded: bool = False
+    """True if every action passes the contact shield (asvdock.safety.shield) before it is applied, as
+    ``asvdock evaluate --shield`` does (variants: training behind the shield)."""
+    fender_speed: float = 0.0
+    """[m/s] Above 0, the quay has fenders (variants; the thesis ends an episode at every contact): a
+    contact of the safety hull with the quay, the docking-area edge beside the berths, is a fender touch,
+    not a crash (``l`` stays 0, the episode goes on), while every safety-hull vertex beyond the quay moves
+    towards it at no more than this speed and the hull itself (the safety hull less its margin) stays
+    clear of every edge (:meth:`asvdock.sim.simulator.Scene.fender_touch`). 0: off."""
+    source: str = field(default="", compare=False)
+    """Where the phase was read from."""
+
+    @property
+    def observation_names(self) -> tuple[str, ...]:
+        """The agent's inputs by feature name (the same as :attr:`observations`)."""
+        return self.observations
+
+    @property
+    def state_vector(self) -> str:
+        """The thesis state vector the inputs start with, e.g. ``SV1`` or ``SV1 + 2`` (docs and tables)."""
+        return state_vector_of(self.observations)
+
+    def column(self, feature: str) -> int | None:
+        """Column of ``feature`` in the observations, None if the phase does not observe it."""
+        return self.observations.index(feature) if feature in self.observations else None
+
+    @property
+    def near_field_column(self) -> int | None:
+        """Column of x_near in the observations (y_near follows), None without the near-field inputs."""
+        return self.column("x_near")
+
+    @property
+    def action_indices(self) -> np.ndarray:
+        """Columns of the 5 physical actions that the policy controls."""
+        return np.array([ACTION_NAMES.index(name) for name in self.actions])
+
+    @property
+    def needs_overlap(self) -> bool:
+        """True if f_a must be computed (SV2 or the r_fa term)."""
+        return "f_a" in self.observations or "f_a_dot" in self.observations or "fa" in self.reward.terms
+
+    @property
+    def needs_zone_gap(self) -> bool:
+        """True if the distance outside the harbour must be computed (the r_u term or the zone input)."""
+        return "u" in self.reward.terms or "zone_gap" in self.observations
+
+
+def observing(phase: Phase, observation_names: tuple[str, ...] | None) -> Phase:
+    """``phase`` observing ``observation_names`` where they are its own inputs followed by more (an agent of a
+    near-field, zone, ... variant judged on the phase it varies: the same starts, dynamics and success);
+    else ``phase`` itself (an agent that does not fit it is refused where it is checked)."""
+    if observation_names is None:
+        return phase
+    names = tuple(observation_names)
+    if names == phase.observations or names[: len(phase.observations)] != phase.observations:
+        return phase
+    return replace(phase, observations=expand(names, f"{phase.name}: observations"))
+
+
+def load_phase(
+    name_or_path: str | Path,
+    harbour: str | Path | Harbour | None = None,
+    overrides: dict[str, Any] | None = None,
+) -> Phase:
+    """Load a bundled phase by name (``"LP4"``) or a phase file.
+
+    ``harbour`` overrides the phase's harbour; ``overrides`` is a table merged over
+    the phase's own (e.g. ``{"reward": {"C_psi": 1.0}}``), as a training config does.
+    """
+    path = _phase_path(name_or_path)
+    table = phase_table(path)
+    if overrides:
+        table = deep_merge(table, overrides)
+    return phase_from_table(table, str(path), harbour)
+
+
+def phase_table(name_or_path: str | Path) -> dict[str, Any]:
+    """The raw phase table of a bundled phase or file, with its ``extends`` chain merged in."""
+    return _resolved_table(_phase_path(name_or_path), seen=())
+
+
+def bundled_phase_name(spelling: str) -> str | None:
+    """The bundled phase that ``spelling`` names: its name (``LP1-eta``), in any case, or its Gymnasium id's
+    spelling (``LP1eta``, ``asvdock/LP1eta-v0``); None if none."""
+    key = spelling.removeprefix("asvdock/").removesuffix("-v0").replace("-", "").lower()
+    return next((name for name in KNOWN_PHASES if name.replace("-", "").lower() == key), None)
+
+
+def _phase_path(name_or_path: str | Path) -> Path:
+    if isinstance(name_or_path, str) and (name := bundled_phase_name(name_or_path)) is not None:
+        return data_path("phases", f"{name}.toml")
+    path = Path(name_or_path)
+    if not path.exists() and isinstance(name_or_path, str) and not name_or_path.endswith(".toml"):
+        close = get_close_matches(name_or_path, KNOWN_PHASES, n=1, cutoff=0.5)
+        hint = f"did you mean '{close[0]}'? " if close else ""
+        raise ConfigError(f"unknown phase '{name_or_path}': {hint}use a bundled phase name or a .toml file")
+    return path
+
+
+def _resolved_table(path: Path, seen: tuple[Path, ...]) -> dict[str, Any]:
+    """The phase table with its ``extends`` chain merged in (base first)."""
+    if path.resolve() in seen:
+        raise ConfigError(f"{path}: 'extends' forms a cycle")
+    table = read_toml(path)
+    base = table.pop("extends", None)
+    if base is None:
+        return table
+    base_path = _phase_path(base) if bundled_phase_name(base) else (path.parent / base)
+    return deep_merge(_resolved_table(base_path, (*seen, path.resolve())), table)
+
+
+def phase_from_table(table: dict[str, Any], where: str, harbour: str | Path | Harbour | None = None) -> Phase:
+    """Build a validated :class:`Phase` from a (merged) TOML table."""
+    observations = _observations(table, where)
+    actions = tuple(require(table, "actions", where))
+    if (
+        not actions
+        or any(a not in ACTION_NAMES for a in actions)
+        or list(actions) != sorted(actions, key=ACTION_NAMES.index)
+    ):
+        raise ConfigError(
+            f"{where}: actions: expected a subset of {list(ACTION_NAMES)} in that order, got {list(actions)}"
+        )
+    if not isinstance(harbour, Harbour):
+        harbour = load_harbour(harbour if harbour is not None else table.get("harbour"))
+    target = require(table, "target", where)
+    if "berth" in target:
+        index = int(target["berth"])
+        if not 0 <= index < len(harbour.berths):
+            raise ConfigError(
+                f"{where}: target.berth: index {index} but the harbour has {len(harbour.berths)} berth(s)"
+            )
+        target_pose = harbour.berths[index].pose.copy()
+    else:
+        target_pose = as_array(require(target, "pose", f"{where}: target"), f"{where}: target.pose", (3,))
+    steps = int(table.get("episode_steps", 1200))
+    if steps < 1:
+        raise ConfigError(f"{where}: episode_steps: must be at least 1, got {steps}")
+    return Phase(
+        name=str(require(table, "name", where)),
+        description=str(table.get("description", "")),
+        observations=observations,
+        actions=actions,
+        reward=_reward(require(table, "reward", where), f"{where}: reward"),
+        start=_start(require(table, "start", where), f"{where}: start"),
+        harbour=harbour,
+        target_pose=target_pose,
+        position_only=as_bool(target.get("position_only", False), f"{where}: target.position_only"),
+        episode_steps=steps,
+        shielded=as_bool(table.get("shielded", False), f"{where}: shielded"),
+        fender_speed=as_float(table.get("fender_speed", 0.0), f"{where}: fender_speed", 0.0),
+        source=where,
+    )
+
+
+def _observations(table: dict[str, Any], where: str) -> tuple[str, ...]:
+    """The phase's inputs: ``observations``, a list of feature and state-vector names (``["SV1", "x_near"]``)."""
+    names = require(table, "observations", where)
+    if isinstance(names, str):
+        names = [names]
+    if not isinstance(names, list):
+        raise ConfigError(f"{where}: observations: a list of feature names, got {names!r}")
+    return expand(names, f"{where}: observations")
+
+
+def _reward(table: dict[str, Any], where: str) -> RewardConfig:
+    terms = tuple(require(table, "terms", where))
+    unknown = [t for t in terms if t not in REWARD_TERMS]
+    if unknown:
+        raise ConfigError(f"{where}.terms: unknown term(s) {unknown}; known: {list(REWARD_TERMS)}")
+    known = {f.name for f in fields(RewardConfig)} - {"terms"}
+    extra = set(table) - known - {"terms"}
+    if extra:
+        raise ConfigError(f"{where}: unknown weight(s) {sorted(extra)}")
+    weights = {key: as_float(value, f"{where}.{key}") for key, value in table.items() if key != "terms"}
+    for width in ("s_obs", "s_dd", "s_psi", "s_fa", "ddot_saturation", "brake_deceleration"):
+        if weights.get(width, 1.0) <= 0:
+            raise ConfigError(f"{where}.{width}: must be positive")
+    for setting in ("speed_margin", "speed_limit_margin", "zone_deceleration"):
+        if weights.get(setting, 0.0) < 0:
+            raise ConfigError(f"{where}.{setting}: must be zero or positive")
+    return RewardConfig(terms=terms, **weights)
+
+
+def _share(table: dict[str, Any], key: str, where: str) -> float:
+    """A share of starts kept: in (0, 1], default 1."""
+    keep = as_float(table.get(key, 1.0), f"{where}.{key}", 0.0, 1.0)
+    if keep == 0.0:
+        raise ConfigError(f"{where}.{key}: a share in (0, 1], got 0")
+    return keep
+
+
+def _harbour_keep(table: dict[str, Any], where: str, has_sea_starts: bool) -> float:
+    keep = _share(table, "harbour_keep", where)
+    if keep < 1.0 and not has_sea_starts:
+        raise ConfigError(f"{where}.harbour_keep: a share in (0, 1] of a phase with sea starts, got {keep}")
+    return keep
+
+
+def _admissible_margin(table: dict[str, Any], where: str) -> float:
+    margin = as_float(table.get("admissible_margin", 0.0), f"{where}.admissible_margin", 0.0)
+    if margin > 0 and not table.get("admissible_braking", False):
+        raise ConfigError(f"{where}.admissible_margin: a margin of admissible_braking, which is off")
+    return margin
+
+
+def _start(table: dict[str, Any], where: str) -> StartConfig:
+    optional = {}
+    for key in ("sea_surge", "sea_heading", "current_speed", "current_direction", "near_offset"):
+        if key in table:
+            optional[key] = as_range(table[key], f"{where}.{key}")
+    if ("sea_surge" in optional) != ("sea_heading" in optional):
+        raise ConfigError(f"{where}: sea_surge and sea_heading must be given together")
+    offsets = tuple(as_array(table.get("target_heading_offsets", [0.0]), f"{where}.target_heading_offsets", (None,)))
+    if not offsets:
+        raise ConfigError(f"{where}.target_heading_offsets: must not be empty")
+    return StartConfig(
+        x=as_range(require(table, "x", where), f"{where}.x"),
+        y=as_range(require(table, "y", where), f"{where}.y"),
+        psi=as_range(require(table, "psi", where), f"{where}.psi"),
+        surge=as_range(require(table, "surge", where), f"{where}.surge"),
+        target_heading_offsets=tuple(float(o) for o in offsets),
+        admissible_braking=as_bool(table.get("admissible_braking", False), f"{where}.admissible_braking"),
+        admissible_margin=_admissible_margin(table, where),
+        recoverable=as_bool(table.get("recoverable", False), f"{where}.recoverable"),
+        near_fraction=as_float(table.get("near_fraction", 0.0), f"{where}.near_fraction", 0.0, 1.0),
+        harbour_keep=_harbour_keep(table, where, "sea_surge" in optional),
+        open_keep=_share(table, "open_keep", where),
+        open_clearance=as_float(table.get("open_clearance", 30.0), f"{where}.open_clearance", 0.0),
+        **_replay(table, where),
+        **optional,
+    )
+
+
+REPLAY_COLUMNS = ("start_x", "start_y", "start_psi", "start_u", "start_v", "start_r")
+"""The columns of ``asvdock evaluate``'s metrics.csv that hold a start state."""
+REPLAY_CURRENT_COLUMNS = ("current_speed_m_s", "current_direction_rad")
+"""The columns of ``asvdock evaluate``'s metrics.csv that hold an episode's current."""
+REPLAY_TARGET_COLUMNS = ("target_x", "target_y", "target_psi")
+"""The columns of ``asvdock evaluate``'s metrics.csv that hold an episode's target pose."""
+
+
+def _replay(table: dict[str, Any], where: str) -> dict[str, Any]:
+    fraction = as_float(table.get("replay_fraction", 0.0), f"{where}.replay_fraction", 0.0, 1.0)
+    if "replay_file" not in table:
+        for key in ("replay_fraction", "replay_jitter", "replay_current", "replay_target"):
+            if key in table:
+                raise ConfigError(f"{where}.{key}: needs replay_file, the start states to replay")
+        return {}
+    path = str(table["replay_file"])
+    jitter = as_array(table.get("replay_jitter", [5.0, 0.1]), f"{where}.replay_jitter", (2,))
+    if np.any(jitter < 0):
+        raise ConfigError(f"{where}.replay_jitter: two non-negative half-widths [m, rad], got {list(jitter)}")
+    states = replay_states(path)
+    keeps_current = as_bool(table.get("replay_current", False), f"{where}.replay_current")
+    currents = replay_currents(path) if keeps_current else ()
+    keeps_target = as_bool(table.get("replay_target", False), f"{where}.replay_target")
+    targets = _failed_rows(path, REPLAY_TARGET_COLUMNS, "targets") if keeps_target else ()
+    return {
+        "replay_file": path,
+        "replay_states": tuple(tuple(float(v) for v in row) for row in states),
+        "replay_currents": tuple((float(speed), float(direction)) for speed, direction in currents),
+        "replay_targets": tuple((float(x), float(y), float(psi)) for x, y, psi in targets),
+        "replay_fraction": fraction,
+        "replay_jitter": (float(jitter[0]), float(jitter[1])),
+    }
+
+
+def replay_states(path: str | Path) -> np.ndarray:
+    """The start states ``(R, 6)`` [x, y, psi, u, v, r] of a CSV with :data:`REPLAY_COLUMNS`; where the CSV
+    has a ``success`` column (an evaluation's metrics.csv), those of the failed episodes only."""
+    return _failed_rows(path, REPLAY_COLUMNS, "start states")
+
+
+def replay_currents(path: str | Path) -> np.ndarray:
+    """The currents ``(R, 2)`` (speed [m/s], direction [rad]) of the rows that :func:`replay_states` reads."""
+    currents = _failed_rows(path, REPLAY_CURRENT_COLUMNS, "currents")
+    if np.any(currents[:, 0] < 0):
+        raise ConfigError(f"replay_file {path}: current speeds must be non-negative")
+    return currents
+
+
+def _failed_rows(path: str | Path, columns: tuple[str, ...], what: str) -> np.ndarray:
+    path = Path(path)
+    if not path.is_file():
+        raise ConfigError(f"replay_file: no file {path}")
+    with path.open(newline="") as handle:
+        rows = list(csv.DictReader(handle))
+    missing = [name for name in columns if rows and name not in rows[0]]
+    if missing:
+        raise ConfigError(f"replay_file {path}: no column {', '.join(missing)}")
+    rows = [row for row in rows if row.get("success", "False") == "False"]
+    if not rows:
+        raise ConfigError(f"replay_file {path}: no start states (failed episodes) to replay")
+    try:
+        values = np.array([[float(row[name]) for name in columns] for row in rows])
+    except ValueError as error:
+        raise ConfigError(f"replay_file {path}: {error}") from error
+    if not np.all(np.isfinite(values)):
+        raise ConfigError(f"replay_file {path}: {what} must be finite")
+    return values

@@ -1,0 +1,534 @@
+"""The batched docking simulator: N vessels in one harbour, one learning phase.
+
+This is the single physics core behind every environment (the single
+``DockingEnv`` is this core with N = 1). All arrays have the vessel as their
+first axis; nothing loops over vessels in Python: a step is three compiled
+(numba) loops over the vessels, ``_advance`` (actions, thrust, Euler step),
+``_measure_vessels`` (spec 4) and the reward pass of :class:`asvdock.sim.rewards.PhaseReward`,
+so that one vessel costs microseconds and N vessels stay one call.
+
+Units: metres, seconds, radians, kN. Start velocities are relative to the water
+(equal to over ground without current); observations use velocity over ground.
+"""
+
+from __future__ import annotations
+
+from typing import Protocol
+
+import numpy as np
+from numba import njit
+
+from asvdock.model.geometry import body_to_world, wrap_angle
+from asvdock.model.scene import Measurements, Scene
+from asvdock.model.vessel import (
+    VesselParams,
+    euler_step,
+    euler_step_of,
+    load_vessel,
+    thrust,
+    thrust_of,
+    velocity_over_ground,
+)
+from asvdock.sim.observations import WALL_VERTICES, fill_observations
+from asvdock.sim.phase import Phase
+from asvdock.sim.rewards import PhaseReward
+
+BRAKING_STOP_SPEED = 0.05  # [m/s] surge at which a braking sea start counts as stopped (spec 7)
+BRAKING_HORIZON = 600  # [steps] longest braking simulated for the admissibility test
+MAX_REDRAWS = 1000
+
+
+@njit(cache=True)
+def _first_non_finite(action) -> int:
+    """Flat index of the first NaN or infinite entry of ``action`` (N, k), or -1."""
+    for i in range(action.shape[0]):
+        for c in range(action.shape[1]):
+            if not np.isfinite(action[i, c]):
+                return i * action.shape[1] + c
+    return -1
+
+
+@njit(cache=True)
+def _map_action_of(action, i, columns, mean, scale, physical) -> None:
+    """Saturate vessel i's ``action[i]`` (k,) to [-1, 1] and map entry c affinely to actuator ``columns[c]``
+    of ``physical[i]`` (5,) (spec section 5); actuators the phase does not use are 0."""
+    for actuator in range(5):
+        physical[i, actuator] = 0.0
+    for c in range(action.shape[1]):
+        actuator = columns[c]
+        physical[i, actuator] = mean[actuator] + scale[actuator] * min(max(action[i, c], -1.0), 1.0)
+
+
+@njit(cache=True)
+def _map_actions(action, columns, mean, scale, physical) -> int:
+    """:func:`_map_action_of` for every vessel; returns :func:`_first_non_finite` (nothing mapped if >= 0)."""
+    bad = _first_non_finite(action)
+    if bad < 0:
+        for i in range(action.shape[0]):
+            _map_action_of(action, i, columns, mean, scale, physical)
+    return bad
+
+
+@njit(cache=True)
+def _advance(action, columns, vessel, current, state, last_action, action_change, physical) -> int:
+    """One step of every vessel in place: map the actions, record their change, thrust, Euler step.
+
+    ``vessel`` = (mean, scale, thrust_matrix, velocity_matrix, force_matrix, h); ``current`` =
+    (speed, direction) ``(N,)``; ``state`` = (eta, nu_r, elapsed). ``last_action`` and ``action_change``
+    (N, 5) are normalised to [-1, 1] per actuator; the change is 0 on an episode's first step.
+    Returns :func:`_first_non_finite` of ``action``; nothing is changed if it is >= 0.
+    """
+    bad = _first_non_finite(action)
+    if bad >= 0:
+        return bad
+    mean, scale, thrust_matrix, velocity_matrix, force_matrix, h = vessel
+    eta, nu_r, elapsed = state
+    for i in range(action.shape[0]):
+        _map_action_of(action, i, columns, mean, scale, physical)
+        for a in range(5):
+            normalised = (physical[i, a] - mean[a]) / scale[a]
+            action_change[i, a] = normalised - last_action[i, a] if elapsed[i] > 0 else 0.0
+            last_action[i, a] = normalised
+        f1, f2, f3, a1, a2 = physical[i, 0], physical[i, 1], physical[i, 2], physical[i, 3], physical[i, 4]
+        tau = thrust_of(f1, f2, f3, a1, a2, thrust_matrix)
+        pose, velocity = euler_step_of(
+            (eta[i, 0], eta[i, 1], eta[i, 2]),
+            (nu_r[i, 0], nu_r[i, 1], nu_r[i, 2]),
+            tau,
+            current[0][i],
+            current[1][i],
+            velocity_matrix,
+            force_matrix,
+            h,
+        )
+        eta[i, 0], eta[i, 1], eta[i, 2] = pose
+        nu_r[i, 0], nu_r[i, 1], nu_r[i, 2] = velocity
+        elapsed[i] += 1
+    return -1
+
+
+def berth_rectangles(phase: Phase, target: np.ndarray) -> np.ndarray:
+    """The berth rectangle S_be centred on each target pose: ``(N, 4, 2)`` counter-clockwise."""
+    half_length, half_width = phase.harbour.berth_length / 2, phase.harbour.berth_width / 2
+    corners = np.array(
+        [[half_length, half_width], [-half_length, half_width], [-half_length, -half_width], [half_length, -half_width]]
+    )
+    return body_to_world(corners, target)
+
+
+class ActionFilter(Protocol):
+    """What the simulator asks of a safety filter (:class:`asvdock.safety.shield.ContactShield` is one)."""
+
+    def reset(self, rows: np.ndarray) -> None:
+        """Forget the filter's state of the vessels ``rows`` (new episodes)."""
+
+    def filtered(self, action: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The actions ``(N, k)`` to apply instead of ``action``, and where ``action`` was unsafe ``(N,)``."""
+
+    def stops_safely(self, action: np.ndarray) -> np.ndarray:
+        """``(N,)``: True where ``action`` for one step still leaves a way to stop without contact."""
+
+    def recoverable(self, eta: np.ndarray, nu_r: np.ndarray, speed: np.ndarray, direction: np.ndarray) -> np.ndarray:
+        """``(M,)``: True where the filter's backup manoeuvre from these starts stops without contact."""
+
+
+def phase_scene(vessel: VesselParams, phase: Phase) -> Scene:
+    """The :class:`~asvdock.model.scene.Scene` of ``vessel`` in the phase's harbour, measuring what it needs."""
+    return Scene(vessel, phase.harbour, overlap=phase.needs_overlap, zone_gap=phase.needs_zone_gap)
+
+
+class DockingSimulator:
+    """N vessels in one phase: reset, step, observe and reward, all batched.
+
+    Parameters
+    ----------
+    phase:
+        The learning phase (observations, actions, rewards, starts).
+    num_vessels:
+        N, the batch size.
+    vessel:
+        Vessel parameters (default: the thesis vessel).
+    current:
+        Constant ocean current (speed [m/s], direction [rad] the water moves towards).
+        ``None`` uses the phase's per-episode current range (none for the thesis phases).
+    """
+
+    def __init__(
+        self,
+        phase: Phase,
+        num_vessels: int,
+        vessel: VesselParams | None = None,
+        current: tuple[float, float] | None = None,
+    ) -> None:
+        if num_vessels < 1:
+            raise ValueError(f"num_vessels must be at least 1, got {num_vessels}")
+        self.phase = phase
+        self.vessel = vessel or load_vessel()
+        self.num_vessels = n = num_vessels
+        self.fixed_current = None if current is None else (float(current[0]), float(current[1]))
+        self.action_indices = phase.action_indices
+        self.action_range = self.vessel.action_high - self.vessel.action_low
+        self.observation_names = phase.observation_names
+        # Column-major (N, 3) state: each of x, y, psi, u, v, r is a contiguous row in memory.
+        self.eta = np.zeros((n, 3), order="F")
+        self.nu_r = np.zeros((n, 3), order="F")
+        self.target = np.asfortranarray(np.tile(phase.target_pose, (n, 1)))
+        self.current_speed = np.zeros(n)
+        self.current_direction = np.zeros(n)
+        self.last_action = np.zeros((n, 5))
+        """Last applied action, normalised to [-1, 1] per physical actuator."""
+        self.action_change = np.zeros((n, 5))
+        self.elapsed = np.zeros(n, dtype=np.int64)
+        self.previous_d_d = np.zeros(n)
+        self.previous_f_a = np.zeros(n)
+        self.f_a_dot = np.zeros(n)
+        self.scene = phase_scene(self.vessel, phase)
+        if "near_0" in phase.observations and self.scene.vertices != WALL_VERTICES:
+            raise ValueError(
+                f"phase {phase.name}: the wall inputs observe {WALL_VERTICES} safety-hull vertices, "
+                f"the vessel's safety hull has {self.scene.vertices}"
+            )
+        self.reward = PhaseReward(phase.reward, phase.harbour.speed_limit)
+        self.measurements: Measurements | None = None
+        self._vertex_gaps: tuple[np.ndarray, np.ndarray] | None = None
+        self._action_shape = (n, len(self.action_indices))
+        self._rate_penalty = "rate" in phase.reward.terms
+        self._shield: ActionFilter | None = None
+        self._replay_states = np.asarray(phase.start.replay_states).reshape(-1, 6)
+        self._replay_currents = np.asarray(phase.start.replay_currents).reshape(-1, 2)
+        self._replay_targets = np.asarray(phase.start.replay_targets).reshape(-1, 3)
+        v = self.vessel
+        self._vessel_arrays = (
+            v.action_mean,
+            v.action_scale,
+            v.thrust_matrix,
+            v.velocity_matrix,
+            v.force_matrix,
+            float(v.time_step),
+        )
+        self._has_current = False
+
+    # ------------------------------------------------------------------ resets
+    def reset(
+        self,
+        rng: np.random.Generator,
+        indices: np.ndarray | None = None,
+        states: np.ndarray | None = None,
+        targets: np.ndarray | None = None,
+    ) -> np.ndarray:
+        """Start episodes for ``indices`` (default: all); returns their observations.
+
+        ``states`` ``(n, 6)`` = [x, y, psi, u, v, r] fixes the start (velocity
+        relative to the water); otherwise it is drawn from the phase's start
+        distribution. ``targets`` ``(n, 3)`` overrides the target pose.
+        """
+        indices = np.arange(self.num_vessels) if indices is None else np.asarray(indices)
+        n = len(indices)
+        if states is None:
+            eta, nu_r, target, speed, direction = self.sample_starts(rng, n, targets)
+        else:
+            eta, nu_r = states[:, :3].copy(), states[:, 3:].copy()
+            eta[:, 2] = wrap_angle(eta[:, 2])
+            target = self._targets(rng, n) if targets is None else targets
+            speed, direction = self._currents(rng, n)
+        self.eta[indices], self.nu_r[indices], self.target[indices] = eta, nu_r, target
+        self.current_speed[indices], self.current_direction[indices] = speed, direction
+        self.last_action[indices] = 0.0
+        self.action_change[indices] = 0.0
+        self.elapsed[indices] = 0
+        self.f_a_dot[indices] = 0.0
+        if self._shield is not None:
+            self._shield.reset(indices)
+        self._has_current = bool(np.any(self.current_speed))
+        self._update_measurements(indices if n < self.num_vessels else None)
+        m = self.measurements
+        self.previous_d_d[indices] = m.d_d[indices]
+        if m.f_a is not None:
+            self.previous_f_a[indices] = m.f_a[indices]
+        return self.observations()[indices]
+
+    def _targets(self, rng: np.random.Generator, n: int) -> np.ndarray:
+        target = np.tile(self.phase.target_pose, (n, 1))
+        offsets = np.asarray(self.phase.start.target_heading_offsets)
+        target[:, 2] = wrap_angle(target[:, 2] + offsets[rng.integers(len(offsets), size=n)])
+        return target
+
+    def _currents(self, rng: np.random.Generator, n: int) -> tuple[np.ndarray, np.ndarray]:
+        if self.fixed_current is not None:
+            return np.full(n, self.fixed_current[0]), np.full(n, self.fixed_current[1])
+        start = self.phase.start
+        return rng.uniform(*start.current_speed, size=n), rng.uniform(*start.current_direction, size=n)
+
+    def sample_starts(
+        self, rng: np.random.Generator, n: int, targets: np.ndarray | None = None
+    ) -> tuple[np.ndarray, ...]:
+        """Draw n valid start states (spec section 7): ``eta, nu_r, target, current_speed, current_direction``.
+
+        Starts in contact (l = 1) are redrawn, and so are sea starts that full
+        astern cannot stop safely when the phase asks for admissible braking, and
+        starts the contact shield cannot keep clear when it asks for recoverable ones.
+        """
+        eta, nu_r = np.zeros((n, 3)), np.zeros((n, 3))
+        target = self._targets(rng, n) if targets is None else np.array(targets, dtype=float)
+        drawn_speed, drawn_direction = self._currents(rng, n)
+        speed, direction = drawn_speed.copy(), drawn_direction.copy()
+        pending = np.arange(n)
+        for _ in range(MAX_REDRAWS):
+            current = (drawn_speed[pending], drawn_direction[pending])
+            drawn = self._draw(rng, target[pending], current, replay_targets=targets is None)
+            eta[pending], nu_r[pending], target[pending], speed[pending], direction[pending] = drawn
+            valid = self.valid_starts(eta[pending], nu_r[pending], speed[pending], direction[pending], rng)
+            pending = pending[~valid]
+            if len(pending) == 0:
+                return eta, nu_r, target, speed, direction
+        raise RuntimeError(f"phase {self.phase.name}: no valid start found in {MAX_REDRAWS} draws; check [start]")
+
+    def _draw(
+        self,
+        rng: np.random.Generator,
+        target: np.ndarray,
+        current: tuple[np.ndarray, np.ndarray],
+        replay_targets: bool = True,
+    ) -> tuple[np.ndarray, ...]:
+        """One draw of ``eta, nu_r, target, current_speed, current_direction`` for each target (``current``
+        as drawn); a replayed start takes its recorded target where the phase keeps it and
+        ``replay_targets`` (false: the caller fixed the targets)."""
+        start, n = self.phase.start, len(target)
+        target = target.copy()
+        eta = np.empty((n, 3))
+        eta[:, 0] = target[:, 0] + rng.uniform(*start.x, size=n)
+        eta[:, 1] = target[:, 1] + rng.uniform(*start.y, size=n)
+        eta[:, 2] = wrap_angle(target[:, 2] + rng.uniform(*start.psi, size=n))
+        speed = rng.uniform(*start.surge, size=n)
+        if start.near_fraction > 0:
+            near = rng.random(n) < start.near_fraction
+            eta[near, :2] = target[near, :2] + rng.uniform(*start.near_offset, size=(int(near.sum()), 2))
+        at_sea = np.zeros(n, dtype=bool)
+        if start.sea_surge is not None:
+            _, in_zone = self.scene.contact_and_zone_at(eta)
+            at_sea = ~in_zone
+            eta[at_sea, 2] = rng.uniform(*start.sea_heading, size=int(at_sea.sum()))
+            speed[at_sea] = rng.uniform(*start.sea_surge, size=int(at_sea.sum()))
+        ahead = np.cos(eta[:, 2]) * (target[:, 0] - eta[:, 0]) + np.sin(eta[:, 2]) * (target[:, 1] - eta[:, 1])
+        nu_r = np.zeros((n, 3))
+        nu_r[:, 0] = np.where((ahead >= 0) | at_sea, speed, -speed)  # ships from sea move ahead (spec 7)
+        current_speed, current_direction = current[0].copy(), current[1].copy()
+        if start.replay_fraction > 0:
+            self._replay(rng, eta, nu_r, current_speed, current_direction, target if replay_targets else None)
+        return eta, nu_r, target, current_speed, current_direction
+
+    def _replay(
+        self,
+        rng: np.random.Generator,
+        eta: np.ndarray,
+        nu_r: np.ndarray,
+        current_speed: np.ndarray,
+        current_direction: np.ndarray,
+        target: np.ndarray | None,
+    ) -> None:
+        """Replace a ``replay_fraction`` of the draws by jittered rows of the phase's ``replay_states``, their
+        current by the recorded one where the phase keeps it (unless the simulator fixes the current), and
+        their ``target`` by the recorded one where the phase keeps it (``target`` None: left alone)."""
+        start = self.phase.start
+        chosen = np.flatnonzero(rng.random(len(eta)) < start.replay_fraction)
+        rows = rng.integers(len(self._replay_states), size=len(chosen))
+        states = self._replay_states[rows]
+        position, heading = start.replay_jitter
+        eta[chosen, :2] = states[:, :2] + rng.uniform(-position, position, size=(len(chosen), 2))
+        eta[chosen, 2] = wrap_angle(states[:, 2] + rng.uniform(-heading, heading, size=len(chosen)))
+        nu_r[chosen] = states[:, 3:]
+        if len(self._replay_currents) and self.fixed_current is None:
+            current_speed[chosen], current_direction[chosen] = self._replay_currents[rows].T
+        if len(self._replay_targets) and target is not None:
+            target[chosen] = self._replay_targets[rows]
+
+    def valid_starts(
+        self, eta: np.ndarray, nu_r: np.ndarray, speed: np.ndarray, direction: np.ndarray, rng: np.random.Generator
+    ) -> np.ndarray:
+        """``(M,)``: True where the phase's start rules keep a drawn start (:meth:`sample_starts` redraws
+        the others): no contact, and the phase's admissible-braking, recoverable and share rules (``rng``
+        draws the shares of ``harbour_keep`` and ``open_keep``)."""
+        start = self.phase.start
+        if start.sea_surge is None:
+            valid = ~self.scene.contact(eta)
+        else:
+            # A sea start whose redrawn heading put its whole hull inside the harbour is not one.
+            contact, in_zone = self.scene.contact_and_zone_at(eta)
+            valid = ~contact & ~(in_zone & (np.abs(nu_r[:, 0]) > start.surge[1]))
+            if start.harbour_keep < 1.0:
+                valid &= ~in_zone | (rng.random(len(eta)) < start.harbour_keep)
+        if start.open_keep < 1.0:
+            valid &= (self.scene.clearance(eta) <= start.open_clearance) | (rng.random(len(eta)) < start.open_keep)
+        if start.admissible_braking:
+            valid &= self.brakes_safely(eta, nu_r, speed, direction)
+        if start.recoverable:
+            valid &= self._required_shield().recoverable(eta, nu_r, speed, direction)
+        return valid
+
+    @property
+    def needs_shield(self) -> bool:
+        """True if the phase filters its actions (``shielded``), rewards them by the shield (the ``shield``
+        term) or keeps only ``recoverable`` starts: then :meth:`attach_shield` must give it one."""
+        phase = self.phase
+        return phase.shielded or "shield" in phase.reward.terms or phase.start.recoverable
+
+    def attach_shield(self, shield: ActionFilter) -> None:
+        """Give the simulator the safety filter its phase needs (:attr:`needs_shield`); built on this
+        simulator, e.g. ``asvdock.safety.ContactShield(sim)``. The simulator never builds one itself."""
+        self._shield = shield
+
+    def _required_shield(self) -> ActionFilter:
+        if self._shield is None:
+            raise ValueError(
+                f"phase {self.phase.name} needs a contact shield (shielded, the shield reward term or recoverable "
+                "starts): build the simulator with asvdock.safety.shielded_simulator"
+            )
+        return self._shield
+
+    def brakes_safely(self, eta: np.ndarray, nu_r: np.ndarray, speed: np.ndarray, direction: np.ndarray) -> np.ndarray:
+        """True where holding full astern (f1 = f2 = min, alpha = 0, f3 = 0) stops the vessel
+        (surge < 0.05 m/s) without contact and without exceeding the speed limit inside the harbour
+        (less the phase's ``admissible_margin``)."""
+        limit = self.phase.harbour.speed_limit - self.phase.start.admissible_margin
+        action = np.zeros((len(eta), 5))
+        action[:, :2] = self.vessel.action_low[:2]
+        tau = thrust(self.vessel, action)
+        stopped = np.zeros(len(eta), dtype=bool)
+        failed = np.zeros(len(eta), dtype=bool)
+        for _ in range(BRAKING_HORIZON):
+            surge = velocity_over_ground(nu_r, eta[:, 2], (speed, direction))[:, 0]
+            stopped |= ~failed & (surge < BRAKING_STOP_SPEED)
+            contact, in_zone = self.scene.contact_and_zone_at(eta)
+            failed |= ~stopped & (contact | (in_zone & (surge > limit)))
+            if np.all(stopped | failed):
+                break
+            eta, nu_r = euler_step(self.vessel, eta, nu_r, tau, (speed, direction))
+        return stopped & ~failed
+
+    # ------------------------------------------------------------------- steps
+    def physical_action(self, action: np.ndarray) -> np.ndarray:
+        """Map policy actions ``(M, k)`` in [-1, 1] (saturated) to physical ``[f1, f2, f3, a1, a2]`` ``(M, 5)``
+        (M = N for the vessels; any M for predictions)."""
+        action = np.asarray(action, dtype=float)
+        if action.ndim != 2 or action.shape[1] != self._action_shape[1]:
+            raise ValueError(f"action must have shape (M, {self._action_shape[1]}), got {action.shape}")
+        physical = np.empty((len(action), 5))
+        mean, scale = self.vessel.action_mean, self.vessel.action_scale
+        self._raise_if_bad(action, _map_actions(action, self.action_indices, mean, scale, physical))
+        return physical
+
+    def _checked(self, action: np.ndarray) -> np.ndarray:
+        action = np.asarray(action, dtype=float)
+        if action.shape != self._action_shape:
+            raise ValueError(f"action must have shape {self._action_shape}, got {action.shape}")
+        return action
+
+    def _raise_if_bad(self, action: np.ndarray, bad: int) -> None:
+        """Raise ``ValueError`` naming the entry if ``bad`` (a flat index into ``action``) is >= 0."""
+        if bad >= 0:
+            row, column = divmod(bad, action.shape[1])
+            raise ValueError(
+                f"action contains {action[row, column]} at vessel {row}, entry {column} ({self.phase.actions[column]})"
+            )
+
+    def step(self, action: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, dict]:
+        """Advance every vessel one step of h seconds.
+
+        Returns ``observations (N, d), reward (N,), terminated (N,), elapsed (N,), info`` where
+        ``info`` holds every reward component and the quantities named in the env docs.
+        """
+        action = self._checked(action)
+        unsafe = None
+        if self.phase.shielded:
+            action, unsafe = self._required_shield().filtered(action)
+        elif "shield" in self.phase.reward.terms:
+            unsafe = ~self._required_shield().stops_safely(action)
+        physical = np.empty((self.num_vessels, 5))
+        state = (self.eta, self.nu_r, self.elapsed)
+        current = (self.current_speed, self.current_direction)  # zero speed: no current
+        bad = _advance(
+            action,
+            self.action_indices,
+            self._vessel_arrays,
+            current,
+            state,
+            self.last_action,
+            self.action_change,
+            physical,
+        )
+        self._raise_if_bad(action, bad)
+        self._update_measurements()
+        m = self.measurements
+        d_d_dot = (m.d_d - self.previous_d_d) / self.vessel.time_step
+        self.previous_d_d = m.d_d
+        if m.f_a is not None:
+            self.f_a_dot = (m.f_a - self.previous_f_a) / self.vessel.time_step
+            self.previous_f_a = m.f_a
+        change = self.action_change * self.vessel.action_scale if self._rate_penalty else None
+        reward, parts = self.reward.evaluate(
+            *(m.l, m.d_obs, m.d_d, m.psi_tilde, d_d_dot, m.nu[:, 0], m.zone_gap, m.f_a, change, self.action_range),
+            *(m.nu[:, 1], m.psi_tilde_obs, unsafe, m.hull_closing),
+        )
+        info = {
+            **parts,
+            "d_d": m.d_d,
+            "d_d_dot": d_d_dot,
+            "psi_tilde": m.psi_tilde,
+            "l": m.l,
+            "h": m.h,
+            "d_obs": m.d_obs,
+            "eta": self.eta.copy(),
+            "nu": m.nu.copy(),
+            "action": physical,
+        }
+        if m.f_a is not None:
+            info["f_a"] = m.f_a
+        if m.fender is not None:
+            info["fender"] = m.fender.copy()
+        return self.observations(), reward, m.l > 0.5, self.elapsed.copy(), info
+
+    def _update_measurements(self, indices: np.ndarray | None = None) -> None:
+        """Measure every vessel, or only ``indices`` (after a partial reset)."""
+        self._vertex_gaps = None
+        if indices is None or self.measurements is None:
+            current = (self.current_speed, self.current_direction) if self._has_current else (0.0, 0.0)
+            nu = velocity_over_ground(self.nu_r, self.eta[:, 2], current)
+            self.measurements = self.scene.measure(self.eta, nu, self.target)
+            self._soften_quay_contacts()
+            return
+        current = (self.current_speed[indices], self.current_direction[indices])
+        nu = velocity_over_ground(self.nu_r[indices], self.eta[indices, 2], current)
+        fresh = self.scene.measure(self.eta[indices], nu, self.target[indices])
+        m = self.measurements
+        if m.nu is self.nu_r:  # measured without current: do not write into the state
+            m.nu = m.nu.copy()
+        m.table[:, indices] = fresh.table  # every field but nu and f_a is a row of the table
+        m.nu[indices] = fresh.nu
+        if fresh.f_a is not None:
+            m.f_a[indices] = fresh.f_a
+        if m.fender is not None:  # a fresh start is never in contact (redrawn)
+            m.fender[indices] = False
+
+    def _soften_quay_contacts(self) -> None:
+        """With fenders on the quay (:attr:`Phase.fender_speed`), clear ``l`` of the vessels whose contact
+        is a fender touch (:meth:`Scene.fender_touch`) and mark them in ``measurements.fender``."""
+        if self.phase.fender_speed <= 0.0:
+            return
+        m = self.measurements
+        m.fender = np.zeros(self.num_vessels, dtype=bool)
+        touching = np.flatnonzero(m.l > 0.5)
+        if len(touching):
+            soft = touching[self.scene.fender_touch(self.eta[touching], m.nu[touching], self.phase.fender_speed)]
+            m.l[soft] = 0.0
+            m.fender[soft] = True
+
+    def observations(self) -> np.ndarray:
+        """Raw observations ``(N, d)``: the phase's features (asvdock.sim.observations), in its order."""
+        return fill_observations(self, self.observation_names)
+
+    def vertex_gaps(self) -> tuple[np.ndarray, np.ndarray]:
+        """Each safety-hull vertex's signed distance [m] to its closest docking-area edge and its speed [m/s]
+        towards it ``(N, K)`` now (:meth:`~asvdock.model.scene.Scene.vertex_gaps`; computed once per step)."""
+        if self._vertex_gaps is None:
+            self._vertex_gaps = self.scene.vertex_gaps(self.eta, self.measurements.nu)
+        return self._vertex_gaps

@@ -1,0 +1,1 @@
+"""The bottom layer: reading typed TOML (errors that name the file and field) and run provenance."""

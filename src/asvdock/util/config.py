@@ -1,0 +1,91 @@
+"""Reading typed configuration from TOML files, with errors that name the field.
+
+Every data file of asvdock (vessel, harbour, phase, training config) is read
+through these helpers, so a bad file fails once, at the edge, with a message
+such as ``harbour.toml: docking_area.b: expected 5 finite numbers, got NaN``.
+"""
+
+from __future__ import annotations
+
+import tomllib
+from collections.abc import Mapping
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+
+class ConfigError(ValueError):
+    """A configuration file or value is invalid; the message names the field."""
+
+
+def data_path(*parts: str) -> Path:
+    """Path of a file bundled in ``asvdock/data``."""
+    return Path(__file__).parents[1].joinpath("data", *parts)
+
+
+def read_toml(path: str | Path) -> dict[str, Any]:
+    """Parse a TOML file, turning I/O and syntax errors into :class:`ConfigError`."""
+    path = Path(path)
+    try:
+        with path.open("rb") as stream:
+            return tomllib.load(stream)
+    except FileNotFoundError as error:
+        raise ConfigError(f"{path}: no such file") from error
+    except tomllib.TOMLDecodeError as error:
+        raise ConfigError(f"{path}: not valid TOML: {error}") from error
+
+
+def require(table: Mapping[str, Any], key: str, where: str) -> Any:
+    """``table[key]``, or a :class:`ConfigError` naming ``where.key``."""
+    if key not in table:
+        raise ConfigError(f"{where}: missing field '{key}'")
+    return table[key]
+
+
+def as_array(value: Any, field: str, shape: tuple[int | None, ...]) -> np.ndarray:
+    """Convert ``value`` to a finite float array of the given shape (None = any length)."""
+    try:
+        array = np.asarray(value, dtype=float)
+    except (TypeError, ValueError) as error:
+        raise ConfigError(f"{field}: expected numbers, got {value!r}") from error
+    wanted = "x".join("n" if n is None else str(n) for n in shape)
+    if array.ndim != len(shape) or any(n is not None and n != m for n, m in zip(shape, array.shape, strict=True)):
+        raise ConfigError(f"{field}: expected an array of shape {wanted}, got shape {array.shape}")
+    if not np.all(np.isfinite(array)):
+        raise ConfigError(f"{field}: contains NaN or infinity")
+    return array
+
+
+def as_float(value: Any, field: str, low: float = -np.inf, high: float = np.inf) -> float:
+    """Convert ``value`` to a finite float in ``[low, high]``."""
+    number = float(as_array(value, field, ()))
+    if not low <= number <= high:
+        raise ConfigError(f"{field}: {number} is outside [{low}, {high}]")
+    return number
+
+
+def as_bool(value: Any, field: str) -> bool:
+    """``value`` if it is ``true`` or ``false`` (TOML booleans only: ``"false"`` is an error, not true)."""
+    if not isinstance(value, bool):
+        raise ConfigError(f"{field}: must be true or false, got {value!r}")
+    return value
+
+
+def as_range(value: Any, field: str) -> tuple[float, float]:
+    """A ``[low, high]`` pair with ``low <= high``."""
+    low, high = as_array(value, field, (2,))
+    if low > high:
+        raise ConfigError(f"{field}: lower bound {low} exceeds upper bound {high}")
+    return float(low), float(high)
+
+
+def deep_merge(base: Mapping[str, Any], override: Mapping[str, Any]) -> dict[str, Any]:
+    """Recursively merge ``override`` into a copy of ``base`` (tables merge, values replace)."""
+    merged = dict(base)
+    for key, value in override.items():
+        if isinstance(value, Mapping) and isinstance(merged.get(key), Mapping):
+            merged[key] = deep_merge(merged[key], value)
+        else:
+            merged[key] = value
+    return merged

@@ -1,0 +1,1 @@
+"""Figures and animations of episodes, evaluations and training runs."""
