@@ -352,3 +352,27 @@ def test_shapley_module_methods_dispatch(data):
     assert shapley.explain(policy, x, bg, "exact").method == "exact"
     with pytest.raises(ValueError, match="method"):
         shapley.explain(policy, x, bg, "tree")
+
+
+def test_every_input_of_an_episode_plot_has_its_own_colour():
+    """With eleven inputs (a near-field agent) the default cycle would draw y_near in x_tilde's blue."""
+    from asvdock.explain.figures import plot_episode
+    from asvdock.explain.shapley import Explanation
+    from asvdock.sim.observations import STATE_VECTORS
+
+    names = (*STATE_VECTORS["SV1"], "x_near", "y_near")
+    values = np.random.default_rng(0).normal(size=(6, len(names), 2))
+    explanation = Explanation(
+        values=values,
+        base_values=np.zeros(2),
+        outputs=values.sum(axis=1),
+        data=np.zeros((6, len(names))),
+        input_names=names,
+        output_names=("f1", "a1"),
+        output_units=("kN", "rad"),
+        method="exact",
+        seconds=0.0,
+    )
+    figure = plot_episode(explanation)
+    colours = [tuple(line.get_color()) for line in figure.axes[0].lines]
+    assert len(colours) == len(names) == len(set(colours))

@@ -1,5 +1,5 @@
-"""Training curves: mean episode return vs interactions from a run's monitor files (thesis figure 4.1),
-and success, contact and precision vs interactions from the agents a run keeps (``keep_agents``)."""
+"""The progress of a run: success, contact and precision against interactions of the agents it kept at its
+checkpoints (``keep_agents``), each evaluated on the same seeded starts (figures: :mod:`asvdock.viz.curves`)."""
 
 from __future__ import annotations
 

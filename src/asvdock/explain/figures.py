@@ -50,6 +50,13 @@ def save(fig: plt.Figure, path: str | Path) -> list[Path]:
     return written
 
 
+def input_colours(count: int) -> list[tuple[float, ...]]:
+    """One distinct colour per input: matplotlib's ten-colour cycle up to ten inputs, tab20 beyond (the
+    cycle alone would draw the eleventh input, ``y_near`` of the near-field agents, in the first's blue)."""
+    palette = plt.get_cmap("tab10" if count <= 10 else "tab20")
+    return [palette(i) for i in range(count)]
+
+
 def _labels(names, table) -> list[str]:
     return [table.get(n, n) for n in names]
 
@@ -93,14 +100,15 @@ def plot_episode(explanation: Explanation, relative: bool = False, time_step: fl
     series = relative_contribution(explanation.values) if relative else explanation.values
     fig, axes = plt.subplots(k, 1, figsize=(10, 2.1 * k), sharex=True, squeeze=False)
     labels = _labels(explanation.input_names, STATE_LABELS)
+    colours = input_colours(len(labels))
     for a, ax in enumerate(axes[:, 0]):
         if relative:
-            ax.stackplot(t, series[:, :, a].T, labels=labels)
+            ax.stackplot(t, series[:, :, a].T, labels=labels, colors=colours)
             ax.set_ylim(0, 1)
             ax.set_ylabel("relative")
         else:
             for j, label in enumerate(labels):
-                ax.plot(t, series[:, j, a], lw=0.9, label=label)
+                ax.plot(t, series[:, j, a], lw=0.9, label=label, color=colours[j])
             unit = explanation.output_units[a]
             ax.set_ylabel(f"SHAP [{unit}]" if unit else "SHAP")
         name = explanation.output_names[a]

@@ -15,7 +15,7 @@ import numpy as np
 
 from asvdock.chart.plotting import HULL, draw_harbour, draw_pose, draw_vessel, figure_to_array
 from asvdock.explain.analysis import relative_contribution
-from asvdock.explain.figures import OUTPUT_LABELS, STATE_LABELS
+from asvdock.explain.figures import OUTPUT_LABELS, STATE_LABELS, input_colours
 from asvdock.explain.shapley import Explanation
 from asvdock.explain.states import Episode
 from asvdock.model.harbour import Harbour
@@ -36,7 +36,7 @@ def contribution_frames(
         raise ValueError(f"every must be at least 1, got {every}")
     vessel = vessel or load_vessel()
     shares = relative_contribution(explanation.values)  # (T, d, k)
-    colors = plt.rcParams["axes.prop_cycle"].by_key()["color"]
+    colors = input_colours(len(explanation.input_names))
     states = [STATE_LABELS.get(n, n) for n in explanation.input_names]
     actions = [OUTPUT_LABELS.get(n, n) for n in explanation.output_names]
     fig, (chart, bars) = plt.subplots(1, 2, figsize=(11, 4.8), dpi=90, gridspec_kw={"width_ratios": [1.2, 1]})
@@ -53,7 +53,7 @@ def contribution_frames(
         bars.clear()
         left = np.zeros(len(actions))
         for j, label in enumerate(states):
-            bars.barh(actions, shares[t, j], left=left, color=colors[j % len(colors)], label=label)
+            bars.barh(actions, shares[t, j], left=left, color=colors[j], label=label)
             left += shares[t, j]
         bars.set_xlim(0, 1)
         bars.invert_yaxis()

@@ -1,4 +1,4 @@
-"""The progressive methodology of thesis figure 3.10 and the weight transfer between phases.
+"""The progressive methodology of thesis figure 3.10 (the weight transfer itself: :mod:`asvdock.rl.transfer`).
 
 Default chain (``asvdock curriculum``): LP1-eta -> LP2-eta -> LP3 -> LP4 -> LP5. The
 thesis combines LP2 and LP3 into LP4 without saying how; here LP4 starts from LP3,
