@@ -56,9 +56,8 @@ def single_vessel(args: argparse.Namespace) -> None:
     tau = thrust(sim.vessel, physical)
     current = (sim.current_speed, sim.current_direction)
     m = sim.measurements
-    quantities = {"land": m.l, "d_obs": m.d_obs, "d_d": m.d_d, "psi_tilde": m.psi_tilde, "d_d_dot": np.zeros(1)}
-    quantities.update(u=m.nu[:, 0], zone_gap=m.zone_gap, f_a=m.f_a)
-    quantities.update(action_change=np.zeros((1, 5)), action_range=sim.action_range)
+    quantities = m.reward_inputs(np.zeros(1))
+    quantities.update(action_change=np.zeros((1, 5)), action_range=sim.action_range, unsafe=np.zeros(1, dtype=bool))
     parts = {
         "DockingEnv.step": lambda: env.step(action),
         "DockingSimulator.step": lambda: sim.step(batch),
@@ -66,7 +65,7 @@ def single_vessel(args: argparse.Namespace) -> None:
         "thrust allocation (thrust)": lambda: thrust(sim.vessel, physical),
         "Euler step (euler_step)": lambda: euler_step(sim.vessel, sim.eta, sim.nu_r, tau, current),
         "measurements (Scene.measure)": lambda: sim.scene.measure(sim.eta, sim.nu_r, sim.target),
-        "rewards (PhaseReward.evaluate)": lambda: sim.reward.evaluate(*quantities.values()),
+        "rewards (PhaseReward.evaluate)": lambda: sim.reward.evaluate(quantities),
         "observation vector (observations)": sim.observations,
     }
     print(f"{args.phase}, one vessel, best of {args.repeats} x {args.number:,} calls\n")

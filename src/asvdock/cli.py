@@ -588,6 +588,80 @@ def sweep(
         typer.echo(f"{unfinished} trial(s) unfinished: continue with `asvdock sweep {config} --out {out} --resume`")
 
 
+# --------------------------------------------------------------------------- standard scorecards
+@app.command()
+def benchmark(
+    agent: Annotated[
+        str, typer.Argument(help="Bundled agent name, agent file, 'classical' (with --phase) or module:callable")
+    ],
+    suite: Annotated[str, typer.Option(help="Suite of frozen starts: NAME (newest version) or NAME-vVERSION")] = (
+        "thesis"
+    ),
+    phase: Annotated[
+        str | None, typer.Option(help="Phase of the suite (default: the agent's evaluation phase; classical needs it)")
+    ] = None,
+    episodes: Annotated[
+        int | None, typer.Option(help="Only the first N starts of each condition (tests, quick looks; not comparable)")
+    ] = None,
+    out: Annotated[str, typer.Option(help="Directory for scorecard.json, scorecard.md and episodes-*.csv")] = (
+        "asvdock-benchmark"
+    ),
+) -> None:
+    """Score a controller on a frozen suite of starts (docs/evaluation.md, "Scorecard"): its phase's starts in
+    calm water, under the thesis current and the thesis's own test starts; writes scorecard.json and prints the
+    headline row (scorecard.md)."""
+    from asvdock.agents.controllers import ControllerError
+    from asvdock.agents.files import AgentFileError
+    from asvdock.evaluation.scorecard import markdown_table, run_scorecard, write_scorecard
+    from asvdock.util.config import ConfigError
+
+    try:
+        scorecard = run_scorecard(
+            agent, suite, phase=phase, episodes=episodes, report=lambda line: typer.echo(line, err=True)
+        )
+    except (AgentFileError, ConfigError, ControllerError, FileNotFoundError, ValueError) as error:
+        typer.echo(f"error: {error}", err=True)
+        raise typer.Exit(2) from error
+    paths = write_scorecard(scorecard, out)
+    typer.echo(markdown_table(scorecard.card))
+    for path in paths:
+        typer.echo(f"wrote {path}")
+
+
+@app.command()
+def reproduce(
+    agent: Annotated[str, typer.Argument(help="Shipped agent: versioned name (LP1-eta-thesis-v1) or alias (LP5)")],
+    out: Annotated[str | None, typer.Option(help="Directory of the stages (default: runs/reproduce-NAME)")] = None,
+    recipe: Annotated[
+        str | None, typer.Option(help="Recipe file (default: recipes/NAME.toml of the repository)")
+    ] = None,
+    progress: Annotated[bool, typer.Option(help="Show a progress bar")] = True,
+) -> None:
+    """Reproduce a shipped agent from scratch by running its recipe (the chain of training and CMA-ES stages
+    under recipes/); run the same command again to continue after a crash. Prints the interactions and
+    wall-clock of each stage and compares the result's headline figures with the manifest's."""
+    from asvdock.agents.files import AgentFileError
+    from asvdock.agents.registry import manifest
+    from asvdock.evaluation.headlines import figures
+    from asvdock.rl.recipes import find_recipe, load_recipe
+    from asvdock.rl.recipes import reproduce as run_recipe
+    from asvdock.util.config import ConfigError
+
+    try:
+        plan = load_recipe(recipe or find_recipe(agent))
+        shipped = manifest().agents.get(plan.agent)
+        if shipped is None:
+            raise ConfigError(f"{plan.source}: agent '{plan.agent}' is not a shipped agent's versioned name")
+        final = run_recipe(plan, out or f"runs/reproduce-{plan.agent}", say=typer.echo, progress=progress)
+    except (AgentFileError, ConfigError, FileExistsError, FileNotFoundError, ValueError) as error:
+        typer.echo(f"error: {error}", err=True)
+        raise typer.Exit(2) from error
+    measured = figures(str(final), shipped.judged_on)
+    typer.echo(f"reproduced {plan.agent}: {final}")
+    typer.echo(f"  headline now:     {measured}")
+    typer.echo(f"  manifest records: {shipped.headline}")
+
+
 def main() -> None:
     """Entry point of the ``asvdock`` script."""
     app()

@@ -114,9 +114,13 @@ def test_phase_mismatch_is_reported(tmp_path):
         agent.check_phase(load_phase("LP5").observation_names, 5)
 
 
-def test_missing_agent_names_the_bundled_ones():
-    with pytest.raises(AgentFileError, match="bundled agents"):
+def test_missing_agent_names_the_shipped_ones():
+    with pytest.raises(AgentFileError, match="no shipped agent 'no-such-agent': shipped: LP1-a-v1"):
         load_agent("no-such-agent")
+    with pytest.raises(AgentFileError, match="no shipped agent 'LP5-v9': did you mean 'LP5-v4'"):
+        load_agent("LP5-v9")
+    with pytest.raises(AgentFileError, match=r"'LP4-precise' left the package .* experiments/retired-agents/LP4-v1"):
+        load_agent("LP4-precise")
 
 
 def test_agent_class_is_rebuilt_without_executing_file_content(tmp_path):

@@ -1,6 +1,6 @@
-"""The bundled agents do what docs/results.md reports, on a few seeded starts.
+"""The bundled agents do what experiments/history/results-2026-12-20.md reports, on a few seeded starts.
 
-The full figures (500 starts per phase) come from ``benchmarks/results_report.py``; these
+The full figures (500 starts per phase) come from ``experiments/history/results_report.py``; these
 checks are small enough for the default run and fail if a re-bundled agent regresses.
 """
 
@@ -9,6 +9,8 @@ from __future__ import annotations
 import pytest
 
 from asvdock.agents.files import load_agent
+from asvdock.agents.registry import manifest
+from asvdock.evaluation.headlines import headline
 from asvdock.evaluation.rollout import THESIS_CURRENT, evaluate, evaluate_thesis_starts
 
 
@@ -37,36 +39,23 @@ def test_with_fenders_the_bundled_lp2_eta_rests_on_the_quay_and_docks_where_it_c
     assert not fendered["contact"] and fendered["success"] and fendered["fender_touch_s"] > 0.0
 
 
-@pytest.mark.parametrize("name", ["LP4-current", "LP4-current-evolved"])
+@pytest.mark.parametrize("name", ["LP4-current-v2"])
 def test_bundled_lp4_current_docks_under_the_thesis_current(name):
     result = evaluate(name, "LP4", episodes=20, seed=0, current=THESIS_CURRENT)
     successes = sum(record["success"] for record in result.records)
     assert successes >= 18, f"{name}: {successes} of 20 seeded starts under the current succeeded"
 
 
-@pytest.mark.parametrize(
-    ("evolved", "source", "current", "most_touching"),
-    [
-        ("LP2-a-evolved", "LP2-a", None, 2),
-        ("LP2-eta-evolved", "LP2-eta", None, 2),
-        ("LP4-evolved", "LP4", None, 0),
-        ("LP3-evolved", "LP3", None, 12),
-        ("LP5-evolved", "LP5", None, 0),
-        ("LP4-current-evolved", "LP4-current", THESIS_CURRENT, 14),
-    ],
-)
-def test_an_evolved_agent_keeps_clear_where_its_source_touched(evolved, source, current, most_touching):
-    """The starts among the report's 500 test starts where the source agent touches (LP2-a: 3, LP2-eta: 4,
-    LP4: 5, LP3: 21, LP5: 5; LP4-current under the thesis's current: 19): LP4-evolved and LP5-evolved dock
-    from all of them, LP2-a-evolved and LP2-eta-evolved touch at 2, LP3-evolved at 12 and
-    LP4-current-evolved at 14 (docs/results.md)."""
-    from asvdock.evaluation.rollout import recorded_starts
+QUICK_HEADLINES = ("LP1-eta-v1", "LP2-eta-v2", "LP5-v4")
+"""Agents whose headline the default run checks (a few seconds each); ``pytest -m slow`` checks them all."""
 
-    phase = load_agent(source).evaluation_phase
-    run = evaluate(source, phase, episodes=500, seed=0, current=current)
-    touched = [record for record in run.records if record["contact"]]
-    starts, targets = recorded_starts(touched)
-    again = evaluate(evolved, phase, starts=starts, targets=targets, current=current).records
-    assert touched and sum(record["contact"] for record in again) <= most_touching
-    if most_touching == 0:
-        assert all(record["success"] for record in again)
+
+@pytest.mark.parametrize(
+    "name",
+    [name if name in QUICK_HEADLINES else pytest.param(name, marks=pytest.mark.slow) for name in manifest().agents],
+)
+def test_every_shipped_agent_gives_its_manifest_headline(name):
+    """The manifest's figures (``python -m asvdock.evaluation.headlines``) are what a seeded evaluation gives."""
+    agent = manifest().agents[name]
+    assert agent.headline, f"{name}: no headline figures in the manifest"
+    assert headline(agent) == agent.headline

@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 import torch
 
-from asvdock.agents.files import load_agent
+from asvdock.agents.files import evolution_stages, load_agent
 from asvdock.evaluation.progress import kept_agents
 from asvdock.evaluation.rollout import evaluate
 from asvdock.rl.evolution import (
@@ -17,7 +17,6 @@ from asvdock.rl.evolution import (
     EvolutionConfig,
     Scorer,
     current_episodes,
-    evolution_stages,
     evolve,
     get_vector,
     score,
@@ -166,22 +165,3 @@ def test_the_evolve_command_reports_bad_layers_clearly(tmp_path):
     assert not (tmp_path / "e").exists()
     result = CliRunner().invoke(app, ["evolve", "LP1-eta", "--out", str(tmp_path / "e"), "--layers", "last"])
     assert result.exit_code == 2 and "comma-separated layer indices" in result.output
-
-
-def test_the_lineage_script_rebuilds_the_chain_that_evolve_records(tmp_path):
-    import subprocess
-    import sys
-
-    first = evolve(
-        EvolutionConfig(agent="LP1-eta", generations=2, population=4, layers=(2,), episodes=2), tmp_path / "a"
-    )
-    second = evolve(
-        EvolutionConfig(agent=str(first), generations=1, population=4, layers=(2,), episodes=2), tmp_path / "b"
-    )
-    out = tmp_path / "lineage.safetensors"
-    script = ["benchmarks/evolution_lineage.py", str(second), str(tmp_path / "a"), str(tmp_path / "b")]
-    subprocess.run([sys.executable, *script, "--out", str(out)], check=True, capture_output=True)
-    rebuilt, recorded = load_agent(out), load_agent(second)
-    assert rebuilt.metadata["evolution"] == recorded.metadata["evolution"]
-    assert rebuilt.metadata["evolution"]["previous"]["generation"] == 2
-    assert torch.equal(rebuilt.actor[4].weight, recorded.actor[4].weight)

@@ -2,14 +2,24 @@
 
 from __future__ import annotations
 
+import inspect
 import math
-from dataclasses import replace
+import pickle
+from dataclasses import fields, replace
 
 import numpy as np
 import pytest
 
-from asvdock.sim.phase import BUNDLED_PHASES, load_phase
-from asvdock.sim.rewards import reward_components
+from asvdock.sim.phase import BUNDLED_PHASES, KNOWN_PHASES, load_phase
+from asvdock.sim.rewards import (
+    PARAMETERS,
+    REWARD_INPUTS,
+    REWARD_TERMS,
+    PhaseReward,
+    RewardConfig,
+    reward_components,
+    reward_config,
+)
 from asvdock.sim.simulator import DockingSimulator
 from asvdock.util.config import ConfigError
 from conftest import cached_phase
@@ -200,3 +210,116 @@ def test_shield_term_pays_its_weight_where_the_action_failed_the_check():
 def test_negative_speed_margins_are_rejected(margin):
     with pytest.raises(ConfigError, match=margin):
         load_phase("LP5", overrides={"reward": {margin: -1.0}})
+
+
+def test_the_registry_names_the_terms_in_the_order_they_are_summed():
+    assert tuple(REWARD_TERMS) == ("obs", "dd", "psi", "fa", "ddot", "u", "rate", "brake", "shield", "brake_hull")
+    assert [term.info_name for term in REWARD_TERMS.values()] == [f"r_{name}" for name in REWARD_TERMS]
+    assert {name for name, term in REWARD_TERMS.items() if not term.thesis} == {"brake", "shield", "brake_hull"}
+
+
+@pytest.mark.parametrize("name", list(REWARD_TERMS))
+def test_every_term_documents_its_equation_parameters_and_inputs(name):
+    term = REWARD_TERMS[name]
+    assert term.name == name and len(term.doc) > 40
+    assert "eq. 3." in term.doc or "thesis 4.7" in term.doc or "not in the thesis" in term.doc
+    assert term.inputs and (term.parameters or term.reads)
+    for p in term.parameters:
+        assert p.term == name and PARAMETERS[p.name] is p
+        assert p.doc and p.unit and np.isfinite(p.default) and p.bound in ("", "positive", "non-negative")
+    earlier = {other.info_name for other in list(REWARD_TERMS.values())[: list(REWARD_TERMS).index(name)]}
+    for quantity in term.inputs:
+        assert quantity in REWARD_INPUTS or quantity in earlier, quantity
+    for read in term.reads:
+        assert PARAMETERS[read].term != name
+    # the formula takes its inputs, its own parameters, then those it reads, by these names
+    assert tuple(inspect.signature(term.formula.py_func).parameters) == term.arguments
+    assert term.formula.__doc__
+
+
+def test_every_input_has_a_unit_and_a_doc():
+    for entry in REWARD_INPUTS.values():
+        assert entry.unit and entry.doc, entry.name
+
+
+def test_shared_weights_belong_to_one_term_and_are_read_by_the_other():
+    assert PARAMETERS["C_dd"].term == "dd" and "C_dd" in REWARD_TERMS["psi"].reads
+    assert PARAMETERS["C_brake"].term == PARAMETERS["brake_deceleration"].term == "brake"
+    assert REWARD_TERMS["brake_hull"].reads == ("C_brake", "brake_deceleration")
+    assert REWARD_TERMS["brake_hull"].parameters == ()
+
+
+def test_reward_config_has_one_field_per_parameter_with_its_default():
+    columns = fields(RewardConfig)
+    assert [c.name for c in columns] == ["terms", *PARAMETERS]
+    w = RewardConfig(terms=("dd",))
+    for name, p in PARAMETERS.items():
+        assert getattr(w, name) == p.default
+    assert pickle.loads(pickle.dumps(w)) == w  # a phase travels to subprocess envs
+    # table 3.3
+    assert (w.C_obsT, w.C_obs, w.s_obs, w.C_dd, w.s_dd, w.C_psi, w.s_psi) == (-600, -2.5, 1, 2.5, 10, 2.5, 0.17)
+
+
+@pytest.mark.parametrize(
+    ("table", "message"),
+    [
+        ({"terms": ["dd", "pis"]}, r"LP9.toml: reward.terms: unknown term 'pis'; did you mean 'psi'\?"),
+        ({"terms": ["magic"]}, r"reward.terms: unknown term 'magic'; known: obs, dd, psi"),
+        (
+            {"terms": ["dd"], "C_pis": 1.0},
+            r"LP9.toml: reward: unknown weight 'C_pis'; did you mean 'C_psi' \(term psi\)",
+        ),
+        ({"terms": ["dd"], "brake_decel": 0.1}, r"did you mean 'brake_deceleration' \(term brake\)"),
+        ({"terms": ["dd"], "s_psi": 0.0}, r"reward.s_psi: must be positive \(a parameter of term psi\)"),
+        ({"terms": ["u"], "speed_margin": -1.0}, r"reward.speed_margin: must be zero or positive \(.* term u\)"),
+    ],
+)
+def test_unknown_terms_and_weights_are_refused_with_the_closest_name(table, message):
+    with pytest.raises(ConfigError, match=message):
+        reward_config(table, "LP9.toml: reward")
+
+
+def test_a_weight_of_a_term_the_phase_does_not_list_is_accepted_as_before():
+    phase = load_phase("LP4", overrides={"reward": {"C_u": -3.0, "C_shield": -2.0}})
+    assert "u" not in phase.reward.terms and phase.reward.C_u == -3.0 and phase.reward.C_shield == -2.0
+
+
+def test_a_phase_file_error_names_the_file_and_the_closest_term(tmp_path):
+    path = tmp_path / "typo.toml"
+    path.write_text('extends = "LP4"\n[reward]\nterms = ["dd", "psi", "ob"]\n')
+    with pytest.raises(ConfigError, match=r"typo.toml: reward.terms: unknown term 'ob'; did you mean 'obs'\?"):
+        load_phase(path)
+
+
+@pytest.mark.parametrize("name", KNOWN_PHASES)
+def test_evaluate_needs_only_the_inputs_of_the_phase_terms(name):
+    """Every bundled phase's reward evaluates from exactly the inputs its terms name (the rest may be absent)."""
+    phase = cached_phase(name)
+    reward = PhaseReward(phase.reward, phase.harbour.speed_limit)
+    read = {q for term in reward.terms for q in REWARD_TERMS[term].inputs}
+    if "r_dd" in read:  # r_psi reads r_dd, whose inputs it then needs
+        read |= set(REWARD_TERMS["dd"].inputs)
+    assert set(reward.inputs) == {q for q in read if q in REWARD_INPUTS and REWARD_INPUTS[q].shape}
+    n = 3
+    q = {name: np.zeros((n, 5)) if name == "action_change" else np.full(n, 0.5) for name in reward.inputs}
+    q.update({"action_range": np.ones(5)} if "action_range" in q else {})
+    q.update({"unsafe": np.ones(n, dtype=bool)} if "unsafe" in q else {})
+    total, parts = reward.evaluate(q)
+    assert total.shape == (n,) and list(parts) == [f"r_{term}" for term in reward.terms]
+    np.testing.assert_array_equal(total, sum(parts.values()))
+
+
+def test_a_missing_input_is_named_with_the_term_that_reads_it():
+    reward = PhaseReward(cached_phase("LP5").reward, 2.5)
+    q = {name: np.zeros(2) for name in ("l", "d_obs", "d_d", "psi_tilde", "d_d_dot", "u")}
+    with pytest.raises(KeyError, match="reward input 'zone_gap' is missing: term u reads it"):
+        reward.evaluate(q)
+
+
+def test_heading_term_alone_reads_the_distance_term_it_does_not_sum():
+    w = replace(cached_phase("LP4").reward, terms=("psi",))
+    q = {"l": np.zeros(2), "d_d": np.array([4.0, 20.0]), "psi_tilde": np.array([0.05, 0.05])}
+    parts = reward_components(w, q, 2.5)
+    assert list(parts) == ["r_psi"]
+    # r_dd = 2.30779 > C_dd / 2 at 4 m, 0.338 at 20 m
+    np.testing.assert_allclose(parts["r_psi"], [2.5 * math.exp(-0.0025 / (2 * 0.17**2)), 0.0])

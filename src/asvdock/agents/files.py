@@ -27,9 +27,9 @@ from safetensors import SafetensorError, safe_open
 from safetensors.torch import save_file
 from torch import nn
 
+from asvdock.agents.registry import RegistryError, manifest, shipped_path
 from asvdock.sim.observations import Derivation, derivation
 from asvdock.sim.phase import load_phase
-from asvdock.util.config import data_path
 
 FORMAT = "asvdock-agent"
 RUN_AGENT = "agent.safetensors"
@@ -220,23 +220,30 @@ def write_agent_file(path: str | Path, tensors: dict[str, torch.Tensor], metadat
 
 
 def bundled_agents() -> dict[str, Path]:
-    """Bundled agents by name (``LP4``, ``LP5`` ...), from ``asvdock/data/agents``."""
-    folder = data_path("agents")
-    return {p.stem: p for p in sorted(folder.glob("*.safetensors"))} if folder.exists() else {}
+    """Shipped agents by versioned name (``LP5-v4`` ...; :mod:`asvdock.agents.registry`)."""
+    return {name: agent.path for name, agent in manifest().agents.items()}
 
 
 def resolve_agent_path(path_or_name: str | Path) -> Path:
-    """A bundled agent's file for a name, else the path itself; clear error if neither exists."""
-    bundled = bundled_agents()
-    if isinstance(path_or_name, str) and path_or_name in bundled:
-        return bundled[path_or_name]
+    """The file of an agent given as a shipped agent's versioned name or alias, an agent file or a run
+    directory; a clear error if it is none of them (with the closest shipped name, or where a retired
+    agent's file lies)."""
     path = Path(path_or_name)
-    if not path.exists():
-        names = ", ".join(bundled) or "none yet"
-        raise AgentFileError(f"no agent file '{path_or_name}' (bundled agents: {names})")
-    if path.is_dir():
-        return _run_agent(path)
-    return path
+    bare_name = isinstance(path_or_name, str) and len(path.parts) == 1 and not path_or_name.endswith(".safetensors")
+    if bare_name and path_or_name in {*manifest().agents, *manifest().aliases}:
+        return _shipped(path_or_name)
+    if path.exists():
+        return _run_agent(path) if path.is_dir() else path
+    if not bare_name:
+        raise AgentFileError(f"no agent file '{path_or_name}'")
+    return _shipped(path_or_name)
+
+
+def _shipped(name: str) -> Path:
+    try:
+        return shipped_path(name)
+    except RegistryError as error:
+        raise AgentFileError(str(error)) from error
 
 
 def _run_agent(run_dir: Path) -> Path:
@@ -347,3 +354,13 @@ def _validate(metadata: dict[str, Any], tensors: dict[str, torch.Tensor], path: 
         raise AgentFileError(f"{path}: metadata field 'normalisation' needs numbers clip_obs and epsilon")
     if torch.any(tensors["obs_var"] < 0):
         raise AgentFileError(f"{path}: obs_var has negative entries")
+
+
+def evolution_stages(metadata: dict[str, Any]) -> list[dict[str, Any]]:
+    """The CMA-ES stages an agent file records (``metadata["evolution"]`` and its ``previous`` chain), the
+    last stage first; empty for an agent that was not evolved."""
+    stages, record = [], metadata.get("evolution")
+    while record:
+        stages.append(record)
+        record = record.get("previous")
+    return stages

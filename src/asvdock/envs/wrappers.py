@@ -7,7 +7,7 @@ constant disturbance (a current) that leaves a steady offset is compensated:
 Two settings are named in :data:`SSE_MODES`: ``thesis`` (table 3.6: tiny gains, the
 integrator always runs) and ``gated`` (an asvdock variant: the integrator runs only
 while the vessel is within ``active_radius`` of the target, so it does not wind up
-during a long approach, and it can then afford gains 50 times larger; see docs/results.md).
+during a long approach, and it can then afford gains 50 times larger; see experiments/history/results-2026-12-20.md).
 """
 
 from __future__ import annotations

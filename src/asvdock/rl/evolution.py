@@ -138,16 +138,6 @@ class GenerationResult:
         }
 
 
-def evolution_stages(metadata: dict[str, Any]) -> list[dict[str, Any]]:
-    """The CMA-ES stages an agent file records (``metadata["evolution"]`` and its ``previous`` chain), the
-    last stage first; empty for an agent that was not evolved."""
-    stages, record = [], metadata.get("evolution")
-    while record:
-        stages.append(record)
-        record = record.get("previous")
-    return stages
-
-
 def searched_parameters(actor: nn.Sequential, layers: tuple[int, ...]) -> list[nn.Parameter]:
     """The weights and biases of the chosen linear layers of ``actor`` (0 = the first linear layer)."""
     linear = [module for module in actor if isinstance(module, nn.Linear)]

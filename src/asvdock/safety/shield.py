@@ -73,7 +73,8 @@ action (3125 with five actions, 625 with four), each held for each of these time
 backup manoeuvre: from a ship a few centimetres off a wall, turning clear takes seconds of full thrust
 (``tests/test_shield.py``: the escape from LP2-a's test episode 468 is held 8 s)."""
 DEFAULT_HORIZON_S = 120.0
-"""[s] Prediction horizon: full astern stops a ship from sea (2-3.5 m/s) in 75-85 s (benchmarks/sea_starts.py)."""
+"""[s] Prediction horizon: full astern stops a ship from sea (2-3.5 m/s) in 75-85 s
+(experiments/agent-analysis/sea_starts.py)."""
 
 
 class ContactShield:

@@ -14,7 +14,7 @@ thesis phases are bundled in ``asvdock/data/phases``; a user's own file may
 from __future__ import annotations
 
 import csv
-from dataclasses import dataclass, field, fields, replace
+from dataclasses import dataclass, field, replace
 from difflib import get_close_matches
 from pathlib import Path
 from typing import Any
@@ -24,6 +24,7 @@ import numpy as np
 from asvdock.model.harbour import Harbour, load_harbour
 from asvdock.model.vessel import ACTION_NAMES
 from asvdock.sim.observations import expand, state_vector_of
+from asvdock.sim.rewards import RewardConfig, reward_config
 from asvdock.util.config import (
     ConfigError,
     as_array,
@@ -35,9 +36,6 @@ from asvdock.util.config import (
     read_toml,
     require,
 )
-
-REWARD_TERMS = ("obs", "dd", "psi", "fa", "ddot", "u", "rate", "brake", "shield", "brake_hull")
-"""Reward components of spec section 6, by the suffix of their name (``r_obs`` ...)."""
 
 BUNDLED_PHASES = ("LP1-a", "LP1-eta", "LP2-a", "LP2-eta", "LP3", "LP4", "LP4-penalty", "LP4-extended", "LP5")
 """The thesis's phases, unchanged."""
@@ -76,62 +74,6 @@ VARIANT_PHASES = (
 )
 """Bundled variants that are not in the thesis (each file says what it changes and why)."""
 KNOWN_PHASES = BUNDLED_PHASES + VARIANT_PHASES
-
-
-@dataclass(frozen=True)
-class RewardConfig:
-    """Reward terms and weights (spec section 6, thesis table 3.3)."""
-
-    terms: tuple[str, ...]
-    """Which components are summed: a subset of :data:`REWARD_TERMS`."""
-    C_obsT: float = -600.0
-    """Reward on contact (l = 1), which ends the episode."""
-    C_obs: float = -2.5
-    """Scale of the obstacle-proximity Gaussian."""
-    s_obs: float = 1.0
-    """Width of the obstacle Gaussian [m]."""
-    C_dd: float = 2.5
-    """Scale of the distance-to-target Gaussian."""
-    s_dd: float = 10.0
-    """Width of the distance Gaussian [m] (30 for DDPG, table 3.4)."""
-    C_psi: float = 2.5
-    """Scale of the heading Gaussian."""
-    s_psi: float = 0.17
-    """Width of the heading Gaussian [rad]."""
-    C_fa: float = 5.0
-    """Scale of the overlap Gaussian."""
-    s_fa: float = 0.4
-    """Width of the overlap Gaussian (in units of f_a)."""
-    C_ddot: float = 1.0
-    """Reward per m/s of approach speed, saturated at ddot_saturation."""
-    ddot_saturation: float = 1.0
-    """Approach speed [m/s] above which r_ddot stays at C_ddot."""
-    C_u: float = -5.0
-    """Reward per step for surge above the limit inside the harbour."""
-    speed_margin: float = 0.0
-    """r_u also applies this far [m] outside the harbour (0: inside only, the thesis). Thesis 5.3
-    proposes penalising speed already while the vessel gets closer to the harbour."""
-    zone_deceleration: float = 0.0
-    """[m/s^2] With a > 0, r_u also applies outside the harbour wherever slowing down at a could no longer
-    bring the surge to the limit by the zone's edge, u^2 > limit^2 + 2 a zone_gap (variants; not in the
-    thesis): the braking term's test for a wall, applied to the speed zone. 0: off."""
-    speed_limit_margin: float = 0.0
-    """[m/s] r_u already applies to surge above the harbour's limit less this (variants; not in the
-    thesis): a margin below the limit the agent is judged on, as a pilot keeps, so that a small overshoot
-    of its target speed stays legal. The evaluation's speed violation keeps the harbour's own limit."""
-    C_f: float = -0.15
-    """Rate penalty per unit of |f_dot| / f_range (thesis 4.7)."""
-    C_a: float = -0.15
-    """Rate penalty per unit of |alpha_dot| / alpha_range (thesis 4.7)."""
-    C_brake: float = -1.0
-    """Reward per step while the vessel closes on the closest obstacle too fast to stop before it
-    (variants; not in the thesis)."""
-    brake_deceleration: float = 0.04
-    """[m/s^2] Deceleration the braking terms assume: too fast is closing speed^2 > 2 a d_obs (r_brake,
-    and r_brake_hull with C_brake for the closing speed of the hull's closest vertex)."""
-    C_shield: float = -1.0
-    """Reward each step whose action leaves no safe way to stop: one step of it, then the contact
-    shield's stopping manoeuvre, predicts a contact or speeding in the zone (asvdock.safety.shield; variants)."""
 
 
 @dataclass(frozen=True)
@@ -385,22 +327,8 @@ def _observations(table: dict[str, Any], where: str) -> tuple[str, ...]:
 
 
 def _reward(table: dict[str, Any], where: str) -> RewardConfig:
-    terms = tuple(require(table, "terms", where))
-    unknown = [t for t in terms if t not in REWARD_TERMS]
-    if unknown:
-        raise ConfigError(f"{where}.terms: unknown term(s) {unknown}; known: {list(REWARD_TERMS)}")
-    known = {f.name for f in fields(RewardConfig)} - {"terms"}
-    extra = set(table) - known - {"terms"}
-    if extra:
-        raise ConfigError(f"{where}: unknown weight(s) {sorted(extra)}")
-    weights = {key: as_float(value, f"{where}.{key}") for key, value in table.items() if key != "terms"}
-    for width in ("s_obs", "s_dd", "s_psi", "s_fa", "ddot_saturation", "brake_deceleration"):
-        if weights.get(width, 1.0) <= 0:
-            raise ConfigError(f"{where}.{width}: must be positive")
-    for setting in ("speed_margin", "speed_limit_margin", "zone_deceleration"):
-        if weights.get(setting, 0.0) < 0:
-            raise ConfigError(f"{where}.{setting}: must be zero or positive")
-    return RewardConfig(terms=terms, **weights)
+    """The ``[reward]`` table: ``terms``, names of :data:`asvdock.sim.rewards.REWARD_TERMS`, and their weights."""
+    return reward_config(table, where)
 
 
 def _share(table: dict[str, Any], key: str, where: str) -> float:

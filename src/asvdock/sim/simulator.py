@@ -192,7 +192,7 @@ class DockingSimulator:
         self.measurements: Measurements | None = None
         self._vertex_gaps: tuple[np.ndarray, np.ndarray] | None = None
         self._action_shape = (n, len(self.action_indices))
-        self._rate_penalty = "rate" in phase.reward.terms
+        self._rate_penalty = "action_change" in self.reward.inputs
         self._shield: ActionFilter | None = None
         self._replay_states = np.asarray(phase.start.replay_states).reshape(-1, 6)
         self._replay_currents = np.asarray(phase.start.replay_currents).reshape(-1, 2)
@@ -441,7 +441,7 @@ class DockingSimulator:
         unsafe = None
         if self.phase.shielded:
             action, unsafe = self._required_shield().filtered(action)
-        elif "shield" in self.phase.reward.terms:
+        elif "unsafe" in self.reward.inputs:
             unsafe = ~self._required_shield().stops_safely(action)
         physical = np.empty((self.num_vessels, 5))
         state = (self.eta, self.nu_r, self.elapsed)
@@ -465,10 +465,9 @@ class DockingSimulator:
             self.f_a_dot = (m.f_a - self.previous_f_a) / self.vessel.time_step
             self.previous_f_a = m.f_a
         change = self.action_change * self.vessel.action_scale if self._rate_penalty else None
-        reward, parts = self.reward.evaluate(
-            *(m.l, m.d_obs, m.d_d, m.psi_tilde, d_d_dot, m.nu[:, 0], m.zone_gap, m.f_a, change, self.action_range),
-            *(m.nu[:, 1], m.psi_tilde_obs, unsafe, m.hull_closing),
-        )
+        inputs = m.reward_inputs(d_d_dot)
+        inputs.update(action_change=change, action_range=self.action_range, unsafe=unsafe)
+        reward, parts = self.reward.evaluate(inputs)
         info = {
             **parts,
             "d_d": m.d_d,
