@@ -76,7 +76,7 @@ class Measurements:
     (``l = 0``; :attr:`Phase.fender_speed`); None where the quay has no fenders."""
 
     def reward_inputs(self, d_d_dot: np.ndarray) -> dict[str, np.ndarray | None]:
-        """The quantities :func:`asvdock.rewards.reward_components` reads, with the approach speed [m/s]."""
+        """The reward inputs measured here (:data:`asvdock.sim.rewards.REWARD_INPUTS`), with d_d_dot [m/s]."""
         return {
             "l": self.l,
             "h": self.h,
