@@ -14,6 +14,7 @@ from __future__ import annotations
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from difflib import get_close_matches
+from functools import cache
 from typing import Any
 
 import numpy as np
@@ -228,14 +229,25 @@ def state_vector_of(names: Sequence[str]) -> str:
     return "custom"
 
 
+@cache
+def _measured_prefix(names: tuple[str, ...]) -> int:
+    """How many of ``names`` are, from the start, the measurement kernel's rows in its order."""
+    count = 0
+    while count < min(len(names), len(MEASUREMENT_PREFIX)) and names[count] == MEASUREMENT_PREFIX[count]:
+        count += 1
+    return count
+
+
 def fill_observations(sim: Any, names: tuple[str, ...]) -> np.ndarray:
-    """Raw observations ``(N, len(names))`` of the simulator's vessels, in the order of ``names``."""
-    table = sim.measurements.table
-    if names == MEASUREMENT_PREFIX[: len(names)]:
-        return np.ascontiguousarray(table[: len(names)].T)
+    """Raw observations ``(N, len(names))`` of the simulator's vessels, in the order of ``names``: the leading
+    features that are the measurement kernel's rows copied as one block, the rest filled one by one."""
+    table, prefix = sim.measurements.table, _measured_prefix(names)
+    if prefix == len(names):
+        return np.ascontiguousarray(table[:prefix].T)
     obs = np.empty((len(names), sim.num_vessels))
-    for row, name in enumerate(names):
-        obs[row] = FEATURES[name].fill(sim)
+    obs[:prefix] = table[:prefix]
+    for row in range(prefix, len(names)):
+        obs[row] = FEATURES[names[row]].fill(sim)
     return np.ascontiguousarray(obs.T)
 
 

@@ -24,7 +24,7 @@ import numpy as np
 from asvdock.model.harbour import Harbour, load_harbour
 from asvdock.model.vessel import ACTION_NAMES
 from asvdock.sim.observations import expand, state_vector_of
-from asvdock.sim.rewards import RewardConfig, reward_config
+from asvdock.sim.rewards import RewardConfig, inputs_read, reward_config
 from asvdock.util.config import (
     ConfigError,
     as_array,
@@ -199,13 +199,13 @@ class Phase:
 
     @property
     def needs_overlap(self) -> bool:
-        """True if f_a must be computed (SV2 or the r_fa term)."""
-        return "f_a" in self.observations or "f_a_dot" in self.observations or "fa" in self.reward.terms
+        """True if f_a must be computed: an input observes it or a reward term reads it."""
+        return "f_a" in self.observations or "f_a_dot" in self.observations or "f_a" in inputs_read(self.reward.terms)
 
     @property
     def needs_zone_gap(self) -> bool:
-        """True if the distance outside the harbour must be computed (the r_u term or the zone input)."""
-        return "u" in self.reward.terms or "zone_gap" in self.observations
+        """True if the distance outside the harbour must be computed: observed or read by a reward term."""
+        return "zone_gap" in self.observations or "zone_gap" in inputs_read(self.reward.terms)
 
 
 def observing(phase: Phase, observation_names: tuple[str, ...] | None) -> Phase:

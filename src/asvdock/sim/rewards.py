@@ -555,6 +555,29 @@ PASS_SOURCE = _pass_source()
 _reward_pass = _compiled_pass(PASS_SOURCE)
 
 
+def computed_terms(terms: tuple[str, ...]) -> np.ndarray:
+    """``(len(REWARD_TERMS),)`` bool: the terms the pass evaluates for a phase summing ``terms``: those, and
+    every term whose value one of them reads."""
+    names = tuple(REWARD_TERMS)
+    computed = np.array([name in terms for name in names])
+    for index in reversed(range(len(names))):  # a term reads only earlier terms' values
+        if computed[index]:
+            for name in REWARD_TERMS[names[index]].inputs:
+                if name in _TERM_VALUES:
+                    computed[_TERM_VALUES[name]] = True
+    return computed
+
+
+def _readers(computed: np.ndarray) -> dict[str, str]:
+    names = tuple(REWARD_TERMS)
+    return {name: term for term in reversed(names) if computed[names.index(term)] for name in REWARD_TERMS[term].inputs}
+
+
+def inputs_read(terms: tuple[str, ...]) -> frozenset[str]:
+    """The named inputs (:data:`REWARD_INPUTS`) that a phase summing ``terms`` reads."""
+    return frozenset(name for name in _readers(computed_terms(terms)) if name in REWARD_INPUTS)
+
+
 class PhaseReward:
     """The reward of one phase: ``PhaseReward(w, speed_limit).evaluate(inputs)`` gives the total and the terms.
 
@@ -569,16 +592,9 @@ class PhaseReward:
         self.terms = tuple(name for name in names if name in w.terms)
         """The phase's terms, in the order they are summed."""
         summed = np.array([name in w.terms for name in names])
-        computed = summed.copy()
-        for index in reversed(range(len(names))):  # a term reads only earlier terms' values
-            if computed[index]:
-                for name in REWARD_TERMS[names[index]].inputs:
-                    if name in _TERM_VALUES:
-                        computed[_TERM_VALUES[name]] = True
+        computed = computed_terms(w.terms)
         self._flags = (summed, computed)
-        self._readers = {
-            name: term for term in reversed(names) if computed[names.index(term)] for name in REWARD_TERMS[term].inputs
-        }
+        self._readers = _readers(computed)
         """Input -> a term of the pass that reads it (for errors)."""
         self.inputs = tuple(name for name in _ARRAY_INPUTS if name in self._readers)
         """The inputs :meth:`evaluate` needs, by name."""

@@ -370,7 +370,7 @@ class DockingSimulator:
         """True if the phase filters its actions (``shielded``), rewards them by the shield (the ``shield``
         term) or keeps only ``recoverable`` starts: then :meth:`attach_shield` must give it one."""
         phase = self.phase
-        return phase.shielded or "shield" in phase.reward.terms or phase.start.recoverable
+        return phase.shielded or "unsafe" in self.reward.inputs or phase.start.recoverable
 
     def attach_shield(self, shield: ActionFilter) -> None:
         """Give the simulator the safety filter its phase needs (:attr:`needs_shield`); built on this
