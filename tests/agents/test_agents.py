@@ -9,7 +9,14 @@ import numpy as np
 import pytest
 import torch
 
-from asvdock.agents.files import Agent, AgentFileError, bundled_agents, load_agent, write_agent_file
+from asvdock.agents.files import (
+    Agent,
+    AgentFileError,
+    bundled_agents,
+    load_agent,
+    portable_reference,
+    write_agent_file,
+)
 from asvdock.sim.phase import load_phase, observing
 
 
@@ -32,6 +39,48 @@ def _agent_file(path, phase="LP4", output="linear", sizes=(9, 16, 16, 5)):
         "normalisation": {"clip_obs": 10.0, "epsilon": 1e-8},
     }
     return write_agent_file(path, tensors, metadata), tensors
+
+
+@pytest.mark.parametrize(
+    ("recorded", "kept"),
+    [
+        ("/home/someone/runs/lp4-precise", "lp4-precise"),
+        ("configs/experiments/lp5-speeding-starts.csv", "lp5-speeding-starts.csv"),
+        ("/work/exp/evolve/lp2-a-pool/agent.safetensors", "lp2-a-pool"),
+        ("exp/evolve/lp3/agents/step-000602347833.safetensors", "lp3:step-000602347833"),
+        ("C:\\runs\\lp3\\agent.safetensors", "lp3"),
+        ("LP4-v3", "LP4-v3"),
+    ],
+)
+def test_paths_in_agent_metadata_keep_only_their_run_or_file_name(recorded, kept):
+    assert portable_reference(recorded) == kept
+
+
+def test_a_written_agent_file_keeps_no_folder_of_the_machine(tmp_path):
+    path, tensors = _agent_file(tmp_path / "a.safetensors")
+    metadata = load_agent(path).metadata
+    metadata["config"] = {
+        "init_from": str(tmp_path / "runs" / "lp4"),
+        "phase_overrides": {"start": {"replay_file": str(tmp_path / "s.csv")}},
+    }
+    metadata["evolution"] = {"settings": {"agent": str(tmp_path / "e" / "agent.safetensors")}, "previous": None}
+    written = load_agent(write_agent_file(tmp_path / "b.safetensors", tensors, metadata)).metadata
+    assert written["config"] == {"init_from": "lp4", "phase_overrides": {"start": {"replay_file": "s.csv"}}}
+    assert written["evolution"]["settings"]["agent"] == "e"
+
+
+def _strings(value):
+    if isinstance(value, dict):
+        return [s for item in value.values() for s in _strings(item)]
+    if isinstance(value, list):
+        return [s for item in value for s in _strings(item)]
+    return [value] if isinstance(value, str) else []
+
+
+@pytest.mark.parametrize("name", sorted(bundled_agents()))
+def test_shipped_agent_metadata_holds_no_machine_path(name):
+    metadata = load_agent(name).metadata
+    assert not [s for s in _strings(metadata) if "/" in s or "\\" in s]
 
 
 def test_act_applies_normalisation_clipping_and_the_network(tmp_path):

@@ -18,7 +18,7 @@ import os
 import tempfile
 from dataclasses import dataclass
 from itertools import pairwise
-from pathlib import Path
+from pathlib import Path, PurePosixPath
 from typing import Any
 
 import numpy as np
@@ -202,11 +202,51 @@ def tensor_digest(tensors: dict[str, torch.Tensor]) -> str:
     return digest.hexdigest()
 
 
+PROVENANCE_KEYS = ("config", "evolution")
+"""Metadata sections that record how an agent was made; the paths in them are kept without their folders."""
+
+
+def portable_reference(value: str) -> str:
+    """A path recorded in agent metadata without the folders of the machine it was made on: a run folder or
+    file by its name (``/work/runs/lp4-precise`` -> ``lp4-precise``), a run's agent file by its run
+    (``.../lp3/agent.safetensors`` -> ``lp3``), a kept step by run and step (``lp3:step-000602347833``).
+    A name without a folder (a shipped agent, a phase) is kept as it is."""
+    if "/" not in value and "\\" not in value:
+        return value
+    path = PurePosixPath(value.replace("\\", "/"))
+    if path.name == RUN_AGENT:
+        return path.parent.name
+    if path.parent.name == "agents":
+        return f"{path.parent.parent.name}:{path.stem}"
+    return path.name
+
+
+def portable_metadata(metadata: dict[str, Any]) -> dict[str, Any]:
+    """``metadata`` with every path in its provenance sections made portable (:func:`portable_reference`)."""
+
+    def portable(value: Any) -> Any:
+        if isinstance(value, str):
+            return portable_reference(value)
+        if isinstance(value, dict):
+            return {key: portable(item) for key, item in value.items()}
+        if isinstance(value, list | tuple):
+            return [portable(item) for item in value]
+        return value
+
+    return {key: portable(value) if key in PROVENANCE_KEYS else value for key, value in metadata.items()}
+
+
 def write_agent_file(path: str | Path, tensors: dict[str, torch.Tensor], metadata: dict[str, Any]) -> Path:
-    """Write tensors and metadata (plus format fields and digest) to a safetensors file, atomically."""
+    """Write tensors and metadata (plus format fields and digest) to a safetensors file, atomically; paths
+    in the metadata keep no folders of this machine (:func:`portable_metadata`)."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    metadata = {**metadata, "format": FORMAT, "format_version": FORMAT_VERSION, "tensor_sha256": tensor_digest(tensors)}
+    metadata = {
+        **portable_metadata(metadata),
+        "format": FORMAT,
+        "format_version": FORMAT_VERSION,
+        "tensor_sha256": tensor_digest(tensors),
+    }
     handle, temporary = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
     os.close(handle)
     try:
