@@ -20,6 +20,18 @@ def cached_phase(name: str):
     return load_phase(name)
 
 
+WALL_INPUTS = tuple(f"{kind}_{vertex}" for kind in ("near", "closing") for vertex in range(5))
+"""The wall inputs of the five-vertex safety hull (clearance and closing speed per vertex)."""
+SHIELD_TERM = {"reward": {"terms": ["dd", "obs", "ddot", "shield"], "C_shield": -2.0}}
+"""LP3's reward with the shield term, as a phase override."""
+
+
+def variant_phase(base: str, **table):
+    """A bundled phase with ``table`` merged over it (a variant built in the test, not shipped), e.g.
+    ``variant_phase("LP4-brake", observations=["SV1", "x_near", "y_near", "u_r", "v_r"])``."""
+    return load_phase(base, overrides=table)
+
+
 def thesis_rows() -> list[dict[str, str]]:
     """Rows of the bundled ``thesis_tables.csv`` (comment lines skipped)."""
     with data_path("thesis_tables.csv").open() as stream:

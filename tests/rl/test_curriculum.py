@@ -14,6 +14,7 @@ from asvdock.rl.runner import build_env, build_model, train
 from asvdock.rl.transfer import transfer_from_run
 from asvdock.sim.phase import load_phase
 from asvdock.util.config import ConfigError
+from conftest import WALL_INPUTS, variant_phase
 from training_helpers import tiny_config
 
 
@@ -261,17 +262,20 @@ def test_an_agent_file_starts_the_actor_and_keeps_a_fresh_critic(lp4_run):
 
 
 @pytest.mark.parametrize(
-    ("name", "phase", "overrides"),
-    [("LP4", "LP4-brake", {}), ("LP5", "LP5-brake-zone", {"bounded_mean": True})],
+    ("name", "phase", "table", "overrides"),
+    [
+        ("LP4", "LP4-brake", {}, {}),
+        ("LP5", "LP5-brake", {"observations": ["SV3", "x_near", "y_near", "zone_gap"]}, {"bounded_mean": True}),
+    ],
 )
-def test_a_bundled_agent_name_starts_a_run_as_the_agent(name, phase, overrides):
+def test_a_bundled_agent_name_starts_a_run_as_the_agent(name, phase, table, overrides):
     from asvdock.agents.files import load_agent
 
     agent = load_agent(name)
     arch = {"pi": [64, 64], "vf": [64, 64]}
-    target, target_env = _target_model_from_agent(name, phase, net_arch=arch, **overrides)
+    target, target_env = _target_model_from_agent(name, phase, net_arch=arch, phase_overrides=table, **overrides)
     obs = np.random.default_rng(2).normal(0, 20, size=(16, agent.observation_dim))
-    names = load_phase(phase).observation_names
+    names = variant_phase(phase, **table).observation_names
     extended = np.zeros((len(obs), len(names)))
     extended[:, [names.index(n) for n in agent.observation_names]] = obs
     extended[:, len(agent.observation_names) :] = 150.0  # zone_gap, new: zero input weights
@@ -329,7 +333,13 @@ def test_the_wall_inputs_new_to_an_agent_take_the_statistics_asked_for(statistic
 
     agent = load_agent("LP4")
     arch = {"pi": [64, 64], "vf": [64, 64]}
-    _, venv = _target_model_from_agent("LP4", "LP4-walls", net_arch=arch, new_input_statistics=statistics)
+    _, venv = _target_model_from_agent(
+        "LP4",
+        "LP4-brake",
+        net_arch=arch,
+        new_input_statistics=statistics,
+        phase_overrides={"observations": ["SV1", "x_near", "y_near", *WALL_INPUTS]},
+    )
     np.testing.assert_allclose(venv.obs_rms.mean[: agent.observation_dim], agent.obs_mean)
     new_mean, new_var = venv.obs_rms.mean[agent.observation_dim :], venv.obs_rms.var[agent.observation_dim :]
     if statistics == "raw":

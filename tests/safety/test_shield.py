@@ -13,6 +13,7 @@ from asvdock.safety import shielded_simulator
 from asvdock.safety.shield import ContactShield
 from asvdock.sim.phase import load_phase
 from asvdock.sim.simulator import DockingSimulator
+from conftest import SHIELD_TERM, variant_phase
 
 TOWARDS_WEST_WALL = [[495.5, 579.0, -0.31, 0.16, 0.0, 0.0]]
 """An LP3 start beside the west wall (a contact of the bundled LP3 agent)."""
@@ -77,7 +78,7 @@ def test_horizon_must_be_positive():
 
 
 def test_the_shield_term_marks_the_steps_whose_action_leaves_no_safe_stop():
-    phase = load_phase("LP3-shield")
+    phase = variant_phase("LP3-near-field", **SHIELD_TERM)
     bare = DockingSimulator(phase, 2)  # the simulator never builds a shield itself
     bare.reset(np.random.default_rng(0))
     with pytest.raises(ValueError, match="needs a contact shield"):
@@ -143,7 +144,7 @@ def test_the_compiled_prediction_is_the_numpy_one(name, current, station_keeping
 
 
 def test_a_shielded_phase_applies_the_shield_inside_the_step():
-    phase = load_phase("LP3-shielded")
+    phase = variant_phase("LP3-near-field", shielded=True, **SHIELD_TERM)
     sim = shielded_simulator(phase, 1)
     sim.reset(np.random.default_rng(0), states=np.array(TOWARDS_WEST_WALL))
     hard_turn = np.array([[1.0, 1.0, -1.0, -1.0]])

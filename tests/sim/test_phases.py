@@ -10,7 +10,7 @@ from asvdock.sim.observations import FEATURES, STATE_VECTORS
 from asvdock.sim.phase import BUNDLED_PHASES, load_phase, observing
 from asvdock.sim.simulator import DockingSimulator
 from asvdock.util.config import ConfigError
-from conftest import cached_phase
+from conftest import WALL_INPUTS, cached_phase, variant_phase
 
 EXPECTED = {
     "LP1-a": ("SV2", {"fa", "obs"}),
@@ -187,7 +187,7 @@ def test_recoverable_starts_are_the_phases_less_those_the_shield_cannot_keep_cle
     from asvdock.safety.shield import ContactShield
 
     draws = []
-    for phase in (cached_phase(name), load_phase(f"{name}-recoverable")):
+    for phase in (cached_phase(name), variant_phase(name, start={"recoverable": True})):
         sim = shielded_simulator(phase, 2000)
         eta, nu_r, _, speed, direction = sim.sample_starts(np.random.default_rng(7), 2000)
         draws.append((eta, ContactShield(sim).recoverable(eta, nu_r, speed, direction)))
@@ -338,7 +338,7 @@ def test_lp5_sea_starts_arrive_fast_and_can_brake(vessel):
 def test_a_braking_margin_redraws_the_sea_starts_that_full_astern_keeps_only_just_under_the_limit():
     plain, margin = (
         DockingSimulator(cached_phase("LP5"), 2000),
-        DockingSimulator(load_phase("LP5-braking-margin"), 2000),
+        DockingSimulator(variant_phase("LP5", start={"admissible_margin": 0.2}), 2000),
     )
     assert margin.phase.start.admissible_margin == 0.2
     eta, nu_r, _, speed, direction = plain.sample_starts(np.random.default_rng(9), 2000)
@@ -349,7 +349,6 @@ def test_a_braking_margin_redraws_the_sea_starts_that_full_astern_keeps_only_jus
 
 
 NEAR_FIELD = ("x_near", "y_near")
-WALLS = (*(f"near_{k}" for k in range(5)), *(f"closing_{k}" for k in range(5)))
 
 
 def test_observing_appends_the_inputs_an_agent_reads_to_the_phase_it_varies():
@@ -364,12 +363,13 @@ def test_observing_appends_the_inputs_an_agent_reads_to_the_phase_it_varies():
 
 
 def test_variant_phases_list_their_inputs_by_name_in_any_order():
-    assert cached_phase("LP4-brake-log").observation_names[-4:] == (*NEAR_FIELD, "u_r", "v_r")
-    zone = cached_phase("LP5-brake-zone")
+    log = variant_phase("LP4-brake", observations=["SV1", "x_near", "y_near", "u_r", "v_r"])
+    assert log.observation_names[-4:] == (*NEAR_FIELD, "u_r", "v_r")
+    zone = variant_phase("LP5-brake", observations=["SV3", "x_near", "y_near", "zone_gap"])
     assert zone.observation_names[-3:] == (*NEAR_FIELD, "zone_gap") and zone.needs_zone_gap
     assert zone.column("zone_gap") == len(zone.observation_names) - 1
-    walls = cached_phase("LP3-walls")
-    assert walls.observation_names == (*cached_phase("LP3-near-field").observation_names, *WALLS)
+    walls = variant_phase("LP3-near-field", observations=["SV1", "x_near", "y_near", *WALL_INPUTS])
+    assert walls.observation_names == (*cached_phase("LP3-near-field").observation_names, *WALL_INPUTS)
     seen = observing(cached_phase("LP3"), walls.observation_names)
     assert seen.observation_names == walls.observation_names and seen.start == cached_phase("LP3").start
     reordered = observing(cached_phase("LP4"), (*STATE_VECTORS["SV1"], "zone_gap", "u_r", *NEAR_FIELD))

@@ -22,7 +22,7 @@ from asvdock.sim.rewards import (
 )
 from asvdock.sim.simulator import DockingSimulator
 from asvdock.util.config import ConfigError
-from conftest import cached_phase
+from conftest import SHIELD_TERM, cached_phase, variant_phase
 
 # (l, d_obs, d_d, psi~, d_d_dot, u, h, f_a) of a few states: far, close, facing away, fast, in contact.
 STATES = {
@@ -191,7 +191,7 @@ def test_braking_term_penalises_closing_faster_than_the_vessel_can_stop():
 
 def test_hull_braking_term_reads_the_closest_vertex_closing_speed():
     """The r_brake test with the hull vertex's closing speed: a stern swinging at 0.4 m/s 1.5 m off a wall."""
-    w = replace(cached_phase("LP4-brake-hull").reward, terms=("brake_hull",))
+    w = replace(cached_phase("LP4-brake").reward, terms=("brake_hull",))
     d_obs = np.array([1.5, 1.5, 1.5, 0.05])
     closing = np.array([0.4, -0.4, 0.3, 0.1])
     q = {name: np.zeros(4) for name in ("l", "d_d", "psi_tilde", "d_d_dot", "u")}
@@ -200,7 +200,7 @@ def test_hull_braking_term_reads_the_closest_vertex_closing_speed():
 
 
 def test_shield_term_pays_its_weight_where_the_action_failed_the_check():
-    w = replace(cached_phase("LP3-shield").reward, terms=("shield",))
+    w = replace(variant_phase("LP3-near-field", **SHIELD_TERM).reward, terms=("shield",))
     q = {name: np.zeros(3) for name in ("l", "d_obs", "d_d", "psi_tilde", "d_d_dot", "u")}
     q["unsafe"] = np.array([True, False, True])
     np.testing.assert_array_equal(reward_components(w, q, 2.5)["r_shield"], [-2.0, 0.0, -2.0])

@@ -21,7 +21,7 @@ from asvdock.model.scene import near_fields
 from asvdock.model.vessel import euler_step, load_vessel, thrust
 from asvdock.sim.phase import load_phase
 from asvdock.sim.simulator import DockingSimulator, berth_rectangles, phase_scene
-from conftest import cached_phase, thesis_rows, thesis_state
+from conftest import WALL_INPUTS, cached_phase, thesis_rows, thesis_state, variant_phase
 from model.test_harbour import transformed_layout
 
 
@@ -206,9 +206,9 @@ def test_near_field_inputs_follow_the_target_offset_close_by_and_saturate_far_aw
     )
 
 
-@pytest.mark.parametrize("name", ["LP5-near-field", "LP4-extended-brake"])
-def test_near_field_inputs_follow_the_other_state_vectors_too(name):
-    phase = cached_phase(name)
+@pytest.mark.parametrize(("base", "state_vector"), [("LP5-near-field", "SV3"), ("LP4-extended-precise", "SV4")])
+def test_near_field_inputs_follow_the_other_state_vectors_too(base, state_vector):
+    phase = variant_phase(base, observations=[state_vector, "x_near", "y_near"])
     base = DockingSimulator(without(phase, "x_near", "y_near"), 64)
     sim = DockingSimulator(phase, 64)
     obs = sim.reset(np.random.default_rng(5))
@@ -217,7 +217,7 @@ def test_near_field_inputs_follow_the_other_state_vectors_too(name):
     np.testing.assert_allclose(obs[:, -2:], near_fields(obs[:, 0], obs[:, 1]).T)
 
 
-@pytest.mark.parametrize("name", ["LP4-brake-log", "LP5-precise"])
+@pytest.mark.parametrize("name", ["LP4-brake", "LP5-precise"])
 def test_speed_log_inputs_are_the_velocity_through_the_water_and_show_the_current(name):
     phase = with_inputs(cached_phase(name), "u_r", "v_r")
     states = np.array([[600.0, 650.0, 0.3, 1.0, 0.2, 0.0], [600.0, 640.0, -2.0, -0.5, 0.0, 0.01]])
@@ -233,7 +233,7 @@ def test_speed_log_inputs_are_the_velocity_through_the_water_and_show_the_curren
 
 
 def test_wall_inputs_are_each_hull_vertex_clearance_and_its_closing_speed():
-    phase = cached_phase("LP4-walls")
+    phase = variant_phase("LP4-brake", observations=["SV1", "x_near", "y_near", *WALL_INPUTS])
     states = np.array(
         [
             [600.0, 650.0, 0.3, 1.0, 0.2, 0.01],
@@ -266,7 +266,7 @@ def test_wall_inputs_are_each_hull_vertex_clearance_and_its_closing_speed():
 def test_wall_inputs_need_a_five_vertex_safety_hull():
     four_corners = replace(load_vessel(), hull=load_vessel().hull[:4])
     with pytest.raises(ValueError, match="safety hull has 4"):
-        DockingSimulator(cached_phase("LP4-walls"), 1, vessel=four_corners)
+        DockingSimulator(variant_phase("LP4", observations=["SV1", *WALL_INPUTS]), 1, vessel=four_corners)
     DockingSimulator(cached_phase("LP4"), 1, vessel=four_corners)  # without the wall inputs any hull will do
 
 
@@ -350,7 +350,7 @@ def test_step_advances_as_the_public_thrust_and_euler_functions(phase_name):
 
 
 def test_zone_input_is_the_distance_into_the_speed_zone_saturated():
-    phase = cached_phase("LP5-brake-zone")
+    phase = variant_phase("LP5-brake", observations=["SV3", "x_near", "y_near", "zone_gap"])
     states = np.array(
         [[700.0, 600.0, 0.0, 1.0, 0.0, 0.0], [400.0, 800.0, -0.5, 3.0, 0.0, 0.0], [500.0, 3000.0, -0.5, 3.0, 0.0, 0.0]]
     )

@@ -18,6 +18,7 @@ from asvdock.viz.figures import (
     summary_figure,
     trajectory_figure,
 )
+from conftest import SHIELD_TERM, variant_phase
 
 
 @pytest.fixture(scope="module")
@@ -73,10 +74,12 @@ def test_reward_map_values_at_and_away_from_the_berth():
     assert np.nanmax(turned["r_dd"]) == 0.0  # facing away: no distance reward (eq. 3.23b)
 
 
-@pytest.mark.parametrize("name", ["LP5-brake", "LP3-shield"])
-def test_reward_map_of_a_variant_with_motion_terms_shows_its_static_terms(name):
-    plain = reward_map(load_phase("LP3" if name == "LP3-shield" else "LP5"), spacing=50.0)[2]
-    maps = reward_map(load_phase(name), spacing=50.0)[2]
+@pytest.mark.parametrize(
+    ("base", "plain_name", "table"), [("LP5-brake", "LP5", {}), ("LP3-near-field", "LP3", SHIELD_TERM)]
+)
+def test_reward_map_of_a_variant_with_motion_terms_shows_its_static_terms(base, plain_name, table):
+    plain = reward_map(load_phase(plain_name), spacing=50.0)[2]
+    maps = reward_map(variant_phase(base, **table), spacing=50.0)[2]
     assert set(maps) == set(plain)
 
 
