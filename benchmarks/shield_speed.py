@@ -24,11 +24,12 @@ import numpy as np  # noqa: E402
 
 from asvdock.envs import DockingVectorEnv  # noqa: E402
 from asvdock.safety.shield import ContactShield  # noqa: E402
-from asvdock.sim.phase import load_phase  # noqa: E402
+from asvdock.sim.phase import Phase, load_phase  # noqa: E402
 from asvdock.sim.simulator import DockingSimulator  # noqa: E402
 
-PAIRS = (("LP3-near-field", "LP3-shield"), ("LP4-brake", "LP4-shield"), ("LP5-brake", "LP5-shield"))
-"""(phase, the same phase with the shield term)."""
+PHASES = ("LP3-near-field", "LP4-brake", "LP5-brake")
+SHIELD_WEIGHT = -2.0
+"""C_shield of the shield term added to each phase's reward (its value in the experiments, docs/training.md)."""
 STRANDED = ("LP2-a", [643.79, 545.12, -0.535, 0.46, 0.0, 0.0])
 """A start whose backup manoeuvre touches (tests/test_shield.py: UNRECOVERABLE_LP2_START)."""
 
@@ -68,7 +69,13 @@ def escape_ms(repeats: int) -> float:
     return best_ms(search, repeats)
 
 
-def env_step_ms(phase: str, n: int, repeats: int) -> float:
+def with_shield_term(name: str) -> Phase:
+    """The phase with the shield term r_shield added to its reward."""
+    terms = [*load_phase(name).reward.terms, "shield"]
+    return load_phase(name, overrides={"reward": {"terms": terms, "C_shield": SHIELD_WEIGHT}})
+
+
+def env_step_ms(phase: str | Phase, n: int, repeats: int) -> float:
     env = DockingVectorEnv(n, phase=phase)
     env.reset(seed=0)
     rng = np.random.default_rng(0)
@@ -82,7 +89,8 @@ def main() -> None:
     args = parser.parse_args()
     print("| phase | N | stops_safely [ms] | env step [ms] | env step with r_shield [ms] |")
     print("|---|---:|---:|---:|---:|")
-    for plain, shielded in PAIRS:
+    for plain in PHASES:
+        shielded = with_shield_term(plain)
         for n in (64, 500):
             print(
                 f"| {plain} | {n} | {prediction_ms(plain, n, args.repeats):.2f} | "

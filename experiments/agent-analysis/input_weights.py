@@ -6,7 +6,7 @@ For each agent (a bundled name or an agent file) prints, per observation, the Eu
 column of the actor's first linear layer that multiplies it. The network sees each input normalised
 (``Agent.normalise``), so the norms are comparable across inputs: an input added at zero weight (a
 variant's new inputs, docs/training.md) that training has not taken up keeps a norm near 0. Used in
-configs/experiments/README.md.
+experiments/training-studies/configs/README.md.
 """
 
 from __future__ import annotations

@@ -9,7 +9,7 @@ which the network's output lies beyond the bound of ``saturation_penalty`` and t
 for an agent with SB3's linear mean, the mean beyond the action clip (1), where noise of the printed
 standard deviation never changes the applied action; for one with the mean bounded by tanh, the
 output before the tanh beyond 2, where tanh' is below 0.07 and scales the policy gradient on the mean
-down by as much. Used in docs/training.md and configs/experiments/README.md.
+down by as much. Used in docs/training.md and experiments/training-studies/configs/README.md.
 """
 
 from __future__ import annotations

@@ -1,9 +1,9 @@
 """States shortly before an agent's contacts, written as a replay file to practise those moments.
 
     asvdock evaluate LP3 --phase LP3-near-field --episodes 4000 --seed 11 --out runs/mine-lp3-11 \
-        --failed-starts configs/experiments/lp3-failed-starts-5.csv
-    python experiments/agent-analysis/pre_contact_states.py LP3 configs/experiments/lp3-failed-starts-5.csv \
-        --phase LP3-near-field --leads 5 15 30 --out configs/experiments/lp3-pre-contact-states.csv
+        --failed-starts experiments/training-studies/configs/lp3-failed-starts-5.csv
+    python experiments/agent-analysis/pre_contact_states.py LP3 experiments/training-studies/configs/lp3-failed-starts-5.csv \
+        --phase LP3-near-field --leads 5 15 30 --out experiments/training-studies/configs/lp3-pre-contact-states.csv
 
 Replaying the starts an agent failed (``replay_file``) trains it on whole episodes again, but an LP3
 contact comes a median 146 s into the episode (of the 124 contacts in lp3-failed-starts-5.csv; this

@@ -14,7 +14,7 @@ evaluation's ``metrics.csv``, which ``asvdock evolve --replay-file`` and a phase
 read (every row counts: the file has no ``success`` column)::
 
     python experiments/agent-analysis/redrawn_starts.py LP5 LP5-braking-margin --starts 200000 --seed 21 \
-        --write configs/experiments/lp5-tight-braking-starts.csv
+        --write experiments/training-studies/configs/lp5-tight-braking-starts.csv
 
 ``--figure STEM`` also draws the harbour with the redrawn starts' hulls (STEM.png and STEM.svg)::
 

@@ -4,8 +4,8 @@
 far ones, LP5's unsafe sea starts) the share of starts is larger. A start counts as replayed when it
 lies within the jitter of a replayed state and has that state's velocity::
 
-    python experiments/agent-analysis/replay_share.py configs/experiments/lp3-near-field-replay.toml \\
-        configs/experiments/lp2-eta-precise-replay.toml
+    python experiments/agent-analysis/replay_share.py experiments/training-studies/configs/lp3-near-field-replay.toml \\
+        experiments/training-studies/configs/lp2-eta-precise-replay.toml
 
 Run from the directory the configs' ``replay_file`` paths are relative to (the repository root).
 """

@@ -13,11 +13,11 @@ first lies wholly inside (h = 1) beside full astern's from the same start, and i
 and mean |sway force Y| [kN] before then: a ship whose X is near zero or forward has not braked astern
 and slows by hull drag alone; then counts the episodes the agent still sails above the limit. Since
 the rows only name starts, ``METRICS`` may also be a replay file of speeding starts (another agent's
-``--failed-starts``, such as ``configs/experiments/lp5-speeding-starts.csv``), to see whether a new
+``--failed-starts``, such as ``experiments/training-studies/configs/lp5-speeding-starts.csv``), to see whether a new
 agent keeps to the limit from them. With ``--brake-first SECONDS`` too it sails those episodes once more
 with full astern for their first SECONDS, then the agent, and prints the share that still speeds and
 the mean return (the phase's reward) of both ways. ``--write-speeding CSV`` writes the rows with a
-violation, a replay file of speeding starts (``configs/experiments/lp5-speeding-starts-2.csv``). Used
+violation, a replay file of speeding starts (``experiments/training-studies/configs/lp5-speeding-starts-2.csv``). Used
 in experiments/history/results-2026-12-20.md.
 """
 

@@ -45,10 +45,10 @@ BUNDLE = {
 
 Every run comes from a committed config (the first line of each names its command):
 
-- ``runs/bundle``: ``asvdock curriculum --config configs/bundled-agents.toml --out runs/bundle`` (the
-  thesis phases), then ``configs/precise-agents.toml`` into the same directory (LP3-precise);
+- ``runs/bundle``: ``asvdock curriculum --config experiments/training-studies/configs/bundled-agents.toml --out runs/bundle`` (the
+  thesis phases), then ``experiments/training-studies/configs/precise-agents.toml`` into the same directory (LP3-precise);
 - ``runs/lp4-precise`` (bundled as LP4-precise, the agent docs/explain.md analyses) and
-  ``runs/lp5-precise``: ``asvdock train --config configs/lp4-precise.toml`` and ``configs/lp5-precise.toml``.
+  ``runs/lp5-precise``: ``asvdock train --config experiments/training-studies/configs/lp4-precise.toml`` and ``experiments/training-studies/configs/lp5-precise.toml``.
   ``lp5-precise-3M.safetensors`` is the agent the LP5 run wrote at its configured 3 M steps, copied
   aside before the run was continued (``--resume --steps 6000000``), which scored lower on 200
   seeded starts (84.0 % against 85.5 %);
@@ -61,18 +61,18 @@ Every run comes from a committed config (the first line of each names its comman
   ``runs/lp3-precise-sdd2-lr1e-4`` (from ``runs/bundle/LP3-precise``), then ``runs/lp3-precise-sdd1-lr1e-4``
   (from it),
   ``runs/lp1-a-precise-smooth`` and ``runs/lp2-a-precise`` (then ``runs/lp2-a-precise-replay`` from it,
-  from ``configs/experiments/``, bundled as LP2-a): ``asvdock train
+  from ``experiments/training-studies/configs/``, bundled as LP2-a): ``asvdock train
   --config configs/<run name>.toml --out runs/<run name>``;
-- from ``configs/experiments/`` the same way: ``runs/lp3-near-field`` (from ``runs/lp3-precise-sdd1-lr1e-4``,
+- from ``experiments/training-studies/configs/`` the same way: ``runs/lp3-near-field`` (from ``runs/lp3-precise-sdd1-lr1e-4``,
   then ``--resume --steps 4000000``, ``6000000`` and ``8000000``), then ``runs/lp3-near-field-replay`` from
   it (then ``--resume --steps 40000000``), then ``runs/lp3-near-field-replay-2`` and ``-replay-3`` in turn
-  (the replayed starts, ``configs/experiments/lp3-failed-starts*.csv``, come from the evaluations their
+  (the replayed starts, ``experiments/training-studies/configs/lp3-failed-starts*.csv``, come from the evaluations their
   configs name), bundled as LP3; ``runs/lp4-near-field`` (from ``runs/lp4-precise-fine``), then
   ``runs/lp4-near-field-sdd2`` (then ``--resume --steps 4000000``) and ``runs/lp4-brake`` from it, bundled
   as LP4; ``runs/lp5-near-field`` (from ``runs/lp5-precise-seed2``), then ``runs/lp5-brake`` from it
   (then ``--resume --steps 5000000``), then ``runs/lp5-brake-bounded-explore`` from that (then
   ``--resume --steps 6000000``), then ``runs/lp5-brake-replay`` from that, ``runs/lp5-brake-replay-2``
-  and ``-replay-3`` in turn (the replayed starts, ``configs/experiments/lp5-failed-starts*.csv``, come
+  and ``-replay-3`` in turn (the replayed starts, ``experiments/training-studies/configs/lp5-failed-starts*.csv``, come
   from the evaluations the configs name), bundled as LP5 until 2026-12-18 and now as LP5-replay; the LP5 agent
   bundled before these is kept as LP5-precise; ``runs/lp5-speed-critic`` (from LP5-replay's agent file,
   ``init_from = "LP5-replay"``), then ``runs/lp5-tanh-floor`` from it (then ``--resume --steps 40000000``),

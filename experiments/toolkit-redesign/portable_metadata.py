@@ -3,7 +3,7 @@
     python experiments/toolkit-redesign/portable_metadata.py
 
 The weights are not touched: every file keeps its ``tensor_sha256``, which this script checks. A run of
-the thesis curriculum (``runs/bundle/<PHASE>``, configs/bundled-agents.toml) that a shipped agent started
+the thesis curriculum (``runs/bundle/<PHASE>``, experiments/training-studies/configs/bundled-agents.toml) that a shipped agent started
 from is recorded as the thesis agent it shipped as (``LP4-thesis-v1``); every other path keeps only its
 run or file name (:func:`asvdock.agents.files.portable_reference`). The new file digests replace the old
 ones in the manifest and in the scorecards (``docs/scorecards``), whose figures do not change with the

@@ -41,6 +41,6 @@ ev LP3-shield "$(mapped LP3)" --shield
 ev LP4-current-c "$(mapped LP4-current)" --current 0.25 45
 ev LP3-fender "$(mapped LP3)" --fender-speed 0.1
 ev LP5-sse "$(mapped LP5)" --sse --sse-mode gated
-ev LP3-recov "$(mapped LP3)" --phase LP3-recoverable --shield
+ev LP3-recov "$(mapped LP3)" --phase "$repo/experiments/training-studies/phases/LP3-recoverable.toml" --shield
 ev LP4-thesis-states "$(mapped LP4)" --thesis-states
 echo done > "$out/DONE"

@@ -3,7 +3,7 @@
     python experiments/training-studies/export_checkpoint.py runs/NAME/checkpoints/step-000009142272 /tmp/at-9M.safetensors
     asvdock evaluate /tmp/at-9M.safetensors --phase LP5 --episodes 1000 --seed 1
 
-A run keeps only its newest checkpoints; the part-way figures in configs/experiments/README.md come
+A run keeps only its newest checkpoints; the part-way figures in experiments/training-studies/configs/README.md come
 from checkpoints copied aside while the run trained, each folder with its run's ``config.json`` given
 by ``--config``.
 """

@@ -7,6 +7,7 @@ from typing import Annotated
 
 import numpy as np
 import typer
+from typer.core import TyperCommand
 
 app = typer.Typer(
     add_completion=False, no_args_is_help=True, rich_markup_mode=None, help="Automatic docking of an ASV with deep RL."
@@ -660,6 +661,182 @@ def reproduce(
     typer.echo(f"reproduced {plan.agent}: {final}")
     typer.echo(f"  headline now:     {measured}")
     typer.echo(f"  manifest records: {shipped.headline}")
+
+
+# --------------------------------------------------------------------------- comparison studies
+class _SeveralValues(TyperCommand):
+    """A command whose list options take several values after one flag, as argparse's ``nargs="+"``
+    (``--phases LP1-eta LP2-eta``): each value is passed on to click as its own ``--phases VALUE``.
+    ``several`` maps each such option to True where its values are whole numbers only (so that an argument
+    after them is not taken for one)."""
+
+    several: dict[str, bool] = {}
+
+    def parse_args(self, ctx, args: list[str]) -> list[str]:
+        return super().parse_args(ctx, _spread_values(args, self.several))
+
+
+def _spread_values(args: list[str], several: dict[str, bool]) -> list[str]:
+    """``--phases A B --seed 1`` as ``--phases A --phases B --seed 1`` for the options in ``several``."""
+    out: list[str] = []
+    flag, fresh = None, False  # the list option being read; True until its first value
+    for index, arg in enumerate(args):
+        if arg == "--":
+            return out + args[index:]
+        if flag is not None and not arg.startswith("-") and (fresh or not several[flag] or arg.isdigit()):
+            out += [arg] if fresh else [flag, arg]
+            fresh = False
+            continue
+        name = arg.split("=", 1)[0]
+        flag, fresh = (name, "=" not in arg) if name in several else (None, False)
+        out.append(arg)
+    return out
+
+
+class _AlgorithmsCommand(_SeveralValues):
+    several = {"--phases": False, "--algos": False}
+
+
+class _ClassicalCommand(_SeveralValues):
+    several = {"--max-steps": True}
+
+
+compare_app = typer.Typer(
+    no_args_is_help=True,
+    rich_markup_mode=None,
+    help="Comparison studies: controllers side by side on the same seeded starts (docs/algorithms.md, control.md).",
+)
+app.add_typer(compare_app, name="compare")
+
+
+@compare_app.command("algorithms", cls=_AlgorithmsCommand)
+def compare_algorithms(
+    phases: Annotated[
+        list[str] | None, typer.Option(help="Phases, several after one flag (default: LP1-eta LP2-eta LP3)")
+    ] = None,
+    algos: Annotated[
+        list[str] | None, typer.Option(help="Algorithms, several after one flag (default: ppo ddpg td3 sac)")
+    ] = None,
+    steps: Annotated[int, typer.Option(help="Interactions per run (PPO rounds up to whole rollouts)")] = 500_000,
+    episodes: Annotated[int, typer.Option(help="Evaluation episodes per agent, seeded with 1000 + --seed")] = 200,
+    seed: Annotated[int, typer.Option(help="Seed of training (evaluation: 1000 + seed)")] = 0,
+    out: Annotated[str, typer.Option(help="Directory of the runs (<phase>-<algo>) and comparison.json")] = (
+        "runs/algorithms"
+    ),
+    doc: Annotated[str | None, typer.Option(help="Also write the table as a markdown page (docs/algorithms.md)")] = (
+        None
+    ),
+    report_only: Annotated[bool, typer.Option(help="Only rewrite --doc from OUT/comparison.json")] = False,
+    progress: Annotated[bool, typer.Option(help="Show training's progress bar")] = True,
+) -> None:
+    """PPO, DDPG, TD3 and SAC with the same interaction budget (thesis section 4.4): train each with the fast
+    preset on each phase (runs in OUT that have their agent are skipped, unfinished ones resumed), evaluate it
+    on the same seeded starts, write OUT/comparison.json and print the markdown table."""
+    from pathlib import Path
+
+    from asvdock.agents.files import AgentFileError
+    from asvdock.evaluation.compare import algorithms_page, algorithms_table, read_algorithm_rows
+    from asvdock.rl.compare import COMPARISON_FILE
+    from asvdock.rl.compare import compare_algorithms as run_comparison
+    from asvdock.util.config import ConfigError
+    from asvdock.util.provenance import write_text_atomically
+
+    try:
+        if report_only:
+            if doc is None:
+                raise ValueError("--report-only rewrites --doc: give --doc PAGE")
+            rows = read_algorithm_rows(Path(out) / COMPARISON_FILE)
+        else:
+            options = {"steps": steps, "episodes": episodes, "seed": seed, "progress": progress}
+            options["report"] = lambda line: typer.echo(line, err=True)
+            if phases:
+                options["phases"] = phases
+            if algos:
+                options["algos"] = algos
+            rows = run_comparison(out, **options)
+    except (AgentFileError, ConfigError, FileExistsError, FileNotFoundError, ValueError) as error:
+        typer.echo(f"error: {error}", err=True)
+        raise typer.Exit(2) from error
+    typer.echo(algorithms_table(rows))
+    if not report_only:
+        typer.echo(f"wrote {Path(out) / COMPARISON_FILE}")
+    if doc:
+        command = f"asvdock compare algorithms --out {out} --steps {steps} --episodes {episodes}"
+        command += f" --phases {' '.join(phases)}" if phases else ""
+        command += f" --algos {' '.join(algos)}" if algos else ""
+        command += f" --seed {seed}" if seed else ""
+        Path(doc).parent.mkdir(parents=True, exist_ok=True)
+        write_text_atomically(Path(doc), algorithms_page(rows, command, episodes))
+        typer.echo(f"wrote {doc}")
+
+
+@compare_app.command("classical", cls=_ClassicalCommand)
+def compare_classical(
+    agents: Annotated[
+        list[str] | None,
+        typer.Argument(
+            metavar="AGENT",
+            help="Agents: shipped names or aliases (LP4), agent files or run directories (none: classical only)",
+        ),
+    ] = None,
+    phase: Annotated[
+        str | None, typer.Option(help="Phase name or file (default: the agents' evaluation phase)")
+    ] = None,
+    episodes: Annotated[
+        int, typer.Option(help="Episodes from the phase's start distribution (the same starts for each)")
+    ] = 500,
+    seed: Annotated[int, typer.Option(help="Seed of the start states")] = 0,
+    current: Annotated[
+        tuple[float, float] | None, typer.Option(help="Ocean current: SPEED [m/s] DIRECTION [deg, towards]")
+    ] = None,
+    max_steps: Annotated[
+        list[int] | None,
+        typer.Option(help="Episode length(s) [steps of 1 s], several after one flag (default: the phase's)"),
+    ] = None,
+    out: Annotated[str, typer.Option(help="Directory for comparison.json, comparison.md and episodes-*.csv")] = (
+        "asvdock-compare"
+    ),
+    figures: Annotated[bool, typer.Option(help="Also write each row's summary figure (summary-ROW.png/svg)")] = False,
+) -> None:
+    """The classical controller and every AGENT on the same seeded starts (each as `asvdock evaluate` runs it):
+    a table of success, contacts, speed violations, final errors, time to berth and compute per step."""
+    from pathlib import Path
+
+    from asvdock.agents.controllers import ControllerError
+    from asvdock.agents.files import AgentFileError
+    from asvdock.evaluation.compare import compare_with_classical
+    from asvdock.util.config import ConfigError
+
+    current_rad = None if current is None else (current[0], float(np.deg2rad(current[1])))
+    try:
+        comparison = compare_with_classical(
+            agents or [],
+            phase,
+            episodes=episodes,
+            seed=seed,
+            current=current_rad,
+            max_steps=max_steps or [None],
+            report=lambda line: typer.echo(line, err=True),
+        )
+    except (AgentFileError, ConfigError, ControllerError, FileNotFoundError, ValueError) as error:
+        typer.echo(f"error: {error}", err=True)
+        raise typer.Exit(2) from error
+    paths = comparison.write(out)
+    if figures:
+        from asvdock.chart.plotting import save_figure
+        from asvdock.sim.phase import load_phase
+        from asvdock.viz.figures import summary_figure
+
+        harbour = load_phase(comparison.phase).harbour if phase is None else load_phase(phase).harbour
+        criteria = comparison.settings["criteria"]
+        for run in comparison.runs:
+            figure = summary_figure(run.records, harbour, criteria["position_tolerance"], criteria["heading_tolerance"])
+            figure.suptitle(f"{run.controller} on {comparison.phase}, {run.steps} steps", fontsize=11)
+            figure.tight_layout(rect=(0.0, 0.0, 1.0, 0.97))
+            paths += save_figure(figure, Path(out) / f"summary-{run.label}")
+    typer.echo(comparison.markdown_table())
+    for path in paths:
+        typer.echo(f"wrote {path}")
 
 
 def main() -> None:

@@ -24,7 +24,23 @@ from asvdock.rl.evolution import (
     set_vector,
 )
 
-REPLAY_FILE = "configs/experiments/lp3-failed-starts-5.csv"
+REPLAY_HEADER = "start_x,start_y,start_psi,start_u,start_v,start_r,target_x,target_y,target_psi,success\n"
+
+
+@pytest.fixture
+def replay_file(tmp_path):
+    """A start file as an evaluation writes it: five LP3 starts near the quay, all failed."""
+    path = tmp_path / "failed-starts.csv"
+    starts = (
+        "588.57,557.93,-0.436,0.063",
+        "495.99,574.34,-0.362,0.056",
+        "620.0,600.0,0.1,0.0",
+        "560.0,620.0,0.3,0.5",
+        "650.0,580.0,-0.2,0.2",
+    )
+    rows = [f"{start},0.0,0.0,700.0,640.0,0.0,False" for start in starts]
+    path.write_text(REPLAY_HEADER + "\n".join(rows) + "\n")
+    return str(path)
 
 
 def test_searched_parameters_are_the_chosen_layers_and_bad_indices_are_refused():
@@ -59,8 +75,8 @@ def test_score_is_success_less_contact_and_violation_plus_weighted_return_less_c
     assert result.interactions == sum(r["steps"] for r in records)
 
 
-def test_generation_starts_are_shared_within_a_generation_and_fresh_across_them():
-    scorer = Scorer(EvolutionConfig(agent="LP3", episodes=6, replay_file=REPLAY_FILE, replay_episodes=4), "LP3")
+def test_generation_starts_are_shared_within_a_generation_and_fresh_across_them(replay_file):
+    scorer = Scorer(EvolutionConfig(agent="LP3", episodes=6, replay_file=replay_file, replay_episodes=4), "LP3")
     starts, targets = scorer.generation_starts(1)
     again, _ = scorer.generation_starts(1)
     other, _ = scorer.generation_starts(2)

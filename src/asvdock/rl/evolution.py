@@ -4,7 +4,7 @@ PPO improves the *sampled* policy's discounted return (gamma = 0.99: about 100 s
 targets judge the *deterministic* policy, the clipped mean, over whole 1200 s episodes. The bundled
 agents' action noise is small (LP3: standard deviations 0.03-0.07) and their means lie beyond the
 action clip at most thrust steps, where a sample changes nothing that is applied: PPO's gradient
-barely moves their rare contacts and speed violations (configs/experiments/README.md). CMA-ES
+barely moves their rare contacts and speed violations (experiments/training-studies/configs/README.md). CMA-ES
 (``cma``, Hansen's pycma; separable for thousands of weights) instead perturbs the actor's weights,
 runs every candidate on the same batched deterministic episodes and moves towards those that score
 better. Nothing of it is written by hand here but the score and the bookkeeping of a run.

@@ -89,7 +89,7 @@ class FlooredTanh(torch.autograd.Function):
     end of the range by a saturated tanh moves with the policy gradient as fast as from the middle. The
     floor acts in both directions: lifting only the steps back towards the range turns the policy
     gradient's noise at a saturated mean, zero on average, into a steady pull inwards
-    (configs/experiments/README.md, lp5-tanh-floor-inward)."""
+    (experiments/training-studies/configs/README.md, lp5-tanh-floor-inward)."""
 
     @staticmethod
     def forward(ctx, output: torch.Tensor, floor: float) -> torch.Tensor:

@@ -1,26 +1,45 @@
 """Recipes: the chain of stages that reproduces a shipped agent from scratch (``asvdock reproduce``).
 
-A recipe is a TOML file named after the agent it reproduces (``recipes/LP1-eta-thesis-v1.toml`` in the
+A recipe is a TOML file named after the agent it reproduces (``recipes/LP4-thesis-v1.toml`` in the
 repository)::
 
-    agent = "LP1-eta-thesis-v1"
+    agent = "LP4-thesis-v1"
     description = "..."
+
+    [[stage]]
+    kind = "recipe"           # another shipped agent's recipe, run as one stage
+    [stage.config]
+    agent = "LP2-eta-thesis-v1"
+    # stages = 2              # only its first two stages (a start the two lineages share)
 
     [[stage]]
     kind = "train"            # a training run: [stage.config] holds TrainConfig fields
     [stage.config]
-    phase = "LP1-eta"
-    steps = 1000000
+    phase = "LP4"
+    steps = 3000000
+    init_from = "previous"
 
     [[stage]]
     kind = "evolve"           # CMA-ES fine-tuning: [stage.config] holds EvolutionConfig fields
     [stage.config]
-    agent = "previous"        # the agent the stage before wrote (also for a train stage's init_from)
+    agent = "previous"
 
-:func:`reproduce` runs the stages into ``OUT/1-train``, ``OUT/2-evolve`` ... . A stopped reproduction is
-continued by the same call: a finished stage (its agent file written) is kept, an unfinished training run
-resumes from its last complete checkpoint (``asvdock train --resume``), an unfinished evolution restarts
-(it loses at most that stage). The final agent is ``OUT/agent.safetensors``; ``OUT/reproduce.json``
+``previous`` (a train stage's ``init_from``, an evolve stage's ``agent``) names what the stage before
+made: for a train stage after a training run (or after a recipe stage whose last stage trained) that
+run's directory, so that actor, critic and normalisation carry over as ``init_from = "runs/NAME"``
+does; its agent file otherwise. ``previous-agent`` names the stage before's agent file in any case
+(``init_from = "agent.safetensors"``: actor and observation statistics, a fresh critic). A recipe stage
+names a shipped agent by its versioned name; its recipe is looked for in the same folder, and a chain of
+recipe stages that comes back to a recipe it is already in is refused. Relative paths in a stage's
+config (a phase or harbour file, ``phase_overrides.start.replay_file``, an evolve stage's
+``replay_file``, an ``init_from`` or ``agent`` file) are read from the recipe file's folder.
+
+:func:`reproduce` runs the stages into ``OUT/1-recipe``, ``OUT/2-train``, ``OUT/3-evolve`` ... (a recipe
+stage's own stages inside its folder). A stopped reproduction is continued by the same call: a
+finished stage is kept, an unfinished training run resumes from its last complete checkpoint
+(``asvdock train --resume``), an unfinished evolution restarts (it loses at most that stage: an
+evolution writes each generation's mean but not the CMA-ES state, its step size and covariance, that
+would continue the same search). The final agent is ``OUT/agent.safetensors``; ``OUT/reproduce.json``
 records each stage's interactions and wall-clock.
 """
 
@@ -31,24 +50,40 @@ import shutil
 import time
 import tomllib
 from collections.abc import Callable
-from dataclasses import dataclass, fields
+from dataclasses import dataclass, fields, replace
 from difflib import get_close_matches
 from pathlib import Path
 from typing import Any
 
 from asvdock.agents.files import RUN_AGENT, evolution_stages, load_agent
 from asvdock.agents.registry import RegistryError, manifest
-from asvdock.rl.config import TrainConfig
+from asvdock.evaluation.rollout import read_starts_file
+from asvdock.rl.config import TrainConfig, config_phase
 from asvdock.rl.evolution import EvolutionConfig, evolve
 from asvdock.rl.runner import resume, train
+from asvdock.sim.phase import load_phase
 from asvdock.util.config import ConfigError
 from asvdock.util.provenance import PACKAGE_DIR, write_text_atomically
 
-KINDS = {"train": TrainConfig, "evolve": EvolutionConfig}
+
+@dataclass(frozen=True)
+class RecipeStageConfig:
+    """``[stage.config]`` of a ``recipe`` stage."""
+
+    agent: str
+    """Versioned name of the shipped agent whose recipe runs as this stage."""
+    stages: int | None = None
+    """Run only that recipe's first N stages (a start of its lineage this one shares); None: all of them."""
+
+
+KINDS = {"train": TrainConfig, "evolve": EvolutionConfig, "recipe": RecipeStageConfig}
 PREVIOUS = "previous"
-"""A stage's ``init_from`` (train) or ``agent`` (evolve) that names the agent of the stage before it."""
+"""A stage's ``init_from`` (train) or ``agent`` (evolve): what the stage before made (see module doc)."""
+PREVIOUS_AGENT = "previous-agent"
+"""A stage's ``init_from`` (train) or ``agent`` (evolve): the stage before's agent file."""
 RECIPES_FOLDER = "recipes"
 STATE_FILE = "reproduce.json"
+PATH_SUFFIXES = (".toml", ".csv", ".safetensors")
 
 
 @dataclass(frozen=True)
@@ -67,7 +102,8 @@ class Recipe:
 
 
 def load_recipe(path: str | Path) -> Recipe:
-    """Read and check a recipe: known keys (with the closest name on a typo), stage kinds, config fields."""
+    """Read and check a recipe: known keys (with the closest name on a typo), stage kinds, config fields;
+    relative paths in the stages' configs are taken from the recipe's folder."""
     path = Path(path)
     try:
         table = tomllib.loads(path.read_text())
@@ -85,9 +121,11 @@ def load_recipe(path: str | Path) -> Recipe:
             raise ConfigError(f"{where}.kind: '{kind}' is not one of {', '.join(KINDS)}")
         config = dict(row.get("config", {}))
         _refuse_unknown(config, {f.name for f in fields(KINDS[kind])}, f"{where}.config")
-        if number == 1 and PREVIOUS in (config.get("init_from"), config.get("agent")):
+        if kind == "recipe":
+            _check_recipe_stage(config, where)
+        elif number == 1 and any(config.get(key) in (PREVIOUS, PREVIOUS_AGENT) for key in ("init_from", "agent")):
             raise ConfigError(f"{where}: the first stage has no previous stage to start from")
-        stages.append(Stage(kind, config))
+        stages.append(Stage(kind, _with_paths_from(path.resolve().parent, kind, config)))
     return Recipe(table["agent"], str(table.get("description", "")), tuple(stages), path)
 
 
@@ -96,6 +134,34 @@ def _refuse_unknown(table: dict[str, Any], known: set[str], where: str) -> None:
         if key not in known:
             close = get_close_matches(key, sorted(known), n=1)
             raise ConfigError(f"{where}: unknown key '{key}'" + (f"; did you mean '{close[0]}'?" if close else ""))
+
+
+def _check_recipe_stage(config: dict[str, Any], where: str) -> None:
+    name, count = config.get("agent"), config.get("stages")
+    if not isinstance(name, str):
+        raise ConfigError(f"{where}.config.agent: the versioned name of a shipped agent, got {name!r}")
+    if name not in manifest().agents:
+        target = manifest().aliases.get(name)
+        hint = f"; write its versioned name '{target}'" if target else ""
+        raise ConfigError(f"{where}.config.agent: '{name}' is not a shipped agent's versioned name{hint}")
+    if count is not None and (not isinstance(count, int) or isinstance(count, bool) or count < 1):
+        raise ConfigError(f"{where}.config.stages: a positive number of that recipe's stages, got {count!r}")
+
+
+def _with_paths_from(folder: Path, kind: str, config: dict[str, Any]) -> dict[str, Any]:
+    """``config`` with its relative file paths made absolute from ``folder`` (the recipe's)."""
+    config = dict(config)
+    names = {"train": ("phase", "harbour", "init_from"), "evolve": ("agent", "phase", "replay_file")}.get(kind, ())
+    for name in names:
+        value = config.get(name)
+        if isinstance(value, str) and (name == "replay_file" or "/" in value or value.endswith(PATH_SUFFIXES)):
+            config[name] = str((folder / value).resolve())  # an absolute path stays as it is
+    overrides = config.get("phase_overrides")
+    start = overrides.get("start") if isinstance(overrides, dict) else None
+    if isinstance(start, dict) and isinstance(start.get("replay_file"), str):
+        start = {**start, "replay_file": str((folder / start["replay_file"]).resolve())}
+        config["phase_overrides"] = {**config["phase_overrides"], "start": start}
+    return config
 
 
 def find_recipe(name: str, folder: str | Path | None = None) -> Path:
@@ -112,10 +178,57 @@ def find_recipe(name: str, folder: str | Path | None = None) -> Path:
     raise ConfigError(f"no recipe for {versioned} in {', '.join(map(str, places))} (recipes/ of the repository)")
 
 
-def _stage_config(stage: Stage, previous: Path | None) -> TrainConfig | EvolutionConfig:
+def _sub_recipe(recipe: Recipe, stage: Stage) -> Recipe:
+    """The recipe a ``recipe`` stage runs (cut to its first ``stages``), from the folder of ``recipe``."""
+    sub = load_recipe(find_recipe(stage.config["agent"], recipe.source.parent))
+    count = stage.config.get("stages")
+    if count is not None and count > len(sub.stages):
+        raise ConfigError(f"{recipe.source}: stages = {count}, but {sub.source} has {len(sub.stages)}")
+    return replace(sub, stages=sub.stages[:count])
+
+
+def chain(recipe: Recipe, _within: tuple[str, ...] = ()) -> tuple[Stage, ...]:
+    """The train and evolve stages that ``recipe`` runs, in order, its recipe stages expanded; a
+    :class:`ConfigError` for a recipe stage that leads back to a recipe it is part of."""
+    if recipe.agent in _within:
+        raise ConfigError(f"recipe stages form a cycle: {' -> '.join((*_within, recipe.agent))}")
+    stages: list[Stage] = []
+    for stage in recipe.stages:
+        if stage.kind == "recipe":
+            stages += chain(_sub_recipe(recipe, stage), (*_within, recipe.agent))
+        else:
+            stages.append(stage)
+    return tuple(stages)
+
+
+def check_recipe(recipe: Recipe) -> tuple[Stage, ...]:
+    """:func:`chain`, with every stage's config validated and its phase and start files read (so that a
+    typo fails before the first stage trains); a :class:`ConfigError` names the first problem."""
+    stages = chain(recipe)
+    for stage in stages:
+        config = _stage_config(stage, Path(PREVIOUS), None)
+        try:
+            config.validate()
+            if isinstance(config, TrainConfig):
+                config_phase(config)
+            else:
+                if config.phase:
+                    load_phase(config.phase)
+                if config.replay_file:
+                    read_starts_file(config.replay_file, failed_only=True, role="replay_file")
+        except (ValueError, FileNotFoundError) as error:  # ConfigError is a ValueError
+            raise ConfigError(f"{recipe.source}: a {stage.kind} stage: {error}") from error
+    return stages
+
+
+def _stage_config(stage: Stage, previous: Path | None, previous_run: Path | None) -> TrainConfig | EvolutionConfig:
+    """The stage's config, ``previous`` / ``previous-agent`` replaced by the stage before's agent file or
+    (``previous`` of a train stage, where the stage before trained) its run directory ``previous_run``."""
     config = dict(stage.config)
     key = "init_from" if stage.kind == "train" else "agent"
     if config.get(key) == PREVIOUS:
+        config[key] = str(previous_run if stage.kind == "train" and previous_run else previous)
+    elif config.get(key) == PREVIOUS_AGENT:
         config[key] = str(previous)
     if stage.kind == "evolve":
         for name in ("layers", "current"):
@@ -123,6 +236,19 @@ def _stage_config(stage: Stage, previous: Path | None) -> TrainConfig | Evolutio
                 config[name] = tuple(config[name])
         return EvolutionConfig(**config)
     return TrainConfig(**config)
+
+
+def _finished(config: TrainConfig | EvolutionConfig, folder: Path) -> bool:
+    """Whether the stage in ``folder`` is done. An evolution writes its agent file every generation, so
+    it is done only when it has reached its last generation."""
+    if not (folder / RUN_AGENT).exists():
+        return False
+    if isinstance(config, TrainConfig):
+        return True
+    if not (folder / "evolution.json").exists():
+        return False
+    record = json.loads((folder / "evolution.json").read_text())
+    return record["generation"] >= config.generations
 
 
 def _agent_cost(agent_file: Path) -> tuple[int, float]:
@@ -136,43 +262,56 @@ def _agent_cost(agent_file: Path) -> tuple[int, float]:
 
 def reproduce(recipe: Recipe, out: str | Path, say: Callable[[str], None] = print, progress: bool = True) -> Path:
     """Run (or continue) the recipe's stages into ``out``; returns the final agent file (see module doc)."""
-    out = Path(out)
+    check_recipe(recipe)  # every stage, those of recipe stages included, is checked before the first runs
+    return _run(recipe, Path(out), say, progress)[0]
+
+
+def _run(
+    recipe: Recipe, out: Path, say: Callable[[str], None], progress: bool
+) -> tuple[Path, Path | None, dict[str, Any]]:
+    """Run ``recipe`` into ``out``: its final agent file, the run directory of its last stage (None where
+    that stage did not train) and what ``reproduce.json`` records."""
     out.mkdir(parents=True, exist_ok=True)
-    for stage in recipe.stages:  # every stage is checked before the first runs
-        _stage_config(stage, Path(PREVIOUS)).validate()
     previous: Path | None = None
-    record = {"recipe": str(recipe.source), "agent": recipe.agent, "stages": []}
+    previous_run: Path | None = None
+    record: dict[str, Any] = {"recipe": str(recipe.source), "agent": recipe.agent, "stages": []}
     began = time.perf_counter()
     for number, stage in enumerate(recipe.stages, start=1):
         folder = out / f"{number}-{stage.kind}"
-        agent_file = folder / RUN_AGENT
-        if agent_file.exists():
-            say(f"stage {number}/{len(recipe.stages)} ({stage.kind}): done before, {agent_file}")
+        label = f"{recipe.agent} stage {number}/{len(recipe.stages)} ({stage.kind})"
+        if stage.kind == "recipe":
+            say(f"{label}: the recipe of {stage.config['agent']} into {folder}")
+            agent_file, run, inner = _run(_sub_recipe(recipe, stage), folder, say, progress)
+            interactions, wall = inner["interactions"], inner["wall_seconds"]
         else:
-            say(f"stage {number}/{len(recipe.stages)} ({stage.kind}): into {folder}")
-            config = _stage_config(stage, previous)
-            if stage.kind == "train":
+            config = _stage_config(stage, previous, previous_run)
+            agent_file, run = folder / RUN_AGENT, (folder if stage.kind == "train" else None)
+            if _finished(config, folder):
+                say(f"{label}: done before, {agent_file}")
+            elif isinstance(config, TrainConfig):
+                say(f"{label}: into {folder}")
                 continuing = (folder / "config.json").exists()
                 agent_file = resume(folder, progress=progress) if continuing else train(config, folder, progress)
             else:
+                say(f"{label}: into {folder}")
                 if folder.exists():
                     shutil.rmtree(folder)  # an unfinished search restarts
                 agent_file = _evolved(config, folder)
-        interactions, wall = _agent_cost(agent_file)
+            interactions, wall = _agent_cost(agent_file)
         record["stages"].append(
             {"kind": stage.kind, "agent": str(agent_file), "interactions": interactions, "wall_seconds": wall}
         )
         total = sum(s["interactions"] for s in record["stages"])
         minutes = sum(s["wall_seconds"] for s in record["stages"]) / 60
         say(f"  {interactions:,} interactions, {wall / 60:.1f} min; so far {total:,} interactions, {minutes:.1f} min")
-        previous = agent_file
+        previous, previous_run = agent_file, run
     final = out / RUN_AGENT
     shutil.copyfile(previous, final)
     record["interactions"] = sum(s["interactions"] for s in record["stages"])
     record["wall_seconds"] = sum(s["wall_seconds"] for s in record["stages"])
     record["this_call_seconds"] = time.perf_counter() - began
     write_text_atomically(out / STATE_FILE, json.dumps(record, indent=2) + "\n")
-    return final
+    return final, previous_run, record
 
 
 def _evolved(config: EvolutionConfig, folder: Path) -> Path:

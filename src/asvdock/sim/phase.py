@@ -46,33 +46,17 @@ VARIANT_PHASES = (
     "LP2-eta-precise",
     "LP3-precise",
     "LP3-near-field",
-    "LP3-brake",
-    "LP3-shield",
-    "LP3-shielded",
-    "LP3-walls",
     "LP4-precise",
     "LP4-near-field",
     "LP4-brake",
-    "LP4-brake-log",
-    "LP4-brake-hull",
-    "LP4-walls",
-    "LP4-shield",
     "LP4-penalty-precise",
     "LP4-extended-precise",
-    "LP4-extended-brake",
     "LP5-precise",
     "LP5-near-field",
     "LP5-brake",
-    "LP5-brake-zone",
-    "LP5-shield",
-    "LP5-shielded",
-    "LP2-a-recoverable",
-    "LP2-eta-recoverable",
-    "LP3-recoverable",
-    "LP4-recoverable",
-    "LP5-braking-margin",
 )
-"""Bundled variants that are not in the thesis (each file says what it changes and why)."""
+"""Bundled variants that are not in the thesis, those the shipped agents were trained on and their bases
+(each file says what it changes and why); the variants of other experiments are experiments/training-studies/phases/."""
 KNOWN_PHASES = BUNDLED_PHASES + VARIANT_PHASES
 
 
