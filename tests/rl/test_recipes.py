@@ -68,7 +68,7 @@ def test_every_shipped_agent_has_one_recipe_and_every_recipe_names_one():
     for path in paths:
         recipe = load_recipe(path)
         assert recipe.agent == path.stem
-        assert manifest().agents[recipe.agent].recipe in (None, f"recipes/{path.name}")
+        assert manifest().agents[recipe.agent].recipe == f"recipes/{path.name}"
         assert check_recipe(recipe)  # every stage validates, recipe stages expanded, no cycle
     assert find_recipe("LP1-eta-thesis", RECIPES).name == "LP1-eta-thesis-v1.toml"
 
