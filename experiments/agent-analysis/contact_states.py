@@ -24,7 +24,8 @@ from __future__ import annotations
 import numpy as np
 from replays import metric_rows, replay_parser, replay_setup
 
-from asvdock.evaluation.rollout import evaluate, recorded_starts, with_fenders
+from asvdock.evaluation.rollout import evaluate, with_fenders
+from asvdock.evaluation.starts import recorded_starts
 from asvdock.model.geometry import body_to_world
 from asvdock.sim.simulator import DockingSimulator
 

@@ -20,7 +20,7 @@ from pathlib import Path
 import numpy as np
 from scipy.stats import binomtest
 
-from asvdock.evaluation.rollout import read_starts_file
+from asvdock.evaluation.starts import read_starts_file
 
 OUTCOMES = ("success", "contact")
 

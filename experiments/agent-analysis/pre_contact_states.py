@@ -26,7 +26,8 @@ from pathlib import Path
 import numpy as np
 from replays import metric_rows, replay_parser, replay_setup
 
-from asvdock.evaluation.rollout import evaluate, recorded_starts, write_csv
+from asvdock.evaluation.rollout import evaluate, write_csv
+from asvdock.evaluation.starts import recorded_starts
 from asvdock.model.vessel import current_in_body_of
 
 

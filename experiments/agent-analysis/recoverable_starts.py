@@ -20,7 +20,7 @@ import argparse
 import numpy as np
 from replays import metric_rows
 
-from asvdock.evaluation.rollout import recorded_starts
+from asvdock.evaluation.starts import recorded_starts
 from asvdock.safety.shield import ContactShield
 from asvdock.sim.phase import REPLAY_CURRENT_COLUMNS, load_phase
 from asvdock.sim.simulator import DockingSimulator

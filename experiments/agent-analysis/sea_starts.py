@@ -20,7 +20,7 @@ import csv
 import numpy as np
 
 from asvdock.agents.files import load_agent
-from asvdock.evaluation.rollout import recorded_starts
+from asvdock.evaluation.starts import recorded_starts
 from asvdock.sim.phase import load_phase, observing
 from asvdock.sim.simulator import DockingSimulator
 

@@ -16,7 +16,8 @@ from __future__ import annotations
 
 from replays import metric_rows, replay_parser, replay_setup
 
-from asvdock.evaluation.rollout import evaluate, recorded_starts
+from asvdock.evaluation.rollout import evaluate
+from asvdock.evaluation.starts import recorded_starts
 
 REPORT_EVERY = 600
 """[s] Interval of the printed distances to the target."""

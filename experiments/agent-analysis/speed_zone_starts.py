@@ -34,7 +34,8 @@ from sea_starts import started
 
 from asvdock.agents.controllers import constant_controller
 from asvdock.agents.files import load_agent
-from asvdock.evaluation.rollout import evaluate, recorded_starts, write_csv
+from asvdock.evaluation.rollout import evaluate, write_csv
+from asvdock.evaluation.starts import recorded_starts
 from asvdock.model.vessel import ACTION_NAMES, load_vessel, thrust
 from asvdock.sim.phase import load_phase, observing
 

@@ -23,7 +23,8 @@ import numpy as np
 import torch
 
 from asvdock.agents.files import bundled_agents, evolution_stages, load_agent
-from asvdock.evaluation.rollout import THESIS_CURRENT, Evaluation, evaluate, evaluate_thesis_starts
+from asvdock.evaluation.rollout import Evaluation, evaluate, evaluate_thesis_starts
+from asvdock.evaluation.starts import THESIS_CURRENT
 from asvdock.sim.phase import load_phase
 from asvdock.util.config import data_path
 from asvdock.viz.figures import save_figure, trajectory_figure

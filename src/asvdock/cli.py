@@ -170,8 +170,10 @@ def evaluate(
 ) -> None:
     """Evaluate a controller over seeded episodes (batched); write metrics.json and metrics.csv and print a table."""
     from asvdock.agents.controllers import ControllerError
-    from asvdock.evaluation.rollout import SuccessCriteria, evaluate_thesis_starts, read_starts_file
+    from asvdock.evaluation.metrics import SuccessCriteria
     from asvdock.evaluation.rollout import evaluate as run_evaluation
+    from asvdock.evaluation.rollout import evaluate_thesis_starts
+    from asvdock.evaluation.starts import read_starts_file
     from asvdock.util.config import ConfigError
 
     criteria = SuccessCriteria(position_tolerance=position_tolerance, heading_tolerance=heading_tolerance)

@@ -11,7 +11,8 @@ import pytest
 from asvdock.agents.files import load_agent
 from asvdock.agents.registry import manifest
 from asvdock.evaluation.headlines import headline
-from asvdock.evaluation.rollout import THESIS_CURRENT, evaluate, evaluate_thesis_starts
+from asvdock.evaluation.rollout import evaluate, evaluate_thesis_starts
+from asvdock.evaluation.starts import THESIS_CURRENT
 
 
 @pytest.mark.parametrize("name", ["LP1-eta", "LP1-a", "LP4", "LP4-evolved"])

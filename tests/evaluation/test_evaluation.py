@@ -12,19 +12,9 @@ from typer.testing import CliRunner
 from asvdock.agents.controllers import constant_controller
 from asvdock.cli import app
 from asvdock.envs import DockingEnv
-from asvdock.evaluation.rollout import (
-    SuccessCriteria,
-    Trajectory,
-    closest_targets,
-    episode_metrics,
-    evaluate,
-    evaluate_thesis_starts,
-    read_starts_file,
-    recorded_starts,
-    summarise,
-    thesis_starts,
-    wilson_interval,
-)
+from asvdock.evaluation.metrics import SuccessCriteria, Trajectory, episode_metrics, summarise, wilson_interval
+from asvdock.evaluation.rollout import evaluate, evaluate_thesis_starts
+from asvdock.evaluation.starts import closest_targets, read_starts_file, recorded_starts, thesis_starts
 from asvdock.sim.phase import load_phase, replay_states
 from asvdock.util.config import ConfigError
 

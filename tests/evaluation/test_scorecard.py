@@ -13,7 +13,6 @@ from typer.testing import CliRunner
 from asvdock.agents.files import bundled_agents, load_agent
 from asvdock.cli import app
 from asvdock.envs.common import build_simulator
-from asvdock.evaluation.rollout import THESIS_CURRENT, read_starts_file
 from asvdock.evaluation.scorecard import (
     HEADLINE_COLUMNS,
     THESIS_STARTS,
@@ -25,6 +24,7 @@ from asvdock.evaluation.scorecard import (
     sha256_of,
     write_scorecard,
 )
+from asvdock.evaluation.starts import THESIS_CURRENT, read_starts_file
 from asvdock.model.geometry import wrap_angle
 from asvdock.sim.phase import BUNDLED_PHASES
 from asvdock.util.config import ConfigError, data_path

@@ -40,7 +40,8 @@ import numpy as np
 
 from asvdock.agents.controllers import BatchedController, ControllerError, resolve_controller
 from asvdock.agents.files import load_agent
-from asvdock.evaluation.rollout import Evaluation, SuccessCriteria, evaluate
+from asvdock.evaluation.metrics import SuccessCriteria
+from asvdock.evaluation.rollout import Evaluation, evaluate
 from asvdock.sim.phase import Phase, load_phase
 from asvdock.util.provenance import asvdock_version, git_commit, write_text_atomically
 

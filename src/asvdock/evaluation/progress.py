@@ -31,11 +31,12 @@ def evaluate_progress(
 ) -> Iterator[dict[str, float]]:
     """Evaluate every agent the run kept on the same ``episodes`` seeded starts of ``phase`` (default: the
     agents' evaluation phase), or on every start of ``starts_file``
-    (:func:`asvdock.evaluation.rollout.read_starts_file`),
+    (:func:`asvdock.evaluation.starts.read_starts_file`),
     under ``current`` (speed [m/s], direction [rad]); one row per agent, as each is done: interactions,
     success, contact and speed-violation rates, median final position error [m]."""
     from asvdock.agents.files import load_agent
-    from asvdock.evaluation.rollout import evaluate, read_starts_file
+    from asvdock.evaluation.rollout import evaluate
+    from asvdock.evaluation.starts import read_starts_file
 
     starts, targets = read_starts_file(starts_file, role="--starts-file") if starts_file else (None, None)
     for interactions, path in kept_agents(run_dir):

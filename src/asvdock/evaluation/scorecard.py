@@ -46,16 +46,9 @@ import numpy as np
 from asvdock.agents.controllers import BatchedController, ControllerError, resolve_controller
 from asvdock.agents.files import resolve_agent_path
 from asvdock.envs.common import build_simulator
-from asvdock.evaluation.rollout import (
-    THESIS_CURRENT,
-    Evaluation,
-    SuccessCriteria,
-    evaluate,
-    evaluate_thesis_starts,
-    read_starts_file,
-    summarise,
-    thesis_starts,
-)
+from asvdock.evaluation.metrics import SuccessCriteria, summarise
+from asvdock.evaluation.rollout import Evaluation, evaluate, evaluate_thesis_starts
+from asvdock.evaluation.starts import THESIS_CURRENT, read_starts_file, thesis_starts
 from asvdock.sim.phase import BUNDLED_PHASES, Phase, load_phase
 from asvdock.util.config import ConfigError, data_path, read_toml
 from asvdock.util.provenance import asvdock_version, git_commit, write_text_atomically

@@ -33,7 +33,9 @@ from torch import nn
 
 from asvdock.agents.files import Agent, load_agent
 from asvdock.envs.common import build_simulator
-from asvdock.evaluation.rollout import evaluate, read_starts_file, summarise
+from asvdock.evaluation.metrics import summarise
+from asvdock.evaluation.rollout import evaluate
+from asvdock.evaluation.starts import read_starts_file
 from asvdock.sim.phase import load_phase
 from asvdock.util.provenance import environment_versions, git_commit, write_text_atomically
 

@@ -57,7 +57,7 @@ from typing import Any
 
 from asvdock.agents.files import RUN_AGENT, evolution_stages, load_agent
 from asvdock.agents.registry import RegistryError, manifest
-from asvdock.evaluation.rollout import read_starts_file
+from asvdock.evaluation.starts import read_starts_file
 from asvdock.rl.config import TrainConfig, config_phase
 from asvdock.rl.evolution import EvolutionConfig, evolve
 from asvdock.rl.runner import resume, train

@@ -18,7 +18,7 @@ from matplotlib.patches import Polygon as PolygonPatch
 from PIL import Image
 
 from asvdock.chart.plotting import HULL, draw_current, draw_harbour, draw_pose
-from asvdock.evaluation.rollout import Trajectory
+from asvdock.evaluation.metrics import Trajectory
 from asvdock.model.geometry import body_to_world
 from asvdock.model.harbour import Harbour
 from asvdock.model.vessel import VesselParams, load_vessel

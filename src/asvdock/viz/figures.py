@@ -32,7 +32,7 @@ from asvdock.chart.plotting import (
     draw_vessel,
     save_figure,
 )
-from asvdock.evaluation.rollout import Trajectory
+from asvdock.evaluation.metrics import Trajectory
 from asvdock.model.harbour import Harbour
 from asvdock.model.vessel import VesselParams, load_vessel
 from asvdock.sim.phase import Phase, load_phase
