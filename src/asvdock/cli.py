@@ -14,6 +14,10 @@ app = typer.Typer(
 )
 
 
+Overwrite = Annotated[bool, typer.Option(help="Replace the results an earlier run left in --out")]
+"""The --overwrite option of every command that writes results into --out (refused otherwise)."""
+
+
 @app.callback()
 def _group() -> None:
     """asvdock: simulate, train, evaluate and explain docking controllers."""
@@ -167,19 +171,26 @@ def evaluate(
     failed_starts: Annotated[
         str | None, typer.Option(help="Also write the failed episodes' rows to this CSV (a phase's replay_file)")
     ] = None,
+    overwrite: Overwrite = False,
 ) -> None:
     """Evaluate a controller over seeded episodes (batched); write metrics.json and metrics.csv and print a table."""
+    from pathlib import Path
+
     from asvdock.agents.controllers import ControllerError
     from asvdock.evaluation.metrics import SuccessCriteria
+    from asvdock.evaluation.rollout import RESULT_FILES, evaluate_thesis_starts
     from asvdock.evaluation.rollout import evaluate as run_evaluation
-    from asvdock.evaluation.rollout import evaluate_thesis_starts
     from asvdock.evaluation.starts import read_starts_file
     from asvdock.util.config import ConfigError
+    from asvdock.util.files import OutputError, prepare_output
 
     criteria = SuccessCriteria(position_tolerance=position_tolerance, heading_tolerance=heading_tolerance)
     current_rad = None if current is None else (current[0], float(np.deg2rad(current[1])))
     compensation = sse_mode if sse else False
     try:
+        prepare_output(out, [*RESULT_FILES, *(FIGURE_FILES if figures else ())], overwrite)
+        if failed_starts is not None:
+            prepare_output(Path(failed_starts).parent, [Path(failed_starts).name], overwrite)
         ctrl, phase_obj = _controller_and_phase(controller, phase)
         options = {"current": current_rad, "max_steps": max_steps, "sse": compensation, "shield": shield}
         options |= {"fender_speed": fender_speed, "criteria": criteria, "keep": 1}
@@ -192,7 +203,7 @@ def evaluate(
             result = run_evaluation(ctrl, phase_obj, starts=starts, targets=targets, **options)
         else:
             result = run_evaluation(ctrl, phase_obj, episodes=episodes, seed=seed, **options)
-    except (ConfigError, ControllerError, FileNotFoundError, ValueError) as error:
+    except (ConfigError, ControllerError, OutputError, FileNotFoundError, ValueError) as error:
         typer.echo(f"error: {error}", err=True)
         raise typer.Exit(2) from error
     paths = list(result.write(out))
@@ -342,6 +353,10 @@ def _controller_and_phase(controller: str, phase: str | None):
     return ctrl, load_phase(ctrl.phase)
 
 
+FIGURE_FILES = ("summary.png", "summary.svg")
+"""Figures an evaluation with --figures writes (beside the first episode's, named episode0-*)."""
+
+
 def _evaluation_figures(result, harbour, out: str) -> list:
     """The summary figure and the first episode's trajectory, state, thruster and reward figures."""
     from pathlib import Path
@@ -431,20 +446,24 @@ def dock(
     shield: Annotated[
         bool, typer.Option(help="Behind the contact shield (asvdock.safety.shield; not in the thesis)")
     ] = False,
+    overwrite: Overwrite = False,
 ) -> None:
     """Dock the ship once (by default the bundled LP5 agent from the thesis's sea start); print its metrics and
     write the trajectory figure, time series and the animation to ./asvdock-out/."""
     from pathlib import Path
 
     from asvdock.agents.controllers import ControllerError
+    from asvdock.evaluation.rollout import RESULT_FILES
     from asvdock.evaluation.rollout import evaluate as run_evaluation
     from asvdock.util.config import ConfigError
+    from asvdock.util.files import OutputError, prepare_output
     from asvdock.viz.animation import animate
     from asvdock.viz.figures import episode_figures
 
     name = controller or phase
     current_rad = None if current is None else (current[0], float(np.deg2rad(current[1])))
     try:
+        prepare_output(out, [*RESULT_FILES, "dock.gif"], overwrite)
         ctrl, phase_obj = _controller_and_phase(name, phase)
         result = run_evaluation(
             ctrl, phase_obj, starts=np.array([start]), current=current_rad, max_steps=steps, shield=shield, keep=1
@@ -453,7 +472,7 @@ def dock(
         hint = "" if controller else f"\nno bundled docking agent '{name}' is available yet; try --controller classical"
         typer.echo(f"error: {error}{hint}", err=True)
         raise typer.Exit(1) from error
-    except (ConfigError, ValueError) as error:
+    except (ConfigError, OutputError, ValueError) as error:
         typer.echo(f"error: {error}", err=True)
         raise typer.Exit(2) from error
     directory = Path(out)
@@ -499,6 +518,7 @@ def explain(
     seed: Annotated[int, typer.Option(help="Seed of the states")] = 0,
     threads: Annotated[int, typer.Option(help="torch threads (2 threads on a busy 2-core machine are far slower)")] = 1,
     out: Annotated[str, typer.Option(help="Output directory")] = "explain-out",
+    overwrite: Overwrite = False,
 ) -> None:
     """Explain an agent with Shapley values: general contribution of every state to every action, fidelity of the
     explanation and, with --episode, contributions along one docking episode; CSV, JSON and figures in --out."""
@@ -507,6 +527,7 @@ def explain(
     from asvdock.explain import compare as compare_agents
     from asvdock.explain import run as run_explanation
     from asvdock.util.config import ConfigError
+    from asvdock.util.files import OutputError, prepare_output
 
     samples: int | str = int(nsamples) if nsamples.isdigit() else nsamples
     if threads:
@@ -514,6 +535,7 @@ def explain(
 
         torch.set_num_threads(threads)
     try:
+        prepare_output(out, ["summary.json", *(["comparison.json"] if compare else [])], overwrite)
         subject = agent_subject(agent, phase, output)
         result = run_explanation(
             subject,
@@ -533,7 +555,7 @@ def explain(
         if compare:
             other = agent_subject(compare, subject.phase, output)
             compare_agents(subject, other, out, method, states, tests, background or None, summary, samples, seed)
-    except (AgentFileError, ConfigError, ValueError) as error:
+    except (AgentFileError, ConfigError, OutputError, ValueError) as error:
         typer.echo(f"error: {error}", err=True)
         raise typer.Exit(2) from error
     brief = {key: result[key] for key in ("subject", "phase", "method", "states", "background")}
@@ -609,20 +631,23 @@ def benchmark(
     out: Annotated[str, typer.Option(help="Directory for scorecard.json, scorecard.md and episodes-*.csv")] = (
         "asvdock-benchmark"
     ),
+    overwrite: Overwrite = False,
 ) -> None:
     """Score a controller on a frozen suite of starts (docs/evaluation.md, "Scorecard"): its phase's starts in
     calm water, under the thesis current and the thesis's own test starts; writes scorecard.json and prints the
     headline row (scorecard.md)."""
     from asvdock.agents.controllers import ControllerError
     from asvdock.agents.files import AgentFileError
-    from asvdock.evaluation.scorecard import markdown_table, run_scorecard, write_scorecard
+    from asvdock.evaluation.scorecard import SCORECARD_FILES, markdown_table, run_scorecard, write_scorecard
     from asvdock.util.config import ConfigError
+    from asvdock.util.files import OutputError, prepare_output
 
     try:
+        prepare_output(out, SCORECARD_FILES, overwrite)
         scorecard = run_scorecard(
             agent, suite, phase=phase, episodes=episodes, report=lambda line: typer.echo(line, err=True)
         )
-    except (AgentFileError, ConfigError, ControllerError, FileNotFoundError, ValueError) as error:
+    except (AgentFileError, ConfigError, ControllerError, OutputError, FileNotFoundError, ValueError) as error:
         typer.echo(f"error: {error}", err=True)
         raise typer.Exit(2) from error
     paths = write_scorecard(scorecard, out)
@@ -799,6 +824,7 @@ def compare_classical(
         "asvdock-compare"
     ),
     figures: Annotated[bool, typer.Option(help="Also write each row's summary figure (summary-ROW.png/svg)")] = False,
+    overwrite: Overwrite = False,
 ) -> None:
     """The classical controller and every AGENT on the same seeded starts (each as `asvdock evaluate` runs it):
     a table of success, contacts, speed violations, final errors, time to berth and compute per step."""
@@ -806,11 +832,13 @@ def compare_classical(
 
     from asvdock.agents.controllers import ControllerError
     from asvdock.agents.files import AgentFileError
-    from asvdock.evaluation.compare import compare_with_classical
+    from asvdock.evaluation.compare import COMPARISON_FILES, compare_with_classical
     from asvdock.util.config import ConfigError
+    from asvdock.util.files import OutputError, prepare_output
 
     current_rad = None if current is None else (current[0], float(np.deg2rad(current[1])))
     try:
+        prepare_output(out, COMPARISON_FILES, overwrite)
         comparison = compare_with_classical(
             agents or [],
             phase,
@@ -820,7 +848,7 @@ def compare_classical(
             max_steps=max_steps or [None],
             report=lambda line: typer.echo(line, err=True),
         )
-    except (AgentFileError, ConfigError, ControllerError, FileNotFoundError, ValueError) as error:
+    except (AgentFileError, ConfigError, ControllerError, OutputError, FileNotFoundError, ValueError) as error:
         typer.echo(f"error: {error}", err=True)
         raise typer.Exit(2) from error
     paths = comparison.write(out)

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import math
+import os
 
 import numpy as np
 import pytest
@@ -333,8 +334,38 @@ def test_cli_evaluate_with_fenders_records_them_and_refuses_a_negative_speed(tmp
     assert "episodes resting on the fenders" in result.output
     data = json.loads((out / "metrics.json").read_text())
     assert data["settings"]["fender_speed"] == 0.1 and "fender_touch_s" in data["episodes"][0]
-    refused = CliRunner().invoke(app, [*args, "--fender-speed", "-1"])
+    refused = CliRunner().invoke(app, [*args, "--fender-speed", "-1", "--overwrite"])
     assert refused.exit_code == 2 and "fender_speed must be zero or positive" in refused.output
+
+
+def test_cli_evaluate_refuses_to_replace_an_earlier_result_unless_asked(tmp_path, user_module):
+    out = tmp_path / "eval"
+    args = ["evaluate", user_module, "--phase", "LP2-eta", "--episodes", "2", "--max-steps", "5", "--out", str(out)]
+    assert CliRunner().invoke(app, args).exit_code == 0
+    before = (out / "metrics.csv").read_bytes()
+    again = CliRunner().invoke(app, [*args, "--seed", "1"])
+    assert again.exit_code == 2 and "already holds metrics.csv, metrics.json" in again.output
+    assert ("--overwrite" in again.output and again.exception is None) or isinstance(again.exception, SystemExit)
+    assert (out / "metrics.csv").read_bytes() == before
+    replaced = CliRunner().invoke(app, [*args, "--seed", "1", "--overwrite"])
+    assert replaced.exit_code == 0 and (out / "metrics.csv").read_bytes() != before
+
+
+def test_cli_evaluate_checks_its_output_folder_before_any_work(tmp_path, user_module):
+    blocked = tmp_path / "a-file"
+    blocked.write_text("not a folder")
+    args = ["evaluate", user_module, "--phase", "LP2-eta", "--episodes", "2", "--max-steps", "5"]
+    result = CliRunner().invoke(app, [*args, "--out", str(blocked)])
+    assert result.exit_code == 2 and "exists and is not a folder" in result.output
+    read_only = tmp_path / "read-only"
+    read_only.mkdir()
+    read_only.chmod(0o500)
+    try:
+        result = CliRunner().invoke(app, [*args, "--out", str(read_only / "eval")])
+        if os.geteuid() != 0:  # root writes anywhere
+            assert result.exit_code == 2 and "cannot write there" in result.output
+    finally:
+        read_only.chmod(0o700)
 
 
 def test_cli_evaluate_reports_a_bad_controller_clearly(tmp_path):

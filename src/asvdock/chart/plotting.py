@@ -19,6 +19,7 @@ from matplotlib.patches import Polygon as PolygonPatch
 from asvdock.model.geometry import body_to_world
 from asvdock.model.harbour import Harbour
 from asvdock.model.vessel import VesselParams
+from asvdock.util.files import atomic_output
 
 LAND = "#d9cfb8"
 WATER = "#dcecf7"
@@ -125,13 +126,15 @@ def draw_current(ax: Axes, current: tuple[float, float], length: float = 0.09) -
 def save_figure(
     fig: plt.Figure, stem: str | Path, formats: tuple[str, ...] = ("png", "svg"), dpi: int = 120
 ) -> list[Path]:
-    """Save ``fig`` as ``stem.png`` and ``stem.svg`` (creating the folder) and close it; returns the paths."""
+    """Save ``fig`` as ``stem.png`` and ``stem.svg`` (creating the folder, each file atomically) and close it;
+    returns the paths."""
     stem = Path(stem)
     stem.parent.mkdir(parents=True, exist_ok=True)
     paths = []
     for fmt in formats:
         path = stem.with_name(f"{stem.name}.{fmt}")
-        fig.savefig(path, dpi=dpi)
+        with atomic_output(path) as temporary:
+            fig.savefig(temporary, dpi=dpi, format=fmt)
         paths.append(path)
     plt.close(fig)
     return paths

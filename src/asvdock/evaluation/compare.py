@@ -46,6 +46,8 @@ from asvdock.sim.phase import Phase, load_phase
 from asvdock.util.provenance import asvdock_version, git_commit, write_text_atomically
 
 CLASSICAL = "classical"
+COMPARISON_FILES = ("comparison.json", "comparison.md")
+"""What :meth:`Comparison.write` writes into its folder (beside ``episodes-LABEL.csv``)."""
 """The classical controller's CONTROLLER string (:func:`asvdock.agents.controllers.resolve_controller`)."""
 FAILURES_LISTED = 20
 """Failed episodes listed per row under the table (all of them are in ``comparison.json``)."""
@@ -250,7 +252,7 @@ class Comparison:
         episodes, as an evaluation's ``metrics.csv``) into ``directory``, each atomically; their paths."""
         folder = Path(directory)
         folder.mkdir(parents=True, exist_ok=True)
-        paths = [folder / "comparison.json", folder / "comparison.md"]
+        paths = [folder / name for name in COMPARISON_FILES]
         write_text_atomically(paths[0], json.dumps(self.to_json(), indent=2, allow_nan=False) + "\n")
         write_text_atomically(paths[1], self.markdown_table() + "\n")
         for run in self.runs:

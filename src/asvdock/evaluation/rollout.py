@@ -28,7 +28,10 @@ from asvdock.model.vessel import VesselParams
 from asvdock.safety.shield import ContactShield
 from asvdock.sim.phase import Phase, load_phase, observing
 from asvdock.sim.simulator import DockingSimulator
+from asvdock.util.files import atomic_output, write_text_atomically
 
+RESULT_FILES = ("metrics.json", "metrics.csv")
+"""What :meth:`Evaluation.write` writes into its folder."""
 DEFAULT_CHUNK = 500
 """Vessels simulated together; bounds the memory of the recordings (about 60 MB for 1200 steps)."""
 
@@ -163,26 +166,26 @@ class Evaluation:
         )
 
     def write(self, directory: str | Path) -> tuple[Path, Path]:
-        """Write ``metrics.json`` and ``metrics.csv`` into ``directory``; returns their paths."""
+        """Write ``metrics.json`` and ``metrics.csv`` into ``directory``, each atomically (the CSV first, so
+        that a crash between them leaves no JSON beside a CSV of another run); returns their paths."""
         directory = Path(directory)
-        directory.mkdir(parents=True, exist_ok=True)
-        json_path, csv_path = directory / "metrics.json", directory / "metrics.csv"
-        json_path.write_text(json.dumps(self.to_json(), indent=2, allow_nan=False))
+        json_path, csv_path = directory / RESULT_FILES[0], directory / RESULT_FILES[1]
         write_csv(csv_path, self.records)
+        write_text_atomically(json_path, json.dumps(self.to_json(), indent=2, allow_nan=False))
         return json_path, csv_path
 
     def write_failed_starts(self, path: str | Path) -> Path:
         """Write the metrics.csv rows of the failed episodes to ``path`` (start states that a training
         phase can practise again: ``replay_file`` of :class:`asvdock.sim.phase.StartConfig`)."""
         path = Path(path)
-        path.parent.mkdir(parents=True, exist_ok=True)
         write_csv(path, [record for record in self.records if not record["success"]])
         return path
 
 
 def write_csv(path: Path, records: list[dict[str, Any]]) -> None:
-    """One row per record, its keys the columns (NaN written as an empty field): metrics.csv and replay files."""
-    with path.open("w", newline="") as handle:
+    """One row per record, its keys the columns (NaN written as an empty field), written atomically:
+    metrics.csv and replay files."""
+    with atomic_output(path) as temporary, temporary.open("w", newline="") as handle:
         names = list(records[0]) if records else []
         writer = csv.DictWriter(handle, fieldnames=names)
         writer.writeheader()

@@ -624,12 +624,16 @@ def _number(value: float | None, form: str) -> str:
 
 
 # ----------------------------------------------------------------------------- writing
+SCORECARD_FILES = ("scorecard.json", "scorecard.md")
+"""What :func:`write_scorecard` writes into its folder (beside ``episodes-CONDITION.csv``)."""
+
+
 def write_scorecard(scorecard: Scorecard, directory: str | Path) -> list[Path]:
     """Write ``scorecard.json``, ``scorecard.md`` (the headline table) and ``episodes-CONDITION.csv`` (one
     row per episode, as an evaluation's ``metrics.csv``) into ``directory``, each atomically; their paths."""
     folder = Path(directory)
     folder.mkdir(parents=True, exist_ok=True)
-    paths = [folder / "scorecard.json", folder / "scorecard.md"]
+    paths = [folder / name for name in SCORECARD_FILES]
     write_text_atomically(paths[0], json.dumps(scorecard.card, indent=2, allow_nan=False) + "\n")
     write_text_atomically(paths[1], markdown_table(scorecard.card) + "\n")
     for name, records in scorecard.records.items():

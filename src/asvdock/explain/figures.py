@@ -17,6 +17,7 @@ import numpy as np
 
 from asvdock.explain.analysis import general_contribution, relative_contribution, share_per_output
 from asvdock.explain.shapley import Explanation
+from asvdock.util.files import atomic_output
 
 STATE_LABELS = {
     "x_tilde": r"$\tilde{x}$",
@@ -44,7 +45,8 @@ def save(fig: plt.Figure, path: str | Path) -> list[Path]:
     written = []
     for suffix in (".png", ".svg"):
         target = path.with_suffix(suffix)
-        fig.savefig(target, dpi=130, bbox_inches="tight")
+        with atomic_output(target) as temporary:
+            fig.savefig(temporary, dpi=130, bbox_inches="tight", format=suffix[1:])
         written.append(target)
     plt.close(fig)
     return written

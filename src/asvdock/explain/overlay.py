@@ -20,6 +20,7 @@ from asvdock.explain.shapley import Explanation
 from asvdock.explain.states import Episode
 from asvdock.model.harbour import Harbour
 from asvdock.model.vessel import VesselParams, load_vessel
+from asvdock.util.files import atomic_output
 
 
 def contribution_frames(
@@ -72,5 +73,6 @@ def write_contribution_gif(
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     frames = contribution_frames(episode, explanation, harbour, every)
-    iio.imwrite(path, frames, duration=1000.0 / fps, loop=0)
+    with atomic_output(path) as temporary:
+        iio.imwrite(temporary, frames, extension=".gif", duration=1000.0 / fps, loop=0)
     return path

@@ -28,6 +28,7 @@ from asvdock.explain.policy import PolicyFunction, policy_from_agent
 from asvdock.explain.shapley import METHODS, Background, Explanation, explain
 from asvdock.explain.states import Controller, background_and_test, run_episode
 from asvdock.sim.phase import Phase, load_phase, observing
+from asvdock.util.files import atomic_output, write_text_atomically
 
 
 @dataclass
@@ -143,7 +144,7 @@ def run(
 
                 gif = out / "episode_contributions.gif"
                 write_contribution_gif(episode, along, subject.phase.harbour, gif, animate_every)
-        (out / "summary.json").write_text(json.dumps(result, indent=2))
+        write_text_atomically(out / "summary.json", json.dumps(result, indent=2))
     return result
 
 
@@ -197,12 +198,12 @@ def compare(
     if out is not None:
         out = Path(out)
         out.mkdir(parents=True, exist_ok=True)
-        with (out / "comparison.csv").open("w", newline="") as handle:
+        with atomic_output(out / "comparison.csv") as temporary, temporary.open("w", newline="") as handle:
             writer = csv.writer(handle)
             writer.writerow(["agent", "test_states", "state", *first.policy.output_names])
             writer.writerows(rows)
         save(plot_comparison(tables, first.policy.input_names, first.policy.output_names), out / "comparison")
-        (out / "comparison.json").write_text(json.dumps(result, indent=2))
+        write_text_atomically(out / "comparison.json", json.dumps(result, indent=2))
     return result
 
 
@@ -233,7 +234,7 @@ def _table_dict(table: np.ndarray, explanation: Explanation) -> dict:
 
 def write_table(path: Path, table: np.ndarray, explanation: Explanation) -> None:
     """CSV: one row per state, one column per output (header ``name [unit]``)."""
-    with Path(path).open("w", newline="") as handle:
+    with atomic_output(path) as temporary, temporary.open("w", newline="") as handle:
         writer = csv.writer(handle)
         writer.writerow(
             [
@@ -252,7 +253,7 @@ def write_values(path: Path, explanation: Explanation, relative: bool = False) -
     """CSV: one row per (state index, output): policy output, phi_0, phi per state (and eq. 3.39 shares)."""
     names = explanation.input_names
     shares = relative_contribution(explanation.values) if relative else None
-    with Path(path).open("w", newline="") as handle:
+    with atomic_output(path) as temporary, temporary.open("w", newline="") as handle:
         writer = csv.writer(handle)
         header = ["index", "output", "policy", "expected_value", *(f"phi_{n}" for n in names)]
         if relative:

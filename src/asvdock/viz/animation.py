@@ -22,6 +22,7 @@ from asvdock.evaluation.metrics import Trajectory
 from asvdock.model.geometry import body_to_world
 from asvdock.model.harbour import Harbour
 from asvdock.model.vessel import VesselParams, load_vessel
+from asvdock.util.files import atomic_output
 
 FRAME_SIZE = (4.8, 7.2)
 """Frame size [inch] at :data:`FRAME_DPI`: 480 x 720 pixels (the harbour is tall)."""
@@ -112,7 +113,10 @@ def write_gif(frames: np.ndarray, path: Path, fps: float, colors: int = 64) -> N
     (the map does not change, so one palette fits all frames and encoding is fast)."""
     palette = Image.fromarray(frames[0]).quantize(colors=colors, method=Image.Quantize.FASTOCTREE)
     images = [Image.fromarray(frame).quantize(palette=palette, dither=Image.Dither.NONE) for frame in frames]
-    images[0].save(path, save_all=True, append_images=images[1:], duration=round(1000.0 / fps), loop=0)
+    with atomic_output(path) as temporary:
+        images[0].save(
+            temporary, format="GIF", save_all=True, append_images=images[1:], duration=round(1000.0 / fps), loop=0
+        )
 
 
 def animate(
@@ -137,6 +141,7 @@ def animate(
     written = [path]
     if mp4 and mp4_available():
         video = path.with_suffix(".mp4")
-        iio.imwrite(video, frames, extension=".mp4", fps=fps)
+        with atomic_output(video) as temporary:
+            iio.imwrite(temporary, frames, extension=".mp4", fps=fps)
         written.append(video)
     return written

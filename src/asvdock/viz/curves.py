@@ -10,6 +10,7 @@ from pathlib import Path
 import numpy as np
 
 from asvdock.chart.plotting import plt, save_figure
+from asvdock.util.files import atomic_output
 
 
 def read_monitor(run_dir: Path) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -60,7 +61,8 @@ def write_training_curve(run_dir: str | Path, window: int = 100) -> Path | None:
     ax.legend()
     fig.tight_layout()
     for suffix in ("png", "svg"):
-        fig.savefig(run_dir / f"training_curve.{suffix}", dpi=120)
+        with atomic_output(run_dir / f"training_curve.{suffix}") as temporary:
+            fig.savefig(temporary, dpi=120, format=suffix)
     plt.close(fig)
     return run_dir / "training_curve.png"
 
@@ -69,7 +71,7 @@ def write_progress(rows: list[dict[str, float]], out: str | Path, title: str = "
     """``progress.csv`` and the figure ``progress.png`` / ``.svg`` (rates and median error vs interactions)."""
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
-    with (out / "progress.csv").open("w", newline="") as handle:
+    with atomic_output(out / "progress.csv") as temporary, temporary.open("w", newline="") as handle:
         writer = csv.DictWriter(handle, fieldnames=list(rows[0]))
         writer.writeheader()
         writer.writerows(rows)

@@ -1,0 +1,69 @@
+"""Files asvdock writes: each one complete or absent, and no result replaced without being asked.
+
+A result file is written beside its final name under a temporary name, synced to disk and renamed
+over the final name in one step (``os.replace``), so that a crash at any moment leaves either the
+old file or the new one, never a truncated one. Before a command does any work it checks that its
+output folder can be written and that it holds no earlier result of the same kind
+(:func:`prepare_output`); ``overwrite`` replaces them.
+"""
+
+from __future__ import annotations
+
+import os
+import tempfile
+from collections.abc import Iterable, Iterator
+from contextlib import contextmanager
+from pathlib import Path
+
+
+class OutputError(OSError):
+    """An output folder that cannot be written, or that holds a result the command would replace."""
+
+
+@contextmanager
+def atomic_output(path: str | Path) -> Iterator[Path]:
+    """A temporary path beside ``path`` to write to; renamed over ``path`` when the block ends without an
+    error (after an fsync), removed when it raises. For writers that take a file name (matplotlib,
+    Pillow, imageio): ``with atomic_output(out / "a.png") as temporary: fig.savefig(temporary)``."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    handle, name = tempfile.mkstemp(dir=path.parent, prefix=f".{path.stem}.", suffix=f".tmp{path.suffix}")
+    os.close(handle)
+    temporary = Path(name)
+    try:
+        yield temporary
+        with temporary.open("rb") as stream:
+            os.fsync(stream.fileno())
+        os.chmod(temporary, 0o644)  # mkstemp makes it private; results are meant to be read
+        os.replace(temporary, path)
+    finally:
+        temporary.unlink(missing_ok=True)
+
+
+def write_text_atomically(path: str | Path, text: str) -> None:
+    """Replace ``path`` by ``text`` in one step (:func:`atomic_output`)."""
+    with atomic_output(path) as temporary:
+        temporary.write_text(text)
+
+
+def prepare_output(out: str | Path, results: Iterable[str], overwrite: bool = False) -> Path:
+    """Check, before any work, that ``out`` is a folder this process can write (creating it if needed) and
+    that it holds none of ``results`` (file names) unless ``overwrite``; raises :class:`OutputError`
+    naming the folder and the files, with the way out."""
+    out = Path(out)
+    if out.exists() and not out.is_dir():
+        raise OutputError(f"--out {out}: exists and is not a folder")
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+        handle, probe = tempfile.mkstemp(dir=out, prefix=".write-check.")
+        os.close(handle)
+        os.remove(probe)
+    except OSError as error:
+        raise OutputError(f"--out {out}: cannot write there ({error.strerror or error})") from error
+    existing = sorted(name for name in results if (out / name).exists())
+    if existing and not overwrite:
+        raise OutputError(
+            f"--out {out}: already holds {', '.join(existing)} of an earlier run; "
+            "give another --out, or --overwrite to replace them"
+        )
+    return out
