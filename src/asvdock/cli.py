@@ -26,7 +26,7 @@ def _group() -> None:
 @app.command()
 def simulate(
     phase: Annotated[str, typer.Argument(help="Phase name (LP1-a ... LP5) or phase file")] = "LP4",
-    steps: Annotated[int, typer.Option(help="Steps of 1 s to simulate")] = 200,
+    steps: Annotated[int, typer.Option(min=1, help="Steps of 1 s to simulate")] = 200,
     seed: Annotated[int, typer.Option(help="Seed of the start state and actions")] = 0,
 ) -> None:
     """Simulate one episode with random actions and print its summary (a smoke test of the simulator)."""
@@ -139,7 +139,7 @@ def curriculum(
 def evaluate(
     controller: Annotated[str, typer.Argument(help="Agent file, bundled agent name, 'classical' or module:callable")],
     phase: Annotated[str | None, typer.Option(help="Phase name or file (default: the agent's phase)")] = None,
-    episodes: Annotated[int, typer.Option(help="Episodes from the phase's start distribution")] = 100,
+    episodes: Annotated[int, typer.Option(min=1, help="Episodes from the phase's start distribution")] = 100,
     seed: Annotated[int, typer.Option(help="Seed of the start states")] = 0,
     current: Annotated[
         tuple[float, float] | None, typer.Option(help="Ocean current: SPEED [m/s] DIRECTION [deg, towards]")
@@ -161,7 +161,7 @@ def evaluate(
         str | None,
         typer.Option(help="Run every row's start and target of this CSV instead (a metrics.csv or replay file)"),
     ] = None,
-    max_steps: Annotated[int | None, typer.Option(help="Episode length [steps of 1 s]")] = None,
+    max_steps: Annotated[int | None, typer.Option(min=1, help="Episode length [steps of 1 s]")] = None,
     position_tolerance: Annotated[float, typer.Option(help="Success: final position error [m]")] = 1.0,
     heading_tolerance: Annotated[float, typer.Option(help="Success: final heading error [rad]")] = 0.05,
     out: Annotated[str, typer.Option(help="Directory for metrics.json and metrics.csv")] = "asvdock-eval",
@@ -222,7 +222,7 @@ def progress(
     phase: Annotated[
         str | None, typer.Option(help="Phase name or file (default: the agents' evaluation phase)")
     ] = None,
-    episodes: Annotated[int, typer.Option(help="Episodes per kept agent, the same starts for each")] = 300,
+    episodes: Annotated[int, typer.Option(min=1, help="Episodes per kept agent, the same starts for each")] = 300,
     seed: Annotated[
         int, typer.Option(help="Seed of the start states (default 1: seed 0's stay for the final report)")
     ] = 1,
@@ -440,9 +440,9 @@ def dock(
     controller: Annotated[
         str | None, typer.Option(help="Controller (default: the bundled agent of the phase); e.g. classical")
     ] = None,
-    steps: Annotated[int, typer.Option(help="Episode length [s] (the thesis's LP5 tests last 2000 s)")] = 2000,
+    steps: Annotated[int, typer.Option(min=1, help="Episode length [s] (the thesis's LP5 tests last 2000 s)")] = 2000,
     out: Annotated[str, typer.Option(help="Output directory")] = "asvdock-out",
-    frame_every: Annotated[float, typer.Option(help="Seconds of simulation between animation frames")] = 10.0,
+    frame_every: Annotated[float, typer.Option(min=1.0, help="Seconds of simulation between animation frames")] = 10.0,
     shield: Annotated[
         bool, typer.Option(help="Behind the contact shield (asvdock.safety.shield; not in the thesis)")
     ] = False,
@@ -495,7 +495,7 @@ def explain(
         tuple[float, float, float, float, float, float] | None,
         typer.Option(help="Also explain the episode from this start: x y psi u v r (m, m, rad, m/s, m/s, rad/s)"),
     ] = None,
-    steps: Annotated[int | None, typer.Option(help="Episode length in seconds (default: the phase's)")] = None,
+    steps: Annotated[int | None, typer.Option(min=1, help="Episode length in seconds (default: the phase's)")] = None,
     animate: Annotated[
         int, typer.Option(help="With --episode: GIF of the contributions beside the ship, a frame every N s (0: none)")
     ] = 0,
@@ -504,8 +504,8 @@ def explain(
     source: Annotated[str, typer.Option(help="States: valid (thesis table 3.7) or rollout (the agent's episodes)")] = (
         "valid"
     ),
-    states: Annotated[int, typer.Option(help="States drawn; 80 % background, 20 % test (thesis 3.5.1)")] = 2000,
-    tests: Annotated[int | None, typer.Option(help="Use only this many test states")] = None,
+    states: Annotated[int, typer.Option(min=5, help="States drawn; 80 % background, 20 % test (thesis 3.5.1)")] = 2000,
+    tests: Annotated[int | None, typer.Option(min=1, help="Use only this many test states")] = None,
     output: Annotated[str, typer.Option(help="physical (kN, rad after saturation) or raw network output")] = (
         "physical"
     ),
@@ -745,7 +745,9 @@ def compare_algorithms(
         list[str] | None, typer.Option(help="Algorithms, several after one flag (default: ppo ddpg td3 sac)")
     ] = None,
     steps: Annotated[int, typer.Option(help="Interactions per run (PPO rounds up to whole rollouts)")] = 500_000,
-    episodes: Annotated[int, typer.Option(help="Evaluation episodes per agent, seeded with 1000 + --seed")] = 200,
+    episodes: Annotated[
+        int, typer.Option(min=1, help="Evaluation episodes per agent, seeded with 1000 + --seed")
+    ] = 200,
     seed: Annotated[int, typer.Option(help="Seed of training (evaluation: 1000 + seed)")] = 0,
     out: Annotated[str, typer.Option(help="Directory of the runs (<phase>-<algo>) and comparison.json")] = (
         "runs/algorithms"

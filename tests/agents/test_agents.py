@@ -149,6 +149,71 @@ def test_tampered_metadata_is_rejected(tmp_path):
         load_agent(path)
 
 
+def _rewritten(path, tmp_path, metadata=None, tensors=None):
+    """The agent file at ``path`` rewritten with changed metadata or tensors (digest kept consistent)."""
+    from safetensors import safe_open
+    from safetensors.torch import load_file, save_file
+
+    from asvdock.agents.files import tensor_digest
+
+    with safe_open(str(path), "pt") as handle:
+        header = json.loads(handle.metadata()["asvdock"])
+    weights = load_file(str(path)) if tensors is None else tensors
+    header = {**header, **(metadata or {}), "tensor_sha256": tensor_digest(weights)}
+    header = {k: v for k, v in header.items() if v is not DROP}
+    target = tmp_path / "changed.safetensors"
+    save_file(weights, str(target), metadata={"asvdock": json.dumps(header)})
+    return target
+
+
+DROP = object()
+
+
+@pytest.mark.parametrize(
+    ("change", "message"),
+    [
+        ({"evaluate_on": "/etc/passwd"}, "metadata: evaluate_on: '/etc/passwd' is not a bundled phase"),
+        ({"evaluate_on": "LP9"}, "evaluate_on: .*'LP9' is not a bundled phase"),
+        ({"phase": "../phases/LP4.toml"}, "phase: .*is a path"),
+        ({"action_names": ["a2", "a1", "f3", "f2", "f1"]}, r"action_names: .*in that order"),
+        ({"observation_names": ["x_tilde"] * 9}, "observation_names: .*repeat"),
+        ({"observation_names": ["x_tildee", *load_phase("LP4").observation_names[1:]]}, "did you mean 'x_tilde'"),
+        ({"normalisation": {"clip_obs": -10.0, "epsilon": 1e-8}}, r"normalisation.clip_obs: .*greater than 0"),
+        ({"normalisation": {"clip_obs": 10.0, "epsilon": 0.0}}, r"normalisation.epsilon: .*greater than 0"),
+        ({"normalisation": {"clip_obs": 10.0}}, "missing field 'epsilon'"),
+        ({"algorithm": "a2c"}, "algorithm: "),
+        ({"format_version": 2}, "format asvdock-agent v2; this asvdock reads asvdock-agent v1"),
+        ({"format": DROP}, "missing field 'format'"),
+        ({"trained_steps": "lots"}, "trained_steps: "),
+        ({"actor": {"sizes": [9, 16, 16, 5], "activation": "gelu", "output": "linear"}}, "actor.activation: "),
+        ({"surprise": 1}, "surprise: unknown field"),
+    ],
+)
+def test_untrusted_metadata_is_refused_with_the_field_named(tmp_path, change, message):
+    path, _ = _agent_file(tmp_path / "a.safetensors")
+    with pytest.raises(AgentFileError, match=message):
+        load_agent(_rewritten(path, tmp_path, metadata=change))
+
+
+@pytest.mark.parametrize(
+    ("edit", "message"),
+    [
+        (lambda t: t.update({"obs_mean": torch.full_like(t["obs_mean"], float("nan"))}), "NaN or infinity"),
+        (lambda t: t.update({"actor.0.bias": torch.full_like(t["actor.0.bias"], float("inf"))}), "NaN or infinity"),
+        (lambda t: t.update({"actor.0.weight": torch.zeros(16, 8)}), "has shape"),
+        (lambda t: t.pop("actor.2.bias"), "tensor 'actor.2.bias' is missing"),
+        (lambda t: t.update({"extra": torch.zeros(1)}), "unexpected tensors"),
+        (lambda t: t.update({"obs_var": -torch.ones_like(t["obs_var"])}), "obs_var has negative entries"),
+    ],
+)
+def test_bad_weights_are_refused(tmp_path, edit, message):
+    path, tensors = _agent_file(tmp_path / "a.safetensors")
+    tensors = dict(tensors)
+    edit(tensors)
+    with pytest.raises(AgentFileError, match=message):
+        load_agent(_rewritten(path, tmp_path, tensors=tensors))
+
+
 def test_layout_not_matching_the_names_is_rejected(tmp_path):
     with pytest.raises(AgentFileError, match="network maps"):
         load_agent(_agent_file(tmp_path / "a.safetensors", phase="LP5", sizes=(9, 8, 5))[0])

@@ -50,6 +50,8 @@ class BatchedController:
     target: Any
     phase: str | None = None
     observation_names: tuple[str, ...] | None = None
+    action_names: tuple[str, ...] | None = None
+    """The actuators an agent sets (None: whatever the phase has)."""
 
     @property
     def needs_state(self) -> bool:
@@ -117,9 +119,14 @@ def wrap_controller(obj: Any, name: str, phase: Phase | None = None) -> BatchedC
             raise ControllerError(f"controller '{name}' has needs_state = True but no act_state(eta, nu, target)")
         return BatchedController(name, "state", obj, phase=_phase_name(obj))
     if hasattr(obj, "act"):
-        names = getattr(obj, "observation_names", None)
+        names, actions = getattr(obj, "observation_names", None), getattr(obj, "action_names", None)
         wrapped = BatchedController(
-            name, "agent", obj, phase=_phase_name(obj), observation_names=tuple(names) if names else None
+            name,
+            "agent",
+            obj,
+            phase=_phase_name(obj),
+            observation_names=tuple(names) if names else None,
+            action_names=tuple(actions) if actions else None,
         )
         if phase is not None:
             check_compatible(wrapped, observing(phase, wrapped.observation_names))
@@ -140,7 +147,14 @@ def _phase_name(obj: Any) -> str | None:
 
 
 def check_compatible(controller: BatchedController, phase: Phase) -> None:
-    """Raise :class:`ControllerError` if an agent observes other quantities than ``phase`` provides."""
+    """Raise :class:`ControllerError` if an agent sets other actuators or observes other quantities than
+    ``phase`` has."""
+    actions = controller.action_names
+    if actions is not None and tuple(actions) != tuple(phase.actions):
+        raise ControllerError(
+            f"agent '{controller.name}' (phase {controller.phase}) sets {list(actions)}, but phase {phase.name} "
+            f"has the actuators {list(phase.actions)}; evaluate it with --phase {controller.phase}"
+        )
     names = controller.observation_names
     if names is not None and tuple(names) != tuple(phase.observation_names):
         raise ControllerError(

@@ -19,17 +19,29 @@ import tempfile
 from dataclasses import dataclass
 from itertools import pairwise
 from pathlib import Path, PurePosixPath
-from typing import Any
+from typing import Annotated, Any, Literal
 
 import numpy as np
 import torch
+from pydantic import (
+    AfterValidator,
+    ConfigDict,
+    Field,
+    NonNegativeFloat,
+    NonNegativeInt,
+    PositiveFloat,
+    PositiveInt,
+)
 from safetensors import SafetensorError, safe_open
 from safetensors.torch import save_file
 from torch import nn
 
 from asvdock.agents.registry import RegistryError, manifest, shipped_path
-from asvdock.sim.observations import Derivation, derivation
-from asvdock.sim.phase import load_phase
+from asvdock.model.vessel import ACTION_NAMES
+from asvdock.sim.observations import FEATURES, Derivation, derivation
+from asvdock.sim.phase import KNOWN_PHASES, load_phase
+from asvdock.util.config import ConfigError
+from asvdock.util.schema import StrictModel, closest_name, validated
 
 FORMAT = "asvdock-agent"
 RUN_AGENT = "agent.safetensors"
@@ -329,41 +341,95 @@ def _read(path: Path) -> tuple[dict[str, Any], dict[str, torch.Tensor]]:
     return metadata, tensors
 
 
-_REQUIRED = {
-    "format": str,
-    "format_version": int,
-    "phase": str,
-    "algorithm": str,
-    "observation_names": list,
-    "action_names": list,
-    "actor": dict,
-    "normalisation": dict,
-    "tensor_sha256": str,
-}
+def _known_observation(name: str) -> str:
+    if name not in FEATURES:
+        close = closest_name(name, list(FEATURES))
+        raise ValueError(f"unknown input '{name}'" + (f"; did you mean '{close}'?" if close else ""))
+    return name
+
+
+def _phase_name(name: str) -> str:
+    if "/" in name or "\\" in name or name.endswith(".toml"):
+        raise ValueError(f"'{name}' is a path; an agent file names its phases, it never points to files")
+    return name
+
+
+def _bundled_phase(name: str) -> str:
+    if name not in KNOWN_PHASES:
+        close = closest_name(name, list(KNOWN_PHASES))
+        raise ValueError(f"'{name}' is not a bundled phase" + (f"; did you mean '{close}'?" if close else ""))
+    return name
+
+
+def _in_thruster_order(names: list[str]) -> list[str]:
+    if not names or any(n not in ACTION_NAMES for n in names) or names != sorted(names, key=ACTION_NAMES.index):
+        raise ValueError(f"expected a subset of {list(ACTION_NAMES)} in that order, got {names}")
+    return names
+
+
+def _distinct(names: list[str]) -> list[str]:
+    if len(set(names)) != len(names):
+        raise ValueError(f"names repeat: {names}")
+    return names
+
+
+class ActorSpec(StrictModel):
+    sizes: Annotated[list[PositiveInt], Field(min_length=2)]
+    """Layer widths, input first [-]."""
+    activation: Literal["relu", "tanh"]
+    output: Literal["linear", "tanh"]
+
+
+class NormalisationSpec(StrictModel):
+    clip_obs: PositiveFloat
+    """Normalised inputs are clipped to [-clip_obs, clip_obs] [-]."""
+    epsilon: PositiveFloat
+    """Added to the running variance before the square root [-]."""
+
+
+class AgentMetadata(StrictModel):
+    """The ``asvdock`` header of an agent file: what it reads and writes, its network, how it was made."""
+
+    model_config = ConfigDict(strict=True)  # "1" is not 1, 1.0 is not True
+
+    format: Literal["asvdock-agent"]
+    format_version: Literal[1]
+    phase: Annotated[str, AfterValidator(_phase_name)]
+    """The phase it was trained on (a name)."""
+    evaluate_on: Annotated[str, AfterValidator(_bundled_phase)] | None = None
+    """The bundled phase it is judged on, where that is not its own."""
+    algorithm: Literal["ppo", "ddpg", "td3", "sac"]
+    observation_names: Annotated[list[Annotated[str, AfterValidator(_known_observation)]], AfterValidator(_distinct)]
+    action_names: Annotated[list[str], AfterValidator(_in_thruster_order)]
+    actor: ActorSpec
+    normalisation: NormalisationSpec
+    tensor_sha256: Annotated[str, Field(pattern="^[0-9a-f]{64}$")]
+    trained_steps: NonNegativeInt | None = None
+    wall_seconds: NonNegativeFloat | None = None
+    config: dict[str, Any] | None = None
+    """Provenance: the training config of its last run (paths by name only)."""
+    hyperparameters: dict[str, Any] | None = None
+    evolution: dict[str, Any] | None = None
+    versions: dict[str, Any] | None = None
 
 
 def _validate(metadata: dict[str, Any], tensors: dict[str, torch.Tensor], path: Path) -> None:
-    """Check the metadata fields, the network layout against the tensors, and the digest."""
-    for key, kind in _REQUIRED.items():
-        if not isinstance(metadata.get(key), kind):
-            raise AgentFileError(f"{path}: metadata field '{key}' is missing or not a {kind.__name__}")
-    if metadata["format"] != FORMAT or metadata["format_version"] != FORMAT_VERSION:
+    """Check the metadata against :class:`AgentMetadata`, the network layout against the tensors, and the
+    digest."""
+    version = (metadata.get("format"), metadata.get("format_version"))
+    if None not in version and version != (FORMAT, FORMAT_VERSION):  # a missing one is the schema's to name
         raise AgentFileError(
-            f"{path}: format {metadata['format']} v{metadata['format_version']}; "
+            f"{path}: format {version[0]} v{version[1]}; "
             f"this asvdock reads {FORMAT} v{FORMAT_VERSION}"
         )
+    try:
+        validated(AgentMetadata, metadata, f"{path}: metadata")
+    except ConfigError as error:
+        raise AgentFileError(str(error)) from None
     if tensor_digest(tensors) != metadata["tensor_sha256"]:
         raise AgentFileError(f"{path}: tensor checksum mismatch: the weights were modified after export")
     actor = metadata["actor"]
-    sizes = actor.get("sizes")
-    if (
-        not isinstance(sizes, list)
-        or len(sizes) < 2
-        or not all(isinstance(s, int) and s > 0 for s in sizes)
-        or actor.get("activation") not in ACTIVATIONS
-        or actor.get("output") not in OUTPUTS
-    ):
-        raise AgentFileError(f"{path}: metadata field 'actor' has an invalid network layout: {actor}")
+    sizes = actor["sizes"]
     obs_dim, act_dim = len(metadata["observation_names"]), len(metadata["action_names"])
     if sizes[0] != obs_dim or sizes[-1] != act_dim:
         raise AgentFileError(
@@ -389,9 +455,6 @@ def _validate(metadata: dict[str, Any], tensors: dict[str, torch.Tensor], path: 
         raise AgentFileError(f"{path}: unexpected tensors {sorted(extra)}")
     if not all(torch.isfinite(t).all() for t in tensors.values()):
         raise AgentFileError(f"{path}: weights contain NaN or infinity")
-    norm = metadata["normalisation"]
-    if not all(isinstance(norm.get(k), int | float) for k in ("clip_obs", "epsilon")):
-        raise AgentFileError(f"{path}: metadata field 'normalisation' needs numbers clip_obs and epsilon")
     if torch.any(tensors["obs_var"] < 0):
         raise AgentFileError(f"{path}: obs_var has negative entries")
 

@@ -324,7 +324,7 @@ def compare_with_classical(
     runs: list[ControllerRun] = []
     count, began = len(resolved) * len(lengths), time.perf_counter()
     for steps in lengths:
-        length = int(steps or phase_obj.episode_steps)
+        length = phase_obj.episode_steps if steps is None else int(steps)
         for name, ctrl in zip(names, resolved, strict=True):
             index = len(runs) + 1
             say(f"[{index}/{count}] {name} on {phase_obj.name}: {episodes} episodes of {length} steps (seed {seed})")

@@ -250,7 +250,7 @@ def evaluate(
     ctrl = resolve_controller(controller, phase_obj)
     phase_obj = observing(phase_obj, ctrl.observation_names)  # a near-field agent on the phase it varies
     check_compatible(ctrl, phase_obj)
-    steps = int(max_steps or phase_obj.episode_steps)
+    steps = phase_obj.episode_steps if max_steps is None else int(max_steps)  # 0 is refused below, not a default
     if steps < 1:
         raise ValueError(f"max_steps must be at least 1, got {max_steps}")
     if starts is not None:
@@ -324,7 +324,7 @@ def evaluate_thesis_starts(
     starts = thesis_starts(phase_obj.name)
     groups: dict[tuple, list[int]] = {}
     for index, start in enumerate(starts):
-        steps = int(max_steps or round(start.duration_s))
+        steps = round(start.duration_s) if max_steps is None else int(max_steps)
         groups.setdefault((current or start.current, steps), []).append(index)
     records: list[dict[str, Any]] = [{} for _ in starts]
     trajectories: list[Trajectory | None] = [None for _ in starts]

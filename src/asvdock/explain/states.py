@@ -82,7 +82,7 @@ def rollout_states(
     Episodes start from the phase's start distribution and run for ``steps``
     (default: the phase's episode length) or until contact.
     """
-    steps = int(steps or phase.episode_steps)
+    steps = _episode_steps(phase, steps)
     simulator = shielded_simulator(phase, episodes, vessel)
     obs = simulator.reset(rng)
     alive = np.ones(episodes, dtype=bool)
@@ -163,8 +163,10 @@ def background_and_test(
         pool = rollout_states(controller, phase, total, rng, vessel=vessel)
     else:
         pool = valid_states(phase, total, rng, vessel=vessel)
+    if test_size is not None and test_size < 1:
+        raise ValueError(f"test states: at least 1, got {test_size}")
     split = round(background_fraction * total)
-    test_rows = np.arange(split, total)[: test_size or None]
+    test_rows = np.arange(split, total)[:test_size]  # None: all
     test = StateSet(pool.observations[test_rows], pool.states[test_rows], pool.targets[test_rows])
     background = summarise(pool.observations[:split], background_size, summary, seed=int(rng.integers(2**31)))
     return ExplanationSets(background, test, pool)
@@ -199,7 +201,7 @@ def run_episode(
     start = np.asarray(start_state, dtype=float).reshape(1, 6)
     if not np.all(np.isfinite(start)):
         raise ValueError("start state contains NaN or infinity")
-    steps = int(steps or phase.episode_steps)
+    steps = _episode_steps(phase, steps)
     goal = np.asarray(phase.target_pose if target is None else target, dtype=float).reshape(1, 3)
     simulator = shielded_simulator(phase, 1, vessel)
     obs = simulator.reset(rng or np.random.default_rng(0), states=start, targets=goal)
@@ -213,3 +215,11 @@ def run_episode(
             contact = True
             break
     return Episode(np.array(seen), np.array(actions), np.array(poses), goal[0], contact)
+
+
+def _episode_steps(phase: Phase, steps: int | None) -> int:
+    """``steps``, or the phase's episode length where it is None; 0 or less is refused, not a default."""
+    steps = phase.episode_steps if steps is None else int(steps)
+    if steps < 1:
+        raise ValueError(f"episode steps: at least 1, got {steps}")
+    return steps

@@ -34,6 +34,10 @@ def read_toml(path: str | Path) -> dict[str, Any]:
         raise ConfigError(f"{path}: no such file") from error
     except tomllib.TOMLDecodeError as error:
         raise ConfigError(f"{path}: not valid TOML: {error}") from error
+    except UnicodeDecodeError as error:
+        raise ConfigError(f"{path}: not a text file (TOML is UTF-8): {error.reason} at byte {error.start}") from error
+    except IsADirectoryError as error:
+        raise ConfigError(f"{path}: a folder, not a TOML file") from error
 
 
 def require(table: Mapping[str, Any], key: str, where: str) -> Any:

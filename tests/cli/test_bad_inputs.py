@@ -1,0 +1,211 @@
+"""A corpus of bad input a user can give the command line: each case must end with exit code 2, one message
+that names the problem, no traceback, and no file changed (issue 31).
+
+Each case is a command line (``{tmp}`` is the case's folder) and the files it needs, written before it runs.
+The folder's files, bytes and modification times, are compared before and after.
+"""
+
+from __future__ import annotations
+
+import json
+import pickle
+import re
+import shutil
+from pathlib import Path
+
+import numpy as np
+import pytest
+import torch
+from safetensors import safe_open
+from safetensors.torch import load_file, save_file
+from typer.testing import CliRunner
+
+from asvdock.agents.files import tensor_digest
+from asvdock.cli import app
+from asvdock.util.config import data_path
+
+SHIPPED_LP4 = data_path("agents", "LP4-v3.safetensors")
+QUICK = ["--episodes", "2", "--max-steps", "5"]
+
+
+def _agent_with(metadata=None, tensors=None):
+    """Writer of the shipped LP4 agent file with changed metadata or tensors (the digest kept consistent, so
+    that the change itself is what must be refused)."""
+
+    def write(folder: Path) -> None:
+        with safe_open(str(SHIPPED_LP4), "pt") as handle:
+            header = json.loads(handle.metadata()["asvdock"])
+        weights = load_file(str(SHIPPED_LP4))
+        if tensors:
+            tensors(weights)
+        header = {**header, **(metadata or {}), "tensor_sha256": tensor_digest(weights)}
+        save_file(weights, str(folder / "agent.safetensors"), metadata={"asvdock": json.dumps(header)})
+
+    return write
+
+
+def _text(name: str, text: str):
+    def write(folder: Path) -> None:
+        (folder / name).write_text(text)
+
+    return write
+
+
+def _bytes(name: str, data: bytes):
+    def write(folder: Path) -> None:
+        (folder / name).write_bytes(data)
+
+    return write
+
+
+def _pickled_agent(folder: Path) -> None:
+    with (folder / "agent.safetensors").open("wb") as handle:
+        pickle.dump({"weights": np.zeros(3)}, handle)
+
+
+def _truncated_agent(folder: Path) -> None:
+    data = SHIPPED_LP4.read_bytes()
+    (folder / "agent.safetensors").write_bytes(data[: len(data) // 2])
+
+
+def _earlier_result(folder: Path) -> None:
+    (folder / "out").mkdir()
+    (folder / "out" / "metrics.json").write_text("{}")
+    (folder / "out" / "metrics.csv").write_text("episode\n")
+
+
+CASES = {
+    # phases by name
+    "phase-typo": (["evaluate", "LP4", "--phase", "LP44", *QUICK], None, r"unknown phase 'LP44': did you mean"),
+    "phase-lower-typo": (["evaluate", "LP4", "--phase", "lp4-brak", *QUICK], None, "did you mean 'LP4-brake'"),
+    "phase-missing-file": (["evaluate", "LP4", "--phase", "{tmp}/none.toml", *QUICK], None, "none.toml"),
+    "phase-binary-file": (
+        ["evaluate", "LP4", "--phase", "{tmp}/bin.toml", *QUICK],
+        _bytes("bin.toml", b"\xff\xfe\x00\x01garbage"),
+        "bin.toml",
+    ),
+    "phase-bad-toml": (
+        ["evaluate", "LP4", "--phase", "{tmp}/p.toml", *QUICK],
+        _text("p.toml", 'extends = "LP4"\n[reward\n'),
+        "p.toml",
+    ),
+    "phase-extends-cycle": (
+        ["evaluate", "LP4", "--phase", "{tmp}/a.toml", *QUICK],
+        lambda f: (_text("a.toml", 'extends = "b.toml"\n')(f), _text("b.toml", 'extends = "a.toml"\n')(f)),
+        "'extends' forms a cycle",
+    ),
+    "phase-unknown-feature": (
+        ["evaluate", "LP4", "--phase", "{tmp}/p.toml", *QUICK],
+        _text("p.toml", 'extends = "LP4"\nobservations = ["SV1", "x_naer"]\n'),
+        "did you mean 'x_near'",
+    ),
+    "phase-unknown-term": (
+        ["evaluate", "LP4", "--phase", "{tmp}/p.toml", *QUICK],
+        _text("p.toml", 'extends = "LP4"\n[reward]\nterms = ["dd", "psi", "obbs"]\n'),
+        "did you mean 'obs'",
+    ),
+    # agents
+    "agent-unknown-name": (["evaluate", "LP44-v9", *QUICK], None, "LP44-v9"),
+    "agent-directory-not-a-run": (["evaluate", "{tmp}", *QUICK], None, "a directory without agent.safetensors"),
+    "agent-pickle": (["evaluate", "{tmp}/agent.safetensors", *QUICK], _pickled_agent, "not a readable agent file"),
+    "agent-truncated": (["evaluate", "{tmp}/agent.safetensors", *QUICK], _truncated_agent, "not a readable agent"),
+    "agent-evaluate-on-a-path": (
+        ["evaluate", "{tmp}/agent.safetensors", *QUICK],
+        _agent_with({"evaluate_on": "/etc/passwd"}),
+        "evaluate_on: '/etc/passwd' is not a bundled phase",
+    ),
+    "agent-reversed-actions": (
+        ["evaluate", "{tmp}/agent.safetensors", *QUICK],
+        _agent_with({"action_names": ["a2", "a1", "f3", "f2", "f1"]}),
+        "action_names: expected a subset",
+    ),
+    "agent-negative-clip": (
+        ["evaluate", "{tmp}/agent.safetensors", *QUICK],
+        _agent_with({"normalisation": {"clip_obs": -10.0, "epsilon": 1e-8}}),
+        "normalisation.clip_obs",
+    ),
+    "agent-future-format": (
+        ["evaluate", "{tmp}/agent.safetensors", *QUICK],
+        _agent_with({"format_version": 2}),
+        "this asvdock reads asvdock-agent v1",
+    ),
+    "agent-nan-weights": (
+        ["evaluate", "{tmp}/agent.safetensors", *QUICK],
+        _agent_with(tensors=lambda t: t.update({"actor.0.bias": torch.full_like(t["actor.0.bias"], float("nan"))})),
+        "NaN or infinity",
+    ),
+    "agent-missing-tensor": (
+        ["evaluate", "{tmp}/agent.safetensors", *QUICK],
+        _agent_with(tensors=lambda t: t.pop("obs_var")),
+        "tensor 'obs_var' is missing",
+    ),
+    "agent-for-another-phase": (
+        ["evaluate", "LP4", "--phase", "LP3", *QUICK],
+        None,
+        r"sets \['f1', 'f2', 'f3', 'a1', 'a2'\], but phase LP3 has the actuators",
+    ),
+    "classical-without-phase": (["evaluate", "classical", *QUICK], None, "needs --phase"),
+    "controller-module-missing": (["evaluate", "no_such_module_xyz:act", "--phase", "LP4"], None, "cannot import"),
+    # numbers that mean nothing
+    "zero-episodes": (["evaluate", "LP4", "--episodes", "0"], None, "--episodes"),
+    "zero-max-steps": (["evaluate", "LP4", "--episodes", "2", "--max-steps", "0"], None, "--max-steps"),
+    "negative-fender-speed": (["evaluate", "LP2-eta", *QUICK, "--fender-speed", "-1"], None, "fender_speed"),
+    "dock-zero-steps": (["dock", "--steps", "0"], None, "--steps"),
+    "dock-zero-frames": (["dock", "--frame-every", "0"], None, "--frame-every"),
+    "explain-zero-tests": (["explain", "LP4", "--tests", "0"], None, "--tests"),
+    "simulate-zero-steps": (["simulate", "--steps", "0"], None, "--steps"),
+    "compare-zero-episodes": (["compare", "classical", "--phase", "LP4", "--episodes", "0"], None, "--episodes"),
+    # start files
+    "starts-file-missing": (["evaluate", "LP4", "--starts-file", "{tmp}/none.csv"], None, "no file"),
+    "starts-file-empty": (["evaluate", "LP4", "--starts-file", "{tmp}/s.csv"], _text("s.csv", ""), "no rows"),
+    "starts-file-columns": (
+        ["evaluate", "LP4", "--starts-file", "{tmp}/s.csv"],
+        _text("s.csv", "x,y\n1,2\n"),
+        "lacks the column",
+    ),
+    "starts-and-thesis-states": (
+        ["evaluate", "LP4", "--thesis-states", "--starts-file", "{tmp}/s.csv"],
+        _text("s.csv", "x,y\n1,2\n"),
+        "give one",
+    ),
+    # outputs
+    "out-is-a-file": (["evaluate", "LP4", *QUICK, "--out", "{tmp}/f"], _text("f", "x"), "exists and is not a folder"),
+    "out-holds-a-result": (["evaluate", "LP4", *QUICK, "--out", "{tmp}/out"], _earlier_result, "--overwrite"),
+    "dock-out-holds-a-result": (["dock", "--steps", "5", "--out", "{tmp}/out"], _earlier_result, "--overwrite"),
+    "failed-starts-exists": (
+        ["evaluate", "LP4", *QUICK, "--out", "{tmp}/new", "--failed-starts", "{tmp}/f.csv"],
+        _text("f.csv", "kept"),
+        "f.csv",
+    ),
+    # the other commands
+    "benchmark-unknown-suite": (["benchmark", "LP4", "--suite", "harbourz"], None, "harbourz"),
+    "benchmark-classical-without-phase": (["benchmark", "classical"], None, "phase"),
+    "reproduce-unknown-agent": (["reproduce", "LP9-v1"], None, "LP9-v1"),
+    "compare-bad-phase": (["compare", "classical", "--phase", "LP44"], None, "did you mean"),
+    "compare-bad-algorithm": (["compare", "algorithms", "--algos", "a2c", "--out", "{tmp}/c"], None, "a2c"),
+    "explain-bad-method": (["explain", "LP4", "--method", "lime"], None, "lime"),
+}
+
+
+def _snapshot(folder: Path) -> dict[str, tuple[bytes, int]]:
+    return {
+        str(path.relative_to(folder)): (path.read_bytes(), path.stat().st_mtime_ns)
+        for path in sorted(folder.rglob("*"))
+        if path.is_file()
+    }
+
+
+@pytest.mark.parametrize("name", sorted(CASES))
+def test_bad_input_gives_one_clear_line_and_changes_nothing(name, tmp_path, monkeypatch):
+    args, prepare, message = CASES[name]
+    monkeypatch.chdir(tmp_path)  # default output folders would land here
+    if prepare is not None:
+        prepare(tmp_path)
+    before = _snapshot(tmp_path)
+    result = CliRunner().invoke(app, [arg.replace("{tmp}", str(tmp_path)) for arg in args])
+    output = result.output
+    assert result.exit_code == 2, f"exit {result.exit_code}: {output}"
+    assert re.search(message, output), output
+    assert "Traceback" not in output and isinstance(result.exception, SystemExit), repr(result.exception)
+    assert _snapshot(tmp_path) == before, "a bad input changed files"
+    shutil.rmtree(tmp_path, ignore_errors=True)
