@@ -75,26 +75,40 @@ def train(
     ] = None,
     progress: Annotated[bool, typer.Option(help="Show a progress bar")] = True,
 ) -> None:
-    """Train an agent on a phase with Stable-Baselines3; writes a run directory and agent.safetensors."""
+    """Train an agent on a phase with Stable-Baselines3; writes a run directory and agent.safetensors.
+
+    With --resume, continue a run from its newest complete checkpoint; any other option given must
+    match the run's config (only --steps may raise its total)."""
+    from pathlib import Path
+
     from asvdock.rl.config import TrainConfig, load_train_config
     from asvdock.rl.runner import resume as resume_run
     from asvdock.rl.runner import train as train_run
-    from asvdock.util.config import ConfigError
+    from asvdock.util.config import ConfigError, read_toml
 
     try:
+        fields = {
+            "phase": phase,
+            "algo": algo,
+            "steps": steps,
+            "seed": seed,
+            "preset": preset,
+            "n_envs": n_envs,
+            "checkpoint_every": checkpoint_every,
+            "keep_agents": keep_agents,
+        }
         if resume:
-            agent = resume_run(resume, progress=progress, steps=steps)
+            if out is not None and Path(out).resolve() != Path(resume).resolve():
+                raise ConfigError(f"--out: a resumed run stays in its directory ({resume}); leave --out out")
+            expect = {}
+            if config:
+                load_train_config(config)  # unknown keys are refused
+                expect = read_toml(config)
+                if steps is not None:
+                    expect.pop("steps", None)
+            expect.update({k: v for k, v in fields.items() if v is not None and k != "steps"})
+            agent = resume_run(resume, progress=progress, steps=steps, expect=expect)
         else:
-            fields = {
-                "phase": phase,
-                "algo": algo,
-                "steps": steps,
-                "seed": seed,
-                "preset": preset,
-                "n_envs": n_envs,
-                "checkpoint_every": checkpoint_every,
-                "keep_agents": keep_agents,
-            }
             if config:
                 run_config = load_train_config(config, **fields)
             else:
@@ -104,7 +118,7 @@ def train(
             agent = train_run(
                 run_config, out or f"runs/{run_config.phase}-{run_config.algo}-{run_config.seed}", progress=progress
             )
-    except (ConfigError, FileExistsError, FileNotFoundError, ValueError) as error:
+    except (ConfigError, OSError, ValueError) as error:  # config and run-directory errors (RunError is one)
         typer.echo(f"error: {error}", err=True)
         raise typer.Exit(2) from error
     typer.echo(f"agent written to {agent}")

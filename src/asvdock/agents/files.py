@@ -419,8 +419,7 @@ def _validate(metadata: dict[str, Any], tensors: dict[str, torch.Tensor], path: 
     version = (metadata.get("format"), metadata.get("format_version"))
     if None not in version and version != (FORMAT, FORMAT_VERSION):  # a missing one is the schema's to name
         raise AgentFileError(
-            f"{path}: format {version[0]} v{version[1]}; "
-            f"this asvdock reads {FORMAT} v{FORMAT_VERSION}"
+            f"{path}: format {version[0]} v{version[1]}; this asvdock reads {FORMAT} v{FORMAT_VERSION}"
         )
     try:
         validated(AgentMetadata, metadata, f"{path}: metadata")

@@ -18,7 +18,13 @@ from asvdock.rl.config import TrainConfig
 
 # --------------------------------------------------------------------------- callbacks
 class RunCallback(BaseCallback):
-    """Checkpoints every ``checkpoint_every`` interactions and shows a progress bar with recent return."""
+    """Checkpoints every ``checkpoint_every`` interactions and shows a progress bar with recent return.
+
+    PPO checkpoints when the rollout after the one that crossed the interval starts, that is after
+    that rollout's update, so that a resumed run continues at an update boundary with nothing lost;
+    off-policy algorithms at the step that crosses it. No interval checkpoint is taken at the run's
+    last step, where the final one (:meth:`checkpoint`, by the runner) follows: each checkpoint is
+    at a new step count, and none is ever written over another."""
 
     def __init__(
         self, venv: VecNormalize, run_dir: Path, config: TrainConfig, state: dict[str, Any], progress: bool
@@ -26,6 +32,7 @@ class RunCallback(BaseCallback):
         super().__init__()
         self.venv, self.run_dir, self.config, self.state = venv, run_dir, config, state
         self.next_checkpoint = 0
+        self.written_at: int | None = None
         self.progress = progress
         self.bar = None
         self.segment_start = time.monotonic()
@@ -49,15 +56,20 @@ class RunCallback(BaseCallback):
             self.bar.update(self.training_env.num_envs)
             if self.n_calls % 50 == 0 and self.model.ep_info_buffer:
                 self.bar.set_postfix(mean_return=f"{np.mean([e['r'] for e in self.model.ep_info_buffer]):.0f}")
-        if not isinstance(self.model, PPO) and self.model.num_timesteps >= self.next_checkpoint:
+        steps = self.model.num_timesteps
+        if not isinstance(self.model, PPO) and self.next_checkpoint <= steps < self.config.steps:
             self.checkpoint()
         return True
 
-    def _on_rollout_end(self) -> None:
-        if isinstance(self.model, PPO) and self.model.num_timesteps >= self.next_checkpoint:
+    def _on_rollout_start(self) -> None:
+        if isinstance(self.model, PPO) and self.next_checkpoint <= self.model.num_timesteps < self.config.steps:
             self.checkpoint()
 
     def checkpoint(self) -> None:
+        """Write a checkpoint (and with ``keep_agents`` the actor) at the current step count, once."""
+        if self.written_at == self.model.num_timesteps:
+            return
+        self.written_at = self.model.num_timesteps
         self.state["wall_seconds"] = self.state.get("wall_seconds_before", 0.0) + time.monotonic() - self.segment_start
         save_checkpoint(self.model, self.venv, self.run_dir, self.state)
         if self.config.keep_agents:

@@ -7,11 +7,15 @@ config error is found before anything heavy is imported or any run directory is 
 
 from __future__ import annotations
 
+import ast
+import difflib
+import importlib.util
 from dataclasses import dataclass, field, fields
+from functools import cache
 from pathlib import Path
 from typing import Any
 
-from asvdock.rl.presets import ALGORITHMS, preset
+from asvdock.rl.presets import ALGORITHMS, PRESETS, preset
 from asvdock.sim.phase import Phase, load_phase
 from asvdock.util.config import ConfigError, read_toml
 
@@ -102,17 +106,39 @@ class TrainConfig:
     down (2.6x with two runs on two cores; a lone run on an idle machine gains 1.4x from two; docs/performance.md)."""
 
     def validate(self) -> None:
+        """Check every field (types first, then values, the phase and the SB3 hyperparameter names),
+        so that a config error is found before a run directory is written; a :class:`ConfigError`
+        names the field. Whole numbers written as floats (``buffer_size = 1e6``) become ints."""
+        check_field_types(self)
         if self.algo not in ALGORITHMS:
             raise ConfigError(f"algo: '{self.algo}' is not one of {', '.join(ALGORITHMS)}")
+        if self.preset not in PRESETS:
+            raise ConfigError(f"preset: '{self.preset}' is not one of {', '.join(PRESETS)}")
         if self.steps < 1:
             raise ConfigError(f"steps: must be positive, got {self.steps}")
         if self.checkpoint_every < 1:
             raise ConfigError(f"checkpoint_every: must be positive, got {self.checkpoint_every}")
         if self.n_envs is not None and self.n_envs < 1:
             raise ConfigError(f"n_envs: must be positive, got {self.n_envs}")
+        if self.max_episode_steps is not None and self.max_episode_steps < 1:
+            raise ConfigError(f"max_episode_steps: must be positive, got {self.max_episode_steps}")
+        if self.torch_threads < 1:
+            raise ConfigError(f"torch_threads: must be positive, got {self.torch_threads}")
+        if self.current is not None and len(self.current) != 2:
+            raise ConfigError(f"current: [speed m/s, direction rad], got {self.current}")
         if self.activation is not None and self.activation not in ACTIVATIONS:
             raise ConfigError(f"activation: '{self.activation}' is not one of {', '.join(ACTIVATIONS)}")
-        preset(self.preset, self.algo)
+        if self.net_arch is not None:
+            wanted = {"pi", "vf" if self.algo == "ppo" else "qf"}  # PPO may leave one out (no hidden layers)
+            keys = set(self.net_arch)
+            if not (keys <= wanted if self.algo == "ppo" else keys == wanted) or not all(
+                size > 0 for sizes in self.net_arch.values() for size in sizes
+            ):
+                raise ConfigError(
+                    f"net_arch: hidden layer sizes (positive) for {' and '.join(sorted(wanted))}, got {self.net_arch}"
+                )
+        check_hyperparameters(self.algo, self.hyperparameters)
+        config_phase(self)  # an unknown phase, harbour or override fails here
         if self.critic_warmup < 0 or (self.critic_warmup and self.algo != "ppo"):
             raise ConfigError(f"critic_warmup: a non-negative number of PPO interactions, got {self.critic_warmup}")
         if self.new_input_statistics not in ("starts", "raw"):
@@ -157,14 +183,195 @@ class TrainConfig:
 
 
 def load_train_config(path: str | Path, **overrides: Any) -> TrainConfig:
-    """Read a training config TOML (top-level keys are :class:`TrainConfig` fields); ``overrides`` win."""
+    """Read a training config TOML (top-level keys are :class:`TrainConfig` fields); ``overrides`` win.
+
+    Unknown keys are refused here, with the closest field (or SB3 hyperparameter) suggested; the
+    values are checked by :meth:`TrainConfig.validate`."""
     table = read_toml(path)
     known = {f.name for f in fields(TrainConfig)}
-    unknown = set(table) - known
+    unknown = sorted(set(table) - known)
     if unknown:
-        raise ConfigError(f"{path}: unknown field(s) {sorted(unknown)}; known: {sorted(known)}")
+        algo = table.get("algo") if table.get("algo") in ALGORITHMS else TrainConfig.algo
+        hints = [hint for name in unknown if (hint := _unknown_field_hint(name, known, algo))]
+        if len(hints) < len(unknown):
+            hints.append(f"known: {', '.join(sorted(known))}")
+        raise ConfigError(f"{path}: unknown field(s) {unknown}; {'; '.join(hints)}")
     table.update({k: v for k, v in overrides.items() if v is not None})
     return TrainConfig(**table)
+
+
+def _unknown_field_hint(name: str, known: set[str], algo: str) -> str | None:
+    """The closest field, or SB3 hyperparameter of ``algo``, to an unknown top-level key."""
+    close = difflib.get_close_matches(name, sorted(known), n=1, cutoff=0.75)
+    if close:
+        return f"'{name}': did you mean '{close[0]}'?"
+    close = difflib.get_close_matches(name, sorted(algorithm_parameters(algo)), n=1, cutoff=0.75)
+    if close:
+        return f"'{name}': did you mean '{close[0]}' in the [hyperparameters] table ({algo} hyperparameter)?"
+    return None
+
+
+# --------------------------------------------------------------------------- type checks
+RESERVED_HYPERPARAMETERS = {
+    "policy": "follows algo and the policy fields (bounded_mean, squashed_gaussian)",
+    "env": "the environment is the phase's",
+    "policy_kwargs": "set net_arch and activation instead",
+    "seed": "set the config's seed field instead",
+    "device": "training runs on the CPU",
+    "verbose": "set by asvdock",
+    "tensorboard_log": "the run directory's tb/ folder",
+    "action_noise": "the preset's action_noise",
+    "_init_setup_model": "internal to Stable-Baselines3",
+}
+"""SB3 constructor keywords that asvdock sets itself: a config's ``hyperparameters`` may not."""
+
+_SB3_CLASSES = {
+    "ppo": ("ppo/ppo.py", "PPO"),
+    "ddpg": ("ddpg/ddpg.py", "DDPG"),
+    "td3": ("td3/td3.py", "TD3"),
+    "sac": ("sac/sac.py", "SAC"),
+}
+"""Each algorithm's SB3 source file (inside the package) and class."""
+
+
+@cache
+def algorithm_parameters(algo: str) -> dict[str, ast.expr | None]:
+    """The keyword parameters of the SB3 algorithm class's constructor (``PPO.__init__`` ...) with their
+    annotations as expressions, read from Stable-Baselines3's source so that checking a config loads
+    no torch; where the source cannot be read, from ``inspect.signature`` of the imported class
+    (names only)."""
+    file, name = _SB3_CLASSES[algo]
+    try:
+        spec = importlib.util.find_spec("stable_baselines3")
+        source = Path(spec.submodule_search_locations[0], file).read_text()  # type: ignore[union-attr,index]
+        classes = [node for node in ast.parse(source).body if isinstance(node, ast.ClassDef) and node.name == name]
+        init = next(node for node in classes[0].body if isinstance(node, ast.FunctionDef) and node.name == "__init__")
+        arguments = [*init.args.posonlyargs, *init.args.args, *init.args.kwonlyargs]
+        parameters = {argument.arg: argument.annotation for argument in arguments}
+    except (AttributeError, IndexError, OSError, StopIteration, SyntaxError, TypeError):
+        import inspect
+
+        import stable_baselines3
+
+        signature = inspect.signature(getattr(stable_baselines3, name).__init__)
+        parameters = dict.fromkeys(signature.parameters)
+    for positional in ("self", "policy", "env"):
+        parameters.pop(positional, None)
+    return parameters
+
+
+def check_hyperparameters(algo: str, hyperparameters: dict[str, Any]) -> None:
+    """Refuse a ``hyperparameters`` key that is not a keyword of the SB3 class's constructor (with the
+    closest name suggested), one asvdock sets itself, or a value of the wrong type."""
+    parameters = algorithm_parameters(algo)
+    for name, value in list(hyperparameters.items()):
+        where = f"hyperparameters.{name}"
+        if name in RESERVED_HYPERPARAMETERS:
+            raise ConfigError(f"{where}: set by asvdock, not by a config ({RESERVED_HYPERPARAMETERS[name]})")
+        if name not in parameters:
+            candidates = sorted(set(parameters) - set(RESERVED_HYPERPARAMETERS))
+            close = difflib.get_close_matches(name, candidates, n=1, cutoff=0.6)
+            hint = f"did you mean '{close[0]}'?" if close else f"it takes {', '.join(candidates)}"
+            raise ConfigError(f"{where}: not a parameter of Stable-Baselines3's {_SB3_CLASSES[algo][1]}; {hint}")
+        if parameters[name] is not None:
+            hyperparameters[name] = _checked(value, parameters[name], where)
+
+
+def check_field_types(config: TrainConfig) -> None:
+    """Refuse a field whose value does not have the field's type (``steps = "lots"``)."""
+    for item in fields(config):
+        annotation = ast.parse(str(item.type), mode="eval").body
+        setattr(config, item.name, _checked(getattr(config, item.name), annotation, item.name))
+
+
+def _checked(value: Any, annotation: ast.expr, where: str) -> Any:
+    """``value`` if it fits the annotation (a whole float made an int where an int is wanted), else a
+    :class:`ConfigError` naming ``where``; an annotation a config file cannot be judged against
+    (SB3's own classes) lets any value pass."""
+    if _fits(value, annotation) is not False:
+        return value
+    if isinstance(value, float) and value.is_integer() and _fits(int(value), annotation):
+        return int(value)
+    raise ConfigError(f"{where}: expected {_describe(annotation)}, got {value!r}")
+
+
+def _describe(annotation: ast.expr) -> str:
+    """The annotation in words, without what a config file cannot hold (None, functions)."""
+    words = {"int": "an integer", "float": "a number", "bool": "true or false", "str": "a string"}
+    alternatives = []
+    stack = [annotation]
+    while stack:
+        node = stack.pop(0)
+        if isinstance(node, ast.BinOp) and isinstance(node.op, ast.BitOr):
+            stack[:0] = [node.left, node.right]
+        elif isinstance(node, ast.Subscript) and _type_name(node.value) in ("Optional", "Union"):
+            stack[:0] = list(node.slice.elts) if isinstance(node.slice, ast.Tuple) else [node.slice]
+        elif not (isinstance(node, ast.Constant) and node.value is None) and _type_name(node) not in (
+            "Callable",
+            "Schedule",
+        ):
+            alternatives.append(words.get(ast.unparse(node), ast.unparse(node)))
+    return " or ".join(alternatives) or ast.unparse(annotation)
+
+
+def _fits(value: Any, node: ast.expr) -> bool | None:
+    """Whether a TOML value fits a type annotation: True, False, or None where it cannot be judged."""
+    if isinstance(node, ast.Constant):
+        if node.value is None:
+            return value is None
+        if isinstance(node.value, str):  # a forward reference
+            return _fits(value, ast.parse(node.value, mode="eval").body)
+        return None
+    if isinstance(node, ast.BinOp) and isinstance(node.op, ast.BitOr):
+        return _any(_fits(value, node.left), _fits(value, node.right))
+    if isinstance(node, ast.Subscript):
+        base = _type_name(node.value)
+        arguments = node.slice.elts if isinstance(node.slice, ast.Tuple) else [node.slice]
+        if base == "Optional":
+            return _any(value is None, _fits(value, arguments[0]))
+        if base == "Union":
+            return _any(*(_fits(value, argument) for argument in arguments))
+        if base in ("list", "List", "Sequence"):
+            if not isinstance(value, list):
+                return False
+            return _all([_fits(item, arguments[0]) for item in value])
+        if base in ("tuple", "Tuple"):
+            return isinstance(value, list)
+        if base in ("dict", "Dict", "Mapping"):
+            if not isinstance(value, dict):
+                return False
+            return _all([_fits(item, arguments[-1]) for item in value.values()]) if len(arguments) == 2 else True
+        return None
+    base = _type_name(node)
+    if base == "int":
+        return isinstance(value, int) and not isinstance(value, bool)
+    if base == "float":
+        return isinstance(value, int | float) and not isinstance(value, bool)
+    if base == "bool":
+        return isinstance(value, bool)
+    if base == "str":
+        return isinstance(value, str)
+    if base in ("Any", "object"):
+        return True
+    if base in ("Callable", "Schedule"):
+        return False  # a config file holds no functions
+    return None
+
+
+def _type_name(node: ast.expr) -> str:
+    if isinstance(node, ast.Name):
+        return node.id
+    if isinstance(node, ast.Attribute):
+        return node.attr
+    return ""
+
+
+def _any(*results: bool | None) -> bool | None:
+    return True if True in results else (None if None in results else False)
+
+
+def _all(results: list[bool | None]) -> bool | None:
+    return False if False in results else (None if None in results else True)
 
 
 def resolved_settings(config: TrainConfig) -> dict[str, Any]:
@@ -215,6 +422,11 @@ class ImitationSettings:
         unknown = set(table) - known
         if unknown:
             raise ConfigError(f"imitation: unknown key(s) {sorted(unknown)}; known: {sorted(known)}")
+        table = dict(table)
+        for item in fields(cls):
+            if item.name in table:
+                annotation = ast.parse(str(item.type), mode="eval").body
+                table[item.name] = _checked(table[item.name], annotation, f"imitation.{item.name}")
         settings = cls(**table)
         for name in ("vessels", "epochs", "batch_size"):
             if getattr(settings, name) < 1:
