@@ -782,7 +782,7 @@ def compare_algorithms(
     from asvdock.rl.compare import COMPARISON_FILE
     from asvdock.rl.compare import compare_algorithms as run_comparison
     from asvdock.util.config import ConfigError
-    from asvdock.util.provenance import write_text_atomically
+    from asvdock.util.files import write_text_atomically
 
     try:
         if report_only:

@@ -2,8 +2,11 @@
 
 from __future__ import annotations
 
+import os
+
 import pytest
 
+from asvdock.util import files
 from asvdock.util.files import OutputError, atomic_output, prepare_output, write_text_atomically
 
 
@@ -39,3 +42,24 @@ def test_an_output_path_that_is_a_file_is_refused(tmp_path):
     (tmp_path / "out").write_text("")
     with pytest.raises(OutputError, match="exists and is not a folder"):
         prepare_output(tmp_path / "out", [])
+
+
+def test_atomic_write_replaces_the_file_and_leaves_no_temporary(tmp_path):
+    path = tmp_path / "record.json"
+    path.write_text("old")
+    write_text_atomically(path, "new")
+    assert path.read_text() == "new"
+    assert os.listdir(tmp_path) == ["record.json"]
+
+
+def test_a_failed_atomic_write_keeps_the_previous_record(tmp_path, monkeypatch):
+    path = tmp_path / "record.json"
+    path.write_text("old")
+
+    def crash(*args):
+        raise OSError("disk full")
+
+    monkeypatch.setattr(files.os, "replace", crash)
+    with pytest.raises(OSError, match="disk full"):
+        write_text_atomically(path, "new")
+    assert path.read_text() == "old"

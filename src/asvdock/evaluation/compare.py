@@ -43,7 +43,8 @@ from asvdock.agents.files import load_agent
 from asvdock.evaluation.metrics import SuccessCriteria
 from asvdock.evaluation.rollout import Evaluation, evaluate
 from asvdock.sim.phase import Phase, load_phase
-from asvdock.util.provenance import asvdock_version, git_commit, write_text_atomically
+from asvdock.util.files import write_text_atomically
+from asvdock.util.provenance import asvdock_version, git_commit
 
 CLASSICAL = "classical"
 COMPARISON_FILES = ("comparison.json", "comparison.md")

@@ -17,7 +17,7 @@ from pathlib import Path
 from asvdock.agents.registry import ShippedAgent, manifest
 from asvdock.evaluation.rollout import evaluate
 from asvdock.util.config import data_path
-from asvdock.util.provenance import write_text_atomically
+from asvdock.util.files import write_text_atomically
 
 EPISODES = 500
 SEED = 0

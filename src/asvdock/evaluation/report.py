@@ -24,7 +24,7 @@ from asvdock.agents.registry import ShippedAgent, manifest
 from asvdock.evaluation.rollout import evaluate_thesis_starts
 from asvdock.evaluation.scorecard import load_suite, markdown_header, markdown_row, run_scorecard
 from asvdock.util.config import data_path
-from asvdock.util.provenance import write_text_atomically
+from asvdock.util.files import write_text_atomically
 
 SCORECARDS = Path("docs/scorecards")
 OUT = Path("docs/results.md")

@@ -51,7 +51,8 @@ from asvdock.evaluation.rollout import Evaluation, evaluate, evaluate_thesis_sta
 from asvdock.evaluation.starts import THESIS_CURRENT, read_starts_file, thesis_starts
 from asvdock.sim.phase import BUNDLED_PHASES, Phase, load_phase
 from asvdock.util.config import ConfigError, data_path, read_toml
-from asvdock.util.provenance import asvdock_version, git_commit, write_text_atomically
+from asvdock.util.files import write_text_atomically
+from asvdock.util.provenance import asvdock_version, git_commit
 
 FORMAT = "asvdock-scorecard"
 FORMAT_VERSION = 1

@@ -33,7 +33,8 @@ from stable_baselines3.common.vec_env import VecNormalize
 from asvdock.agents.files import write_agent_file
 from asvdock.rl.config import CHECKPOINTS_KEPT, TrainConfig, config_phase, resolved_settings
 from asvdock.rl.policies import actor_layers
-from asvdock.util.provenance import environment_versions, write_text_atomically
+from asvdock.util.files import write_text_atomically
+from asvdock.util.provenance import environment_versions
 
 MANIFEST = "manifest.json"
 """The file of a checkpoint that lists its other files with their sizes and SHA-256 digests."""

@@ -37,7 +37,8 @@ from asvdock.evaluation.metrics import summarise
 from asvdock.evaluation.rollout import evaluate
 from asvdock.evaluation.starts import read_starts_file
 from asvdock.sim.phase import load_phase
-from asvdock.util.provenance import environment_versions, git_commit, write_text_atomically
+from asvdock.util.files import write_text_atomically
+from asvdock.util.provenance import environment_versions, git_commit
 
 EVOLUTION_COLUMNS = (
     "generation",

@@ -63,7 +63,8 @@ from asvdock.rl.evolution import EvolutionConfig, evolve
 from asvdock.rl.runner import resume, train
 from asvdock.sim.phase import load_phase
 from asvdock.util.config import ConfigError
-from asvdock.util.provenance import PACKAGE_DIR, write_text_atomically
+from asvdock.util.files import write_text_atomically
+from asvdock.util.provenance import PACKAGE_DIR
 
 
 @dataclass(frozen=True)

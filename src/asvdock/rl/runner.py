@@ -62,7 +62,8 @@ from asvdock.rl.config import TrainConfig, config_phase, resolved_settings
 from asvdock.rl.policies import FrozenStatistics, policy_class
 from asvdock.sim.phase import phase_table
 from asvdock.util.config import ConfigError
-from asvdock.util.provenance import environment_versions, write_text_atomically
+from asvdock.util.files import write_text_atomically
+from asvdock.util.provenance import environment_versions
 
 ALGORITHM_CLASSES: dict[str, type[BaseAlgorithm]] = {"ppo": PPO, "ddpg": DDPG, "td3": TD3, "sac": SAC}
 ACTIVATION_CLASSES = {"relu": nn.ReLU, "tanh": nn.Tanh}

@@ -36,7 +36,7 @@ from pathlib import Path
 from typing import Any
 
 from asvdock.util.config import ConfigError, deep_merge, read_toml
-from asvdock.util.provenance import write_text_atomically
+from asvdock.util.files import write_text_atomically
 
 DISTRIBUTIONS = ("grid", "choice", "uniform", "loguniform", "randint")
 """Search distributions: grid and choice take a list; uniform, loguniform [low, high] (floats);

@@ -8,7 +8,6 @@ while writing leaves the previous record, never half of one.
 
 from __future__ import annotations
 
-import os
 import platform
 import subprocess
 from importlib.metadata import PackageNotFoundError, version
@@ -58,13 +57,3 @@ def git_commit() -> str:
 def _git(folder: Path, *arguments: str) -> str:
     completed = subprocess.run(["git", *arguments], cwd=folder, capture_output=True, text=True, check=True, timeout=10)
     return completed.stdout.strip()
-
-
-def write_text_atomically(path: Path, text: str) -> None:
-    """Replace ``path`` by ``text`` in one step: written to a hidden file beside it, synced, renamed."""
-    temporary = path.with_name(f".{path.name}.tmp")
-    with temporary.open("w") as stream:
-        stream.write(text)
-        stream.flush()
-        os.fsync(stream.fileno())
-    os.replace(temporary, path)
