@@ -166,10 +166,12 @@ class Evaluation:
         )
 
     def write(self, directory: str | Path) -> tuple[Path, Path]:
-        """Write ``metrics.json`` and ``metrics.csv`` into ``directory``, each atomically (the CSV first, so
-        that a crash between them leaves no JSON beside a CSV of another run); returns their paths."""
+        """Write ``metrics.json`` and ``metrics.csv`` into ``directory``, each atomically. An earlier
+        ``metrics.json`` goes first and the new one is written last, so that wherever a ``metrics.json`` is,
+        the ``metrics.csv`` beside it is of the same run, even after a crash in between; their paths."""
         directory = Path(directory)
         json_path, csv_path = directory / RESULT_FILES[0], directory / RESULT_FILES[1]
+        json_path.unlink(missing_ok=True)
         write_csv(csv_path, self.records)
         write_text_atomically(json_path, json.dumps(self.to_json(), indent=2, allow_nan=False))
         return json_path, csv_path
