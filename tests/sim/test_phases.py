@@ -95,7 +95,7 @@ def test_user_phase_extends_a_bundled_one(tmp_path):
         ('extends = "LP3"\n[start]\nreplay_current = true', "replay_current: needs replay_file"),
         ('extends = "LP3"\n[start]\nreplay_target = true', "replay_target: needs replay_file"),
         ('extends = "LP3"\n[start]\nreplay_file = "absent.csv"', "replay_file: no file absent.csv"),
-        ('extends = "LP4"\n[target]\nberth = 3', "target.berth: index 3"),
+        ('extends = "LP4"\n[target]\nberth = 3', "target.berth: harbour trondheim has no berth 3"),
         ('extends = "LP4"\nepisode_steps = 0', "episode_steps"),
         ('extends = "LP4"\nharbour = "atlantis"', "atlantis"),
         ('extends = "nothing"', "nothing: no such file"),

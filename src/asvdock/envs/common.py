@@ -10,32 +10,46 @@ from gymnasium import spaces
 
 from asvdock.model.harbour import Harbour, load_harbour
 from asvdock.model.vessel import VesselParams, load_vessel
-from asvdock.safety import shielded_simulator
+from asvdock.safety import ContactShield
 from asvdock.sim.observations import FEATURES
 from asvdock.sim.phase import Phase, load_phase
 from asvdock.sim.simulator import DockingSimulator
+
+HarbourOption = str | Path | Harbour
+"""A harbour given by bundled name, file or object."""
 
 
 def build_simulator(
     phase: str | Path | Phase,
     num_vessels: int,
-    harbour: str | Path | Harbour | None,
+    harbour: HarbourOption | list[HarbourOption] | tuple[HarbourOption, ...] | None,
     current: tuple[float, float] | None,
     vessel: str | Path | VesselParams | None,
 ) -> DockingSimulator:
-    """The batched core for a phase given by name, file or object, with scene overrides."""
+    """The batched core for a phase given by name, file or object, with scene overrides; ``harbour`` may
+    be a list: then each episode is in one of them (``DockingSimulator(harbours=...)``), the phase in the
+    first. A contact shield is attached where the phase needs one (as ``asvdock.safety.shielded_simulator``)."""
+    if not isinstance(vessel, VesselParams):
+        vessel = load_vessel(vessel)
+    harbours = None
+    if isinstance(harbour, list | tuple):
+        harbours = [h if isinstance(h, Harbour) else load_harbour(h, vessel) for h in harbour]
+        harbour = harbours[0] if harbours else None
+    elif harbour is not None and not isinstance(harbour, Harbour):
+        harbour = load_harbour(harbour, vessel)
     if not isinstance(phase, Phase):
         phase = load_phase(phase, harbour=harbour)
     elif harbour is not None:
-        phase = replace(phase, harbour=harbour if isinstance(harbour, Harbour) else load_harbour(harbour))
-    if not isinstance(vessel, VesselParams):
-        vessel = load_vessel(vessel)
+        phase = replace(phase, harbour=harbour)
     if current is not None:
         speed, direction = (float(c) for c in current)
         if not (np.isfinite(speed) and np.isfinite(direction)) or speed < 0:
             raise ValueError(f"current must be (speed >= 0 m/s, direction rad), got {current}")
         current = (speed, direction)
-    return shielded_simulator(phase, num_vessels, vessel, current)
+    simulator = DockingSimulator(phase, num_vessels, vessel, current, harbours=harbours)
+    if simulator.needs_shield:
+        simulator.attach_shield(ContactShield(simulator))
+    return simulator
 
 
 def observation_space(names: tuple[str, ...]) -> spaces.Box:
@@ -50,13 +64,24 @@ def action_space(phase: Phase) -> spaces.Box:
     return spaces.Box(-1.0, 1.0, shape=(len(phase.actions),), dtype=np.float32)
 
 
-def reset_options(options: dict | None, n: int) -> tuple[np.ndarray | None, np.ndarray | None]:
-    """``options["state"]`` ``(6,)`` or ``(n, 6)`` and ``options["target"]`` ``(3,)`` or ``(n, 3)`` as arrays."""
+RESET_OPTIONS = ("state", "target", "harbour", "berth")
+
+
+def reset_options(options: dict | None, n: int) -> dict:
+    """The keyword arguments of ``DockingSimulator.reset`` from a reset's ``options``: ``"state"`` ``(6,)`` or
+    ``(n, 6)`` and ``"target"`` ``(3,)`` or ``(n, 3)`` as arrays; ``"harbour"`` (a name or index of the
+    simulator's harbours) and ``"berth"`` (a berth name or index of each episode's harbour), one or one per
+    episode, as given."""
     options = options or {}
-    unknown = set(options) - {"state", "target"}
+    unknown = set(options) - set(RESET_OPTIONS)
     if unknown:
-        raise ValueError(f"unknown reset option(s) {sorted(unknown)}; use 'state' and/or 'target'")
-    return _option_rows(options.get("state"), n, 6, "state"), _option_rows(options.get("target"), n, 3, "target")
+        raise ValueError(f"unknown reset option(s) {sorted(unknown)}; use {', '.join(RESET_OPTIONS)}")
+    return {
+        "states": _option_rows(options.get("state"), n, 6, "state"),
+        "targets": _option_rows(options.get("target"), n, 3, "target"),
+        "harbours": options.get("harbour"),
+        "berths": options.get("berth"),
+    }
 
 
 def _option_rows(value, n: int, width: int, name: str) -> np.ndarray | None:

@@ -76,8 +76,7 @@ class DockingEnv(gym.Env):
 
     def reset(self, *, seed: int | None = None, options: dict | None = None):
         super().reset(seed=seed)
-        states, targets = reset_options(options, 1)
-        obs = self.simulator.reset(self.np_random, states=states, targets=targets)
+        obs = self.simulator.reset(self.np_random, **reset_options(options, 1))
         self._last_action = None
         return obs[0].astype(np.float32), self._state_info()
 

@@ -55,8 +55,7 @@ class DockingVectorEnv(VectorEnv):
         super().reset(seed=seed)
         if seed is not None:
             self._rng = np.random.default_rng(seed)
-        states, targets = reset_options(options, self.num_envs)
-        obs = self.simulator.reset(self._rng, states=states, targets=targets)
+        obs = self.simulator.reset(self._rng, **reset_options(options, self.num_envs))
         sim = self.simulator
         m = sim.measurements
         info = {

@@ -2,7 +2,9 @@
 
 Before each step the shield predicts, for every vessel, the proposed action for one step followed
 by a backup manoeuvre held for the horizon (stopping; under a current, station keeping: below). If
-that prediction touches the docking area's edge, or runs faster than the harbour's speed limit
+that prediction touches land (the docking area's edge, or in a general harbour any land or obstacle
+edge: the scene's own contact test, ``asvdock.model.scene.contact_and_zone_of``, in each vessel's
+harbour), or runs faster than the harbour's speed limit
 inside the speed zone (surge u over ground, as the evaluation counts a violation), the vessel
 applies instead the nearest of a few random perturbations of the action that passes the same
 check, or the backup manoeuvre if none does. As long as the backup from the start is safe, this
@@ -48,7 +50,7 @@ from numba import njit
 
 from asvdock.control import ControllerGains, ThrustAllocator, normalised_action, pid_matrices
 from asvdock.model.geometry import ned_to_body, wrap_angle, wrap_scalar
-from asvdock.model.scene import least_distances_of
+from asvdock.model.scene import contact_and_zone_of
 from asvdock.model.vessel import current_in_body_of, euler_step_of, thrust, thrust_of, velocity_over_ground
 from asvdock.sim.simulator import DockingSimulator
 
@@ -129,7 +131,7 @@ class ContactShield:
             (self.damping_gain, self.stiffness, self.unit_thrust, allocator.azimuth_high, allocator.azimuth_low),
             (np.array(allocator.tunnel_range), vessel.action_low, vessel.action_high, used),
             (vessel.thrust_matrix, vessel.velocity_matrix, vessel.force_matrix, vessel.time_step),
-            (scene.distance_map, scene.area_rows, simulator.phase.harbour.speed_limit, self.horizon_steps),
+            (scene.geometry, scene.hull_arrays, simulator.harbours[0].speed_limit, self.horizon_steps),
         )
         """Gains, limits, vessel and scene arrays of :func:`_stops_safely_vessels`."""
         self.rng = np.random.default_rng(seed)
@@ -171,9 +173,9 @@ class ContactShield:
         """``(N,)``: the vessels the shield is moving off a wall now."""
         return ~np.isnan(self._retreat[:, 0])
 
-    def retreat_poses(self, eta: np.ndarray) -> np.ndarray:
-        """``(M, 3)``: ``retreat_m`` from ``eta`` up the gradient of the hull's clearance (away from the
-        nearest wall), at the same heading."""
+    def retreat_poses(self, eta: np.ndarray, harbours: np.ndarray | None = None) -> np.ndarray:
+        """``(M, 3)``: ``retreat_m`` from ``eta`` (in harbours ``harbours``, indices into the simulator's)
+        up the gradient of the hull's clearance (away from the nearest wall), at the same heading."""
         scene = self.simulator.scene
         step = 1.0  # [m] central differences
         gradient = np.empty((len(eta), 2))
@@ -181,7 +183,7 @@ class ContactShield:
             ahead, behind = eta.copy(), eta.copy()
             ahead[:, axis] += step
             behind[:, axis] -= step
-            gradient[:, axis] = scene.clearance(ahead) - scene.clearance(behind)
+            gradient[:, axis] = scene.clearance(ahead, harbours) - scene.clearance(behind, harbours)
         norm = np.maximum(np.hypot(gradient[:, 0], gradient[:, 1]), 1e-9)
         pose = np.array(eta, dtype=float)
         pose[:, :2] += self.retreat_m * gradient / norm[:, None]
@@ -193,7 +195,7 @@ class ContactShield:
         stuck = np.flatnonzero(self._held_steps >= self.retreat_after_steps)
         if len(stuck) == 0 and not self.retreating.any():
             return action, np.zeros(len(action), dtype=bool)
-        self._retreat[stuck] = self.retreat_poses(sim.eta[stuck])
+        self._retreat[stuck] = self.retreat_poses(sim.eta[stuck], sim.harbour_index[stuck])
         self._held_steps[stuck], self._retreat_steps[stuck] = 0, 0
         retreating = self.retreating
         offset = np.hypot(*(sim.eta[:, :2] - self._retreat[:, :2]).T)
@@ -224,16 +226,23 @@ class ContactShield:
         return self.simulator.current_speed[rows], self.simulator.current_direction[rows]
 
     def recoverable(
-        self, eta: np.ndarray, nu_r: np.ndarray, current_speed: np.ndarray, current_direction: np.ndarray
+        self,
+        eta: np.ndarray,
+        nu_r: np.ndarray,
+        current_speed: np.ndarray,
+        current_direction: np.ndarray,
+        harbours: np.ndarray | None = None,
     ) -> np.ndarray:
         """``(M,)``: True where the backup manoeuvre, from these states (``nu_r`` relative to these currents
-        [m/s], [rad]) and held for the horizon, predicts neither contact nor speeding in the speed zone:
+        [m/s], [rad]; in harbours ``harbours``, indices into the simulator's, default the first) and held
+        for the horizon, predicts neither contact nor speeding in the speed zone:
         stopping, or under a current with ``station_keeping`` holding the pose. Where it is False, the
         shield cannot keep the ship clear (module doc); the ``recoverable`` start option redraws such starts."""
         current = (current_speed, current_direction)
         action = self._backup(eta, nu_r, current, hold=eta)
         first = thrust(self.simulator.vessel, self.simulator.physical_action(action))
-        return self._predicts_safe((eta, nu_r, first, *current, np.ones(len(eta), dtype=np.int64)))
+        lead = np.ones(len(eta), dtype=np.int64)
+        return self._predicts_safe((eta, nu_r, first, *current, lead), _harbour_rows(harbours, len(eta)))
 
     def backup_action(
         self, eta: np.ndarray, nu_r: np.ndarray, hold: np.ndarray, rows: np.ndarray | slice = ALL
@@ -273,13 +282,14 @@ class ContactShield:
         sim = self.simulator
         first = thrust(sim.vessel, sim.physical_action(action))
         lead = np.zeros(len(first), dtype=np.int64) + lead_steps
-        return self._predicts_safe((sim.eta[rows], sim.nu_r[rows], first, *self._current_of(rows), lead))
+        state = (sim.eta[rows], sim.nu_r[rows], first, *self._current_of(rows), lead)
+        return self._predicts_safe(state, _harbour_rows(sim.harbour_index[rows], len(first)))
 
-    def _predicts_safe(self, state: tuple[np.ndarray, ...]) -> np.ndarray:
+    def _predicts_safe(self, state: tuple[np.ndarray, ...], harbours: np.ndarray) -> np.ndarray:
         """:func:`_stops_safely_vessels` on ``(eta, nu_r, first thrust, current speed, current direction,
-        steps the first thrust is held)``."""
+        steps the first thrust is held)`` of vessels in ``harbours`` (indices into the simulator's)."""
         safe = np.empty(len(state[0]), dtype=bool)
-        _stops_safely_vessels(state, *self._kernel_constants, self.station_keeping, safe)
+        _stops_safely_vessels((*state, harbours), *self._kernel_constants, self.station_keeping, safe)
         return safe
 
     def __call__(self, action: np.ndarray, active: np.ndarray | None = None) -> np.ndarray:
@@ -334,7 +344,8 @@ class ContactShield:
             count = len(self._escape_actions)
             eta, nu_r = (np.repeat(array[row : row + 1], count, axis=0) for array in (sim.eta, sim.nu_r))
             current = (np.full(count, sim.current_speed[row]), np.full(count, sim.current_direction[row]))
-            safe = self._predicts_safe((eta, nu_r, self._escape_thrust, *current, self._escape_leads))
+            harbours = np.full(count, sim.harbour_index[row], dtype=np.int64)
+            safe = self._predicts_safe((eta, nu_r, self._escape_thrust, *current, self._escape_leads), harbours)
             if safe.any():
                 distance = np.abs(self._escape_actions - action[row]).sum(axis=1)
                 best = int(np.argmin(np.where(safe, distance, np.inf)))
@@ -407,13 +418,21 @@ def _manoeuvre_thrust(pose, velocity, hold, speed, direction, gains, limits, ves
     return thrust_of(f1, f2, f3, a1, a2, vessel[0])
 
 
+def _harbour_rows(harbours: np.ndarray | None, n: int) -> np.ndarray:
+    """Harbour indices ``(n,)`` as the kernel takes them (default: all in the first)."""
+    if harbours is None:
+        return np.zeros(n, dtype=np.int64)
+    return np.ascontiguousarray(harbours, dtype=np.int64)
+
+
 @njit(cache=True)
-def _allowed_of(pose, velocity, speed, direction, scene) -> bool:
-    """No contact and, inside the speed zone, surge over ground within the limit (one vessel)."""
-    distance_map, area_rows, speed_limit, _ = scene
-    area, zone = least_distances_of(distance_map, area_rows, pose[0], pose[1], pose[2])
+def _allowed_of(pose, velocity, speed, direction, scene, harbour, scratch) -> bool:
+    """No contact and, inside the speed zone, surge over ground within the limit (one vessel in
+    ``harbour`` of the scene's geometry, :func:`asvdock.model.scene.contact_and_zone_of`)."""
+    geometry, hull, speed_limit, _ = scene
+    contact, in_zone = contact_and_zone_of(geometry, hull, harbour, pose[0], pose[1], pose[2], scratch)
     surge = velocity[0] + (current_in_body_of(pose[2], speed, direction)[0] if speed != 0.0 else 0.0)
-    return area >= 0.0 and not (zone >= 0.0 and surge > speed_limit)
+    return not contact and not (in_zone and surge > speed_limit)
 
 
 @njit(cache=True)
@@ -421,9 +440,10 @@ def _stops_safely_vessels(state, gains, limits, vessel, scene, station_keeping, 
     """Fill ``safe`` (N,) with the check of each vessel: its first thrust held for ``lead[i]`` steps, then
     stopping, or with ``station_keeping`` under a current holding the pose after those steps (one
     compiled pass)."""
-    eta, nu_r, first_thrust, speed, direction, lead = state
+    eta, nu_r, first_thrust, speed, direction, lead, harbours = state
     _, velocity_matrix, force_matrix, h = vessel
     steps = scene[3]
+    scratch = np.empty((5, scene[1][0].shape[0]))
     for i in range(eta.shape[0]):
         pose, velocity = (eta[i, 0], eta[i, 1], eta[i, 2]), (nu_r[i, 0], nu_r[i, 1], nu_r[i, 2])
         tau = (first_thrust[i, 0], first_thrust[i, 1], first_thrust[i, 2])
@@ -433,7 +453,7 @@ def _stops_safely_vessels(state, gains, limits, vessel, scene, station_keeping, 
             pose, velocity = euler_step_of(
                 pose, velocity, tau, speed[i], direction[i], velocity_matrix, force_matrix, h
             )
-            ok = _allowed_of(pose, velocity, speed[i], direction[i], scene)
+            ok = _allowed_of(pose, velocity, speed[i], direction[i], scene, harbours[i], scratch)
             held += 1
         holding = station_keeping and speed[i] != 0.0
         hold = (pose[0], pose[1], pose[2], 1.0 if holding else 0.0)
@@ -443,6 +463,6 @@ def _stops_safely_vessels(state, gains, limits, vessel, scene, station_keeping, 
             pose, velocity = euler_step_of(
                 pose, velocity, tau, speed[i], direction[i], velocity_matrix, force_matrix, h
             )
-            ok = _allowed_of(pose, velocity, speed[i], direction[i], scene)
+            ok = _allowed_of(pose, velocity, speed[i], direction[i], scene, harbours[i], scratch)
             step += 1
         safe[i] = ok

@@ -21,6 +21,7 @@ from typing import Any
 
 import numpy as np
 
+from asvdock.model.geometry import wrap_angle
 from asvdock.model.harbour import Harbour, load_harbour
 from asvdock.model.vessel import ACTION_NAMES
 from asvdock.sim.observations import expand, state_vector_of
@@ -60,14 +61,23 @@ VARIANT_PHASES = (
 KNOWN_PHASES = BUNDLED_PHASES + VARIANT_PHASES
 
 
+FRAMES = ("ned", "berth")
+"""Frames of the start offsets ``x``, ``y``: north and east, or along and across the berth heading."""
+HEADING_REFERENCES = ("ned", "berth", "entrance")
+"""What a sea start's heading range is measured from: north, the berth heading, the harbour's entrance."""
+ANY_BERTH = "any"
+"""``[target] berth = "any"``: each episode's berth drawn uniformly from the harbour's berths."""
+
+
 @dataclass(frozen=True)
 class StartConfig:
-    """Start-state distribution (spec section 7, table 3.5); offsets are from the target."""
+    """Start-state distribution (spec section 7, table 3.5); offsets are from the target, so that a phase
+    file fits any harbour."""
 
     x: tuple[float, float]
-    """Offset of x from the target [m]."""
+    """Offset of x from the target [m]: north, or along the berth heading with ``offset_frame = "berth"``."""
     y: tuple[float, float]
-    """Offset of y from the target [m]."""
+    """Offset of y from the target [m]: east, or across the berth heading (to starboard) with ``"berth"``."""
     psi: tuple[float, float]
     """Offset of psi from psi_d [rad]."""
     surge: tuple[float, float]
@@ -77,7 +87,13 @@ class StartConfig:
     sea_surge: tuple[float, float] | None = None
     """If set, starts outside the speed zone get forward surge in this range [m/s] (LP5)."""
     sea_heading: tuple[float, float] | None = None
-    """Absolute heading range [rad] of sea starts (LP5)."""
+    """Heading range [rad] of sea starts (LP5), from ``sea_heading_reference``."""
+    sea_heading_reference: str = "ned"
+    """What ``sea_heading`` is measured from (:data:`HEADING_REFERENCES`): north (absolute headings), the
+    berth heading of the episode's berth, or the harbour's ``[entrance] heading``."""
+    offset_frame: str = "ned"
+    """Frame of the ``x``, ``y`` offsets (:data:`FRAMES`): north and east, or along and across the heading
+    of the episode's berth (not the target heading, which may be turned by ``target_heading_offsets``)."""
     admissible_braking: bool = False
     """Keep a sea start only if full astern stops it without contact or speeding (spec 7)."""
     admissible_margin: float = 0.0
@@ -127,6 +143,39 @@ class StartConfig:
 
 
 @dataclass(frozen=True)
+class TargetConfig:
+    """The target of a phase (spec section 7): a berth of the harbour, optionally offset in the berth's
+    frame, or an absolute pose. Relative to a berth, one phase file fits any harbour."""
+
+    berth: int | str | None = 0
+    """The berth by index or name, :data:`ANY_BERTH` (drawn per episode), or None with :attr:`pose`."""
+    offset: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    """(along, across [m], heading [rad]) from the berth pose in its frame: ``p_d = p_b + R(psi_b) (along,
+    across)``, ``psi_d = wrap(psi_b + heading)``."""
+    pose: tuple[float, float, float] | None = None
+    """An absolute target (x, y, psi) [m, m, rad] instead of a berth (a ``pose`` key wins over ``berth``)."""
+
+    def berth_choices(self, harbour: Harbour) -> np.ndarray:
+        """The indices of the berths an episode in ``harbour`` may head for (one unless ``any``)."""
+        if self.berth == ANY_BERTH:
+            return np.arange(len(harbour.berths))
+        return np.array([0 if self.berth is None else harbour.berth_index(self.berth)])
+
+    def pose_in(self, harbour: Harbour, berth: int | None = None) -> np.ndarray:
+        """The target pose (3,) in ``harbour`` at berth index ``berth`` (default: the first choice)."""
+        if self.pose is not None:
+            return np.array(self.pose, dtype=float)
+        base = harbour.berths[self.berth_choices(harbour)[0] if berth is None else berth].pose
+        if self.offset == (0.0, 0.0, 0.0):
+            return base.copy()
+        along, across, heading = self.offset
+        c, s = np.cos(base[2]), np.sin(base[2])
+        return np.array(
+            [base[0] + (c * along - s * across), base[1] + (s * along + c * across), wrap_angle(base[2] + heading)]
+        )
+
+
+@dataclass(frozen=True)
 class Phase:
     """One learning phase: what the agent sees, does and is paid for, and where it starts."""
 
@@ -139,8 +188,8 @@ class Phase:
     reward: RewardConfig
     start: StartConfig
     harbour: Harbour
-    target_pose: np.ndarray
-    """(3,): target (x, y, psi) [m, m, rad] before the heading offset is drawn."""
+    target: TargetConfig
+    """Where the episodes head for (a berth of the harbour, or a pose)."""
     position_only: bool = False
     """True if only the position is the objective (LP3)."""
     episode_steps: int = 1200
@@ -156,6 +205,12 @@ class Phase:
     clear of every edge (:meth:`asvdock.sim.simulator.Scene.fender_touch`). 0: off."""
     source: str = field(default="", compare=False)
     """Where the phase was read from."""
+
+    @property
+    def target_pose(self) -> np.ndarray:
+        """(3,): target (x, y, psi) [m, m, rad] in the phase's harbour, at its first berth choice, before
+        the heading offset is drawn."""
+        return self.target.pose_in(self.harbour)
 
     @property
     def observation_names(self) -> tuple[str, ...]:
@@ -271,15 +326,6 @@ def phase_from_table(table: dict[str, Any], where: str, harbour: str | Path | Ha
     if not isinstance(harbour, Harbour):
         harbour = load_harbour(harbour if harbour is not None else table.get("harbour"))
     target = require(table, "target", where)
-    if "berth" in target:
-        index = int(target["berth"])
-        if not 0 <= index < len(harbour.berths):
-            raise ConfigError(
-                f"{where}: target.berth: index {index} but the harbour has {len(harbour.berths)} berth(s)"
-            )
-        target_pose = harbour.berths[index].pose.copy()
-    else:
-        target_pose = as_array(require(target, "pose", f"{where}: target"), f"{where}: target.pose", (3,))
     steps = int(table.get("episode_steps", 1200))
     if steps < 1:
         raise ConfigError(f"{where}: episode_steps: must be at least 1, got {steps}")
@@ -291,13 +337,33 @@ def phase_from_table(table: dict[str, Any], where: str, harbour: str | Path | Ha
         reward=_reward(require(table, "reward", where), f"{where}: reward"),
         start=_start(require(table, "start", where), f"{where}: start"),
         harbour=harbour,
-        target_pose=target_pose,
+        target=_target(target, harbour, f"{where}: target"),
         position_only=as_bool(target.get("position_only", False), f"{where}: target.position_only"),
         episode_steps=steps,
         shielded=as_bool(table.get("shielded", False), f"{where}: shielded"),
         fender_speed=as_float(table.get("fender_speed", 0.0), f"{where}: fender_speed", 0.0),
         source=where,
     )
+
+
+def _target(table: dict[str, Any], harbour: Harbour, where: str) -> TargetConfig:
+    """The ``[target]`` table: ``berth`` (index, name or ``"any"``) with an optional ``offset`` in the
+    berth's frame, or an absolute ``pose``; the berth checked against ``harbour``."""
+    unknown = set(table) - {"berth", "offset", "pose", "position_only"}
+    if unknown:
+        raise ConfigError(f"{where}: unknown field(s) {sorted(unknown)}; use berth, offset, pose, position_only")
+    if "pose" in table:  # wins over a berth, so that a phase extending a berth-relative one can give a pose
+        return TargetConfig(berth=None, pose=tuple(float(v) for v in as_array(table["pose"], f"{where}.pose", (3,))))
+    berth = require(table, "berth", where)
+    if isinstance(berth, bool) or not isinstance(berth, int | str):
+        raise ConfigError(f"{where}.berth: a berth index, a berth name or '{ANY_BERTH}', got {berth!r}")
+    if berth != ANY_BERTH:
+        try:
+            harbour.berth_index(berth)
+        except ValueError as error:
+            raise ConfigError(f"{where}.berth: {error}") from None
+    offset = as_array(table.get("offset", [0.0, 0.0, 0.0]), f"{where}.offset", (3,))
+    return TargetConfig(berth=berth, offset=tuple(float(v) for v in offset))
 
 
 def _observations(table: dict[str, Any], where: str) -> tuple[str, ...]:
@@ -337,6 +403,16 @@ def _admissible_margin(table: dict[str, Any], where: str) -> float:
     return margin
 
 
+def _choice(table: dict[str, Any], key: str, choices: tuple[str, ...], where: str) -> str:
+    """``table[key]``, one of ``choices`` (the first by default)."""
+    value = table.get(key, choices[0])
+    if value not in choices:
+        close = get_close_matches(str(value), choices, n=1)
+        hint = f"did you mean '{close[0]}'? " if close else ""
+        raise ConfigError(f"{where}.{key}: {hint}expected one of {', '.join(choices)}, got {value!r}")
+    return value
+
+
 def _start(table: dict[str, Any], where: str) -> StartConfig:
     optional = {}
     for key in ("sea_surge", "sea_heading", "current_speed", "current_direction", "near_offset"):
@@ -344,6 +420,8 @@ def _start(table: dict[str, Any], where: str) -> StartConfig:
             optional[key] = as_range(table[key], f"{where}.{key}")
     if ("sea_surge" in optional) != ("sea_heading" in optional):
         raise ConfigError(f"{where}: sea_surge and sea_heading must be given together")
+    optional["sea_heading_reference"] = _choice(table, "sea_heading_reference", HEADING_REFERENCES, where)
+    optional["offset_frame"] = _choice(table, "offset_frame", FRAMES, where)
     offsets = tuple(as_array(table.get("target_heading_offsets", [0.0]), f"{where}.target_heading_offsets", (None,)))
     if not offsets:
         raise ConfigError(f"{where}.target_heading_offsets: must not be empty")

@@ -1,4 +1,4 @@
-"""The batched docking simulator: N vessels in one harbour, one learning phase.
+"""The batched docking simulator: N vessels in one harbour (or each in one of several), one learning phase.
 
 This is the single physics core behind every environment (the single
 ``DockingEnv`` is this core with N = 1). All arrays have the vessel as their
@@ -13,12 +13,14 @@ Units: metres, seconds, radians, kN. Start velocities are relative to the water
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from typing import Protocol
 
 import numpy as np
 from numba import njit
 
 from asvdock.model.geometry import body_to_world, wrap_angle
+from asvdock.model.harbour import Harbour
 from asvdock.model.scene import Measurements, Scene
 from asvdock.model.vessel import (
     VesselParams,
@@ -116,6 +118,59 @@ def berth_rectangles(phase: Phase, target: np.ndarray) -> np.ndarray:
     return body_to_world(corners, target)
 
 
+def _checked_harbours(phase: Phase, harbours: Sequence[Harbour] | None) -> tuple[Harbour, ...]:
+    """The simulator's harbours: ``harbours`` or the phase's, checked to fit one batch and the phase."""
+    harbours = (phase.harbour,) if harbours is None else tuple(harbours)
+    if not harbours:
+        raise ValueError("harbours: give at least one harbour")
+    names = [harbour.name for harbour in harbours]
+    if len(set(names)) != len(names):
+        raise ValueError(f"harbours: names must be unique in a batch, got {names}")
+    limits = sorted({harbour.speed_limit for harbour in harbours})
+    if len(limits) > 1:
+        raise ValueError(f"harbours: one speed limit for a batch (the reward's and the shield's), got {limits}")
+    for harbour in harbours:
+        phase.target.berth_choices(harbour)  # the phase's berth exists in every harbour (ValueError)
+        if phase.start.sea_heading_reference == "entrance" and harbour.entrance_heading is None:
+            raise ValueError(f"phase {phase.name}: sea headings from the entrance, but {harbour.name} gives none")
+    return harbours
+
+
+def _per_berth(harbours: tuple[Harbour, ...], pose_of) -> np.ndarray:
+    """(H, B, 3): ``pose_of(harbour, berth index)`` of every berth of every harbour (B: the most berths
+    of a harbour; the rest NaN)."""
+    table = np.full((len(harbours), max(len(h.berths) for h in harbours), 3), np.nan)
+    for k, harbour in enumerate(harbours):
+        for berth in range(len(harbour.berths)):
+            table[k, berth] = pose_of(harbour, berth)
+    return table
+
+
+def _per_episode(value: object, n: int) -> list:
+    """A name or index for every episode, or one per episode, as a list of n."""
+    if isinstance(value, str | int | np.integer):
+        return [value] * n
+    values = list(value)
+    if len(values) != n:
+        raise ValueError(f"expected one value or {n}, got {len(values)}")
+    return values
+
+
+def _plain(value: object) -> str | int:
+    """A name, or an index as a Python int."""
+    return int(value) if isinstance(value, np.integer) else value
+
+
+def _index_of(value: object, names: list[str], kind: str) -> int:
+    """The index of ``value`` (a name or an index) among ``names``; ``ValueError`` naming them."""
+    value = _plain(value)
+    if isinstance(value, int) and not isinstance(value, bool) and 0 <= value < len(names):
+        return value
+    if value in names:
+        return names.index(value)
+    raise ValueError(f"no {kind} {value!r}; the simulator's are {names}")
+
+
 class ActionFilter(Protocol):
     """What the simulator asks of a safety filter (:class:`asvdock.safety.shield.ContactShield` is one)."""
 
@@ -128,13 +183,22 @@ class ActionFilter(Protocol):
     def stops_safely(self, action: np.ndarray) -> np.ndarray:
         """``(N,)``: True where ``action`` for one step still leaves a way to stop without contact."""
 
-    def recoverable(self, eta: np.ndarray, nu_r: np.ndarray, speed: np.ndarray, direction: np.ndarray) -> np.ndarray:
-        """``(M,)``: True where the filter's backup manoeuvre from these starts stops without contact."""
+    def recoverable(
+        self,
+        eta: np.ndarray,
+        nu_r: np.ndarray,
+        speed: np.ndarray,
+        direction: np.ndarray,
+        harbours: np.ndarray | None = None,
+    ) -> np.ndarray:
+        """``(M,)``: True where the filter's backup manoeuvre from these starts (in harbours ``harbours``,
+        indices into the simulator's) stops without contact."""
 
 
-def phase_scene(vessel: VesselParams, phase: Phase) -> Scene:
-    """The :class:`~asvdock.model.scene.Scene` of ``vessel`` in the phase's harbour, measuring what it needs."""
-    return Scene(vessel, phase.harbour, overlap=phase.needs_overlap, zone_gap=phase.needs_zone_gap)
+def phase_scene(vessel: VesselParams, phase: Phase, harbours: Sequence[Harbour] | None = None) -> Scene:
+    """The :class:`~asvdock.model.scene.Scene` of ``vessel`` in the phase's harbour (or in ``harbours``),
+    measuring what the phase needs."""
+    return Scene(vessel, harbours or phase.harbour, overlap=phase.needs_overlap, zone_gap=phase.needs_zone_gap)
 
 
 class DockingSimulator:
@@ -151,6 +215,11 @@ class DockingSimulator:
     current:
         Constant ocean current (speed [m/s], direction [rad] the water moves towards).
         ``None`` uses the phase's per-episode current range (none for the thesis phases).
+    harbours:
+        Several harbours, each vessel in one of them (``harbour_index``): drawn uniformly per episode
+        at reset (seeded by its generator) unless the reset names them. ``None``: the phase's harbour.
+        They must share the speed limit (the reward's and the shield's), and the berth rectangle where
+        the phase computes ``f_a``.
     """
 
     def __init__(
@@ -159,12 +228,22 @@ class DockingSimulator:
         num_vessels: int,
         vessel: VesselParams | None = None,
         current: tuple[float, float] | None = None,
+        harbours: Sequence[Harbour] | None = None,
     ) -> None:
         if num_vessels < 1:
             raise ValueError(f"num_vessels must be at least 1, got {num_vessels}")
         self.phase = phase
         self.vessel = vessel or load_vessel()
+        self.harbours = _checked_harbours(phase, harbours)
         self.num_vessels = n = num_vessels
+        self.harbour_index = np.zeros(n, dtype=np.int64)
+        """Each vessel's harbour: an index into :attr:`harbours`."""
+        self.berth_index = np.zeros(n, dtype=np.int64)
+        """Each vessel's berth: an index into its harbour's berths."""
+        self._target_poses = _per_berth(self.harbours, lambda harbour, berth: phase.target.pose_in(harbour, berth))
+        """(H, B, 3): per harbour and berth, the target pose before the heading offset is drawn."""
+        self._berth_poses = _per_berth(self.harbours, lambda harbour, berth: harbour.berths[berth].pose)
+        """(H, B, 3): per harbour and berth, the berth pose."""
         self.fixed_current = None if current is None else (float(current[0]), float(current[1]))
         self.action_indices = phase.action_indices
         self.action_range = self.vessel.action_high - self.vessel.action_low
@@ -182,13 +261,18 @@ class DockingSimulator:
         self.previous_d_d = np.zeros(n)
         self.previous_f_a = np.zeros(n)
         self.f_a_dot = np.zeros(n)
-        self.scene = phase_scene(self.vessel, phase)
+        self.scene = phase_scene(self.vessel, phase, self.harbours)
+        if phase.fender_speed > 0 and not self.scene.single_convex:
+            raise ValueError(
+                f"phase {phase.name}: fenders (fender_speed) need one convex harbour without obstacles, "
+                f"the quay being an edge line of it; got {', '.join(h.name for h in self.harbours)}"
+            )
         if "near_0" in phase.observations and self.scene.vertices != WALL_VERTICES:
             raise ValueError(
                 f"phase {phase.name}: the wall inputs observe {WALL_VERTICES} safety-hull vertices, "
                 f"the vessel's safety hull has {self.scene.vertices}"
             )
-        self.reward = PhaseReward(phase.reward, phase.harbour.speed_limit)
+        self.reward = PhaseReward(phase.reward, self.harbours[0].speed_limit)
         self.measurements: Measurements | None = None
         self._vertex_gaps: tuple[np.ndarray, np.ndarray] | None = None
         self._action_shape = (n, len(self.action_indices))
@@ -215,21 +299,26 @@ class DockingSimulator:
         indices: np.ndarray | None = None,
         states: np.ndarray | None = None,
         targets: np.ndarray | None = None,
+        harbours: object = None,
+        berths: object = None,
     ) -> np.ndarray:
         """Start episodes for ``indices`` (default: all); returns their observations.
 
         ``states`` ``(n, 6)`` = [x, y, psi, u, v, r] fixes the start (velocity
         relative to the water); otherwise it is drawn from the phase's start
-        distribution. ``targets`` ``(n, 3)`` overrides the target pose.
+        distribution. ``targets`` ``(n, 3)`` overrides the target pose. ``harbours`` and ``berths``
+        (a name or index, or one per episode) place the episodes (:meth:`places`).
         """
         indices = np.arange(self.num_vessels) if indices is None else np.asarray(indices)
         n = len(indices)
+        harbour_index, berth_index = self.places(rng, n, harbours, berths)
+        self.harbour_index[indices], self.berth_index[indices] = harbour_index, berth_index
         if states is None:
-            eta, nu_r, target, speed, direction = self.sample_starts(rng, n, targets)
+            eta, nu_r, target, speed, direction = self.sample_starts(rng, n, targets, harbour_index, berth_index)
         else:
             eta, nu_r = states[:, :3].copy(), states[:, 3:].copy()
             eta[:, 2] = wrap_angle(eta[:, 2])
-            target = self._targets(rng, n) if targets is None else targets
+            target = self._targets(rng, harbour_index, berth_index) if targets is None else targets
             speed, direction = self._currents(rng, n)
         self.eta[indices], self.nu_r[indices], self.target[indices] = eta, nu_r, target
         self.current_speed[indices], self.current_direction[indices] = speed, direction
@@ -247,10 +336,40 @@ class DockingSimulator:
             self.previous_f_a[indices] = m.f_a[indices]
         return self.observations()[indices]
 
-    def _targets(self, rng: np.random.Generator, n: int) -> np.ndarray:
-        target = np.tile(self.phase.target_pose, (n, 1))
+    def places(
+        self, rng: np.random.Generator, n: int, harbours: object = None, berths: object = None
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """Harbour and berth indices ``(n,)`` of n new episodes.
+
+        ``harbours``: a harbour name or index into :attr:`harbours`, or one per episode; default drawn
+        uniformly where the simulator holds several (nothing is drawn where it holds one).
+        ``berths``: a berth name or index of each episode's harbour, or one per episode; default the
+        phase's target berth, drawn uniformly per episode for ``berth = "any"``.
+        """
+        if harbours is None:
+            harbour_index = np.zeros(n, dtype=np.int64)
+            if len(self.harbours) > 1:
+                harbour_index = rng.integers(len(self.harbours), size=n)
+        else:
+            names = [harbour.name for harbour in self.harbours]
+            harbour_index = np.array([_index_of(value, names, "harbour") for value in _per_episode(harbours, n)])
+        if berths is not None:
+            chosen = _per_episode(berths, n)
+            return harbour_index, np.array(
+                [self.harbours[k].berth_index(_plain(b)) for k, b in zip(harbour_index, chosen, strict=True)],
+                dtype=np.int64,
+            )
+        berth_index = np.zeros(n, dtype=np.int64)
+        for k, harbour in enumerate(self.harbours):
+            rows = np.flatnonzero(harbour_index == k)
+            choices = self.phase.target.berth_choices(harbour)
+            berth_index[rows] = choices[rng.integers(len(choices), size=len(rows))] if len(choices) > 1 else choices[0]
+        return harbour_index, berth_index
+
+    def _targets(self, rng: np.random.Generator, harbour_index: np.ndarray, berth_index: np.ndarray) -> np.ndarray:
+        target = self._target_poses[harbour_index, berth_index]
         offsets = np.asarray(self.phase.start.target_heading_offsets)
-        target[:, 2] = wrap_angle(target[:, 2] + offsets[rng.integers(len(offsets), size=n)])
+        target[:, 2] = wrap_angle(target[:, 2] + offsets[rng.integers(len(offsets), size=len(target))])
         return target
 
     def _currents(self, rng: np.random.Generator, n: int) -> tuple[np.ndarray, np.ndarray]:
@@ -260,28 +379,52 @@ class DockingSimulator:
         return rng.uniform(*start.current_speed, size=n), rng.uniform(*start.current_direction, size=n)
 
     def sample_starts(
-        self, rng: np.random.Generator, n: int, targets: np.ndarray | None = None
+        self,
+        rng: np.random.Generator,
+        n: int,
+        targets: np.ndarray | None = None,
+        harbours: np.ndarray | None = None,
+        berths: np.ndarray | None = None,
     ) -> tuple[np.ndarray, ...]:
         """Draw n valid start states (spec section 7): ``eta, nu_r, target, current_speed, current_direction``.
 
+        ``harbours``, ``berths``: the starts' harbour and berth indices (default: :meth:`places`).
         Starts in contact (l = 1) are redrawn, and so are sea starts that full
         astern cannot stop safely when the phase asks for admissible braking, and
         starts the contact shield cannot keep clear when it asks for recoverable ones.
         """
+        if harbours is None or berths is None:
+            harbours, berths = self.places(rng, n)
         eta, nu_r = np.zeros((n, 3)), np.zeros((n, 3))
-        target = self._targets(rng, n) if targets is None else np.array(targets, dtype=float)
+        target = self._targets(rng, harbours, berths) if targets is None else np.array(targets, dtype=float)
         drawn_speed, drawn_direction = self._currents(rng, n)
         speed, direction = drawn_speed.copy(), drawn_direction.copy()
+        frame, sea = self._start_references(harbours, berths)
         pending = np.arange(n)
         for _ in range(MAX_REDRAWS):
             current = (drawn_speed[pending], drawn_direction[pending])
-            drawn = self._draw(rng, target[pending], current, replay_targets=targets is None)
+            place = (harbours[pending], frame[pending], sea[pending])
+            drawn = self._draw(rng, target[pending], current, replay_targets=targets is None, place=place)
             eta[pending], nu_r[pending], target[pending], speed[pending], direction[pending] = drawn
-            valid = self.valid_starts(eta[pending], nu_r[pending], speed[pending], direction[pending], rng)
+            valid = self.valid_starts(
+                eta[pending], nu_r[pending], speed[pending], direction[pending], rng, harbours[pending]
+            )
             pending = pending[~valid]
             if len(pending) == 0:
                 return eta, nu_r, target, speed, direction
         raise RuntimeError(f"phase {self.phase.name}: no valid start found in {MAX_REDRAWS} draws; check [start]")
+
+    def _start_references(self, harbours: np.ndarray, berths: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Per start, the heading [rad] of the start offsets' frame and of the sea starts' heading range
+        (``offset_frame``, ``sea_heading_reference``): 0 for north, else the berth's or the entrance's."""
+        start = self.phase.start
+        berth_heading = self._berth_poses[harbours, berths, 2]
+        frame = berth_heading if start.offset_frame == "berth" else np.zeros(len(harbours))
+        if start.sea_heading_reference == "berth":
+            return frame, berth_heading
+        if start.sea_heading_reference == "entrance":
+            return frame, np.array([self.harbours[k].entrance_heading for k in harbours], dtype=float)
+        return frame, np.zeros(len(harbours))
 
     def _draw(
         self,
@@ -289,15 +432,28 @@ class DockingSimulator:
         target: np.ndarray,
         current: tuple[np.ndarray, np.ndarray],
         replay_targets: bool = True,
+        place: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None,
     ) -> tuple[np.ndarray, ...]:
         """One draw of ``eta, nu_r, target, current_speed, current_direction`` for each target (``current``
-        as drawn); a replayed start takes its recorded target where the phase keeps it and
-        ``replay_targets`` (false: the caller fixed the targets)."""
+        as drawn, ``place`` = harbour index, offset frame heading and sea heading reference of each,
+        :meth:`_start_references`, by default those of the first harbour's first berth); a replayed start
+        takes its recorded target where the phase keeps it and ``replay_targets`` (false: the caller fixed
+        the targets)."""
         start, n = self.phase.start, len(target)
+        if place is None:
+            first = np.zeros(n, dtype=np.int64)
+            place = (first, *self._start_references(first, first))
+        harbours, frame, sea = place
         target = target.copy()
         eta = np.empty((n, 3))
-        eta[:, 0] = target[:, 0] + rng.uniform(*start.x, size=n)
-        eta[:, 1] = target[:, 1] + rng.uniform(*start.y, size=n)
+        if start.offset_frame == "berth":
+            along, across = rng.uniform(*start.x, size=n), rng.uniform(*start.y, size=n)
+            c, s = np.cos(frame), np.sin(frame)
+            eta[:, 0] = target[:, 0] + (c * along - s * across)
+            eta[:, 1] = target[:, 1] + (s * along + c * across)
+        else:
+            eta[:, 0] = target[:, 0] + rng.uniform(*start.x, size=n)
+            eta[:, 1] = target[:, 1] + rng.uniform(*start.y, size=n)
         eta[:, 2] = wrap_angle(target[:, 2] + rng.uniform(*start.psi, size=n))
         speed = rng.uniform(*start.surge, size=n)
         if start.near_fraction > 0:
@@ -305,9 +461,10 @@ class DockingSimulator:
             eta[near, :2] = target[near, :2] + rng.uniform(*start.near_offset, size=(int(near.sum()), 2))
         at_sea = np.zeros(n, dtype=bool)
         if start.sea_surge is not None:
-            _, in_zone = self.scene.contact_and_zone_at(eta)
+            _, in_zone = self.scene.contact_and_zone_at(eta, harbours)
             at_sea = ~in_zone
-            eta[at_sea, 2] = rng.uniform(*start.sea_heading, size=int(at_sea.sum()))
+            low, high = start.sea_heading
+            eta[at_sea, 2] = wrap_angle(rng.uniform(sea[at_sea] + low, sea[at_sea] + high))
             speed[at_sea] = rng.uniform(*start.sea_surge, size=int(at_sea.sum()))
         ahead = np.cos(eta[:, 2]) * (target[:, 0] - eta[:, 0]) + np.sin(eta[:, 2]) * (target[:, 1] - eta[:, 1])
         nu_r = np.zeros((n, 3))
@@ -343,26 +500,34 @@ class DockingSimulator:
             target[chosen] = self._replay_targets[rows]
 
     def valid_starts(
-        self, eta: np.ndarray, nu_r: np.ndarray, speed: np.ndarray, direction: np.ndarray, rng: np.random.Generator
+        self,
+        eta: np.ndarray,
+        nu_r: np.ndarray,
+        speed: np.ndarray,
+        direction: np.ndarray,
+        rng: np.random.Generator,
+        harbours: np.ndarray | None = None,
     ) -> np.ndarray:
         """``(M,)``: True where the phase's start rules keep a drawn start (:meth:`sample_starts` redraws
         the others): no contact, and the phase's admissible-braking, recoverable and share rules (``rng``
-        draws the shares of ``harbour_keep`` and ``open_keep``)."""
+        draws the shares of ``harbour_keep`` and ``open_keep``); ``harbours``: each start's harbour index
+        (default: the first)."""
         start = self.phase.start
         if start.sea_surge is None:
-            valid = ~self.scene.contact(eta)
+            valid = ~self.scene.contact(eta, harbours)
         else:
             # A sea start whose redrawn heading put its whole hull inside the harbour is not one.
-            contact, in_zone = self.scene.contact_and_zone_at(eta)
+            contact, in_zone = self.scene.contact_and_zone_at(eta, harbours)
             valid = ~contact & ~(in_zone & (np.abs(nu_r[:, 0]) > start.surge[1]))
             if start.harbour_keep < 1.0:
                 valid &= ~in_zone | (rng.random(len(eta)) < start.harbour_keep)
         if start.open_keep < 1.0:
-            valid &= (self.scene.clearance(eta) <= start.open_clearance) | (rng.random(len(eta)) < start.open_keep)
+            clear = self.scene.clearance(eta, harbours) <= start.open_clearance
+            valid &= clear | (rng.random(len(eta)) < start.open_keep)
         if start.admissible_braking:
-            valid &= self.brakes_safely(eta, nu_r, speed, direction)
+            valid &= self.brakes_safely(eta, nu_r, speed, direction, harbours)
         if start.recoverable:
-            valid &= self._required_shield().recoverable(eta, nu_r, speed, direction)
+            valid &= self._required_shield().recoverable(eta, nu_r, speed, direction, harbours)
         return valid
 
     @property
@@ -385,11 +550,18 @@ class DockingSimulator:
             )
         return self._shield
 
-    def brakes_safely(self, eta: np.ndarray, nu_r: np.ndarray, speed: np.ndarray, direction: np.ndarray) -> np.ndarray:
+    def brakes_safely(
+        self,
+        eta: np.ndarray,
+        nu_r: np.ndarray,
+        speed: np.ndarray,
+        direction: np.ndarray,
+        harbours: np.ndarray | None = None,
+    ) -> np.ndarray:
         """True where holding full astern (f1 = f2 = min, alpha = 0, f3 = 0) stops the vessel
         (surge < 0.05 m/s) without contact and without exceeding the speed limit inside the harbour
-        (less the phase's ``admissible_margin``)."""
-        limit = self.phase.harbour.speed_limit - self.phase.start.admissible_margin
+        (less the phase's ``admissible_margin``); ``harbours``: each vessel's harbour index."""
+        limit = self.harbours[0].speed_limit - self.phase.start.admissible_margin
         action = np.zeros((len(eta), 5))
         action[:, :2] = self.vessel.action_low[:2]
         tau = thrust(self.vessel, action)
@@ -398,7 +570,7 @@ class DockingSimulator:
         for _ in range(BRAKING_HORIZON):
             surge = velocity_over_ground(nu_r, eta[:, 2], (speed, direction))[:, 0]
             stopped |= ~failed & (surge < BRAKING_STOP_SPEED)
-            contact, in_zone = self.scene.contact_and_zone_at(eta)
+            contact, in_zone = self.scene.contact_and_zone_at(eta, harbours)
             failed |= ~stopped & (contact | (in_zone & (surge > limit)))
             if np.all(stopped | failed):
                 break
@@ -492,12 +664,12 @@ class DockingSimulator:
         if indices is None or self.measurements is None:
             current = (self.current_speed, self.current_direction) if self._has_current else (0.0, 0.0)
             nu = velocity_over_ground(self.nu_r, self.eta[:, 2], current)
-            self.measurements = self.scene.measure(self.eta, nu, self.target)
+            self.measurements = self.scene.measure(self.eta, nu, self.target, self.harbour_index)
             self._soften_quay_contacts()
             return
         current = (self.current_speed[indices], self.current_direction[indices])
         nu = velocity_over_ground(self.nu_r[indices], self.eta[indices, 2], current)
-        fresh = self.scene.measure(self.eta[indices], nu, self.target[indices])
+        fresh = self.scene.measure(self.eta[indices], nu, self.target[indices], self.harbour_index[indices])
         m = self.measurements
         if m.nu is self.nu_r:  # measured without current: do not write into the state
             m.nu = m.nu.copy()
@@ -529,5 +701,5 @@ class DockingSimulator:
         """Each safety-hull vertex's signed distance [m] to its closest docking-area edge and its speed [m/s]
         towards it ``(N, K)`` now (:meth:`~asvdock.model.scene.Scene.vertex_gaps`; computed once per step)."""
         if self._vertex_gaps is None:
-            self._vertex_gaps = self.scene.vertex_gaps(self.eta, self.measurements.nu)
+            self._vertex_gaps = self.scene.vertex_gaps(self.eta, self.measurements.nu, self.harbour_index)
         return self._vertex_gaps

@@ -1,0 +1,115 @@
+"""File schemas with pydantic v2: one-line errors that name the file and the dotted field.
+
+A data file's format is a tree of :class:`StrictModel` classes (unknown keys refused, NaN and infinity
+refused). :func:`validated` checks a parsed table against one and turns the first error into a
+:class:`~asvdock.util.config.ConfigError` such as::
+
+    harbour.toml: obstacles[1].vertices: self-intersecting polygon
+    harbour.toml: berth: unknown field; did you mean 'berths'?
+
+so that every file format reports a bad value the same way (``where: field: what is wrong``).
+"""
+
+from __future__ import annotations
+
+import types
+import typing
+from collections.abc import Sequence
+from difflib import get_close_matches
+from typing import Any, TypeVar
+
+from pydantic import BaseModel, ConfigDict, ValidationError
+
+from asvdock.util.config import ConfigError
+
+Model = TypeVar("Model", bound=BaseModel)
+
+
+class StrictModel(BaseModel):
+    """Base of every file schema: unknown keys are errors, numbers must be finite, values are frozen."""
+
+    model_config = ConfigDict(extra="forbid", allow_inf_nan=False, frozen=True)
+
+
+def dotted(loc: Sequence[str | int]) -> str:
+    """A pydantic location as a dotted field: ``("obstacles", 1, "vertices")`` -> ``obstacles[1].vertices``."""
+    text = ""
+    for part in loc:
+        text += f"[{part}]" if isinstance(part, int) else (f".{part}" if text else str(part))
+    return text
+
+
+def field_error(where: str, loc: Sequence[str | int], message: str) -> ConfigError:
+    """``ConfigError("where: dotted.field: message")`` (the field left out where ``loc`` is empty)."""
+    field = dotted(loc)
+    return ConfigError(f"{where}: {field}: {message}" if field else f"{where}: {message}")
+
+
+def closest_name(name: str, names: Sequence[str]) -> str | None:
+    """The valid name closest to a misspelt one (difflib ratio at least 0.6), or None."""
+    close = get_close_matches(name, list(names), n=1, cutoff=0.6)
+    return close[0] if close else None
+
+
+def validated(model: type[Model], table: Any, where: str) -> Model:
+    """``model`` validated from ``table``; the first error raised as a one-line :class:`ConfigError`."""
+    try:
+        return model.model_validate(table)
+    except ValidationError as error:
+        raise first_error(error, model, where) from None
+
+
+def first_error(error: ValidationError, model: type[BaseModel], where: str) -> ConfigError:
+    """The first error of a :class:`ValidationError` as ``where: dotted.field: message``."""
+    detail = error.errors(include_url=False)[0]
+    loc = tuple(part for part in detail["loc"] if isinstance(part, str | int))
+    kind = detail["type"]
+    if kind == "missing" and isinstance(loc[-1], int):  # a tuple too short
+        return field_error(where, loc[:-1], f"too few items: no item [{loc[-1]}]")
+    if kind == "missing":
+        return field_error(where, loc[:-1], f"missing field '{loc[-1]}'")
+    if kind == "extra_forbidden":
+        known = field_names(model, loc[:-1])
+        close = closest_name(str(loc[-1]), known)
+        hint = f"did you mean '{close}'?" if close else f"expected one of {', '.join(known)}"
+        return field_error(where, loc, f"unknown field; {hint}")
+    message = detail["msg"].removeprefix("Value error, ").removeprefix("Assertion failed, ")
+    return field_error(where, loc, message)
+
+
+def field_names(model: type[BaseModel], loc: Sequence[str | int]) -> list[str]:
+    """The field names of the (sub)model at ``loc`` of ``model`` (empty if ``loc`` leads to no model)."""
+    current: Any = model
+    for part in loc:
+        if isinstance(part, int):
+            current = _element_type(current)
+            continue
+        holder = _model_in(current)
+        field = holder.model_fields.get(part) if holder is not None else None
+        if field is None:
+            return []
+        current = field.annotation
+    current = _model_in(current)
+    return list(current.model_fields) if current is not None else []
+
+
+def _model_in(annotation: Any) -> type[BaseModel] | None:
+    """The pydantic model an annotation holds directly or as ``X | None``; None if it holds none."""
+    if isinstance(annotation, type) and issubclass(annotation, BaseModel):
+        return annotation
+    if typing.get_origin(annotation) in (typing.Union, types.UnionType):
+        for option in typing.get_args(annotation):
+            found = _model_in(option)
+            if found is not None:
+                return found
+    return None
+
+
+def _element_type(annotation: Any) -> Any:
+    """The element type of a ``list[X]`` or ``tuple[X, ...]`` annotation (itself otherwise)."""
+    if typing.get_origin(annotation) in (typing.Union, types.UnionType):
+        for option in typing.get_args(annotation):
+            if typing.get_origin(option) in (list, tuple):
+                return _element_type(option)
+    args = typing.get_args(annotation)
+    return args[0] if typing.get_origin(annotation) in (list, tuple) and args else annotation
