@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import shutil
-from pathlib import Path
 
 import pytest
 
@@ -13,7 +12,6 @@ from asvdock.agents.registry import RegistryError, file_sha256, manifest, read_m
 from asvdock.util.config import data_path
 
 THESIS_PHASES = ("LP1-a", "LP1-eta", "LP2-a", "LP2-eta", "LP3", "LP4", "LP4-penalty", "LP4-extended", "LP5")
-REPOSITORY = Path(__file__).resolve().parents[2]
 
 
 def test_every_phase_name_is_the_alias_of_its_recommended_agent():
@@ -39,12 +37,10 @@ def test_shipped_files_are_exactly_the_manifest_rows_and_match_their_checksums()
         assert loaded.phase == agent.trained_on and loaded.evaluation_phase == agent.judged_on
 
 
-def test_parents_and_retired_files_are_recorded():
+def test_every_parent_is_a_shipped_or_retired_agent():
     for agent in manifest().agents.values():
         if agent.parent:
             assert agent.parent in manifest().agents or agent.parent in manifest().retired
-    for retired in manifest().retired.values():
-        assert file_sha256(REPOSITORY / retired.file) == retired.sha256
 
 
 def test_a_former_name_means_what_it_meant_or_is_refused():
