@@ -7,7 +7,8 @@ from pathlib import Path
 
 import pytest
 
-from asvdock.agents.registry import file_sha256, manifest
+from asvdock.agents.registry import manifest
+from asvdock.util.files import file_sha256
 
 REPOSITORY = Path(__file__).resolve().parents[2]
 

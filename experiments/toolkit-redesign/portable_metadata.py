@@ -20,7 +20,7 @@ from safetensors.torch import load_file
 
 from asvdock.agents.files import write_agent_file
 from asvdock.agents.registry import manifest
-from asvdock.evaluation.scorecard import sha256_of
+from asvdock.util.files import file_sha256 as sha256_of
 
 REPOSITORY = Path(__file__).resolve().parents[2]
 

@@ -8,8 +8,9 @@ import pytest
 
 from asvdock.agents import registry
 from asvdock.agents.files import AgentFileError, load_agent
-from asvdock.agents.registry import RegistryError, file_sha256, manifest, read_manifest
+from asvdock.agents.registry import RegistryError, manifest, read_manifest
 from asvdock.util.config import data_path
+from asvdock.util.files import file_sha256
 
 THESIS_PHASES = ("LP1-a", "LP1-eta", "LP2-a", "LP2-eta", "LP3", "LP4", "LP4-penalty", "LP4-extended", "LP5")
 

@@ -21,13 +21,13 @@ from asvdock.evaluation.scorecard import (
     main,
     markdown_row,
     run_scorecard,
-    sha256_of,
     write_scorecard,
 )
 from asvdock.evaluation.starts import THESIS_CURRENT, read_starts_file
 from asvdock.model.geometry import wrap_angle
 from asvdock.sim.phase import BUNDLED_PHASES
 from asvdock.util.config import ConfigError, data_path
+from asvdock.util.files import file_sha256
 from conftest import cached_phase
 
 SUBSET = 3
@@ -50,7 +50,7 @@ def test_the_thesis_suite_describes_itself(suite) -> None:
     assert load_suite("thesis-v1").folder == suite.folder
     # The thesis test starts are the bundled table the suite was frozen with.
     assert suite.thesis_starts["name"] == THESIS_STARTS
-    assert sha256_of(data_path(suite.thesis_starts["file"])) == suite.thesis_starts["sha256"]
+    assert file_sha256(data_path(suite.thesis_starts["file"])) == suite.thesis_starts["sha256"]
 
 
 @pytest.mark.parametrize("phase_name", BUNDLED_PHASES)

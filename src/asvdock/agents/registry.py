@@ -10,7 +10,6 @@ with the repository path of their file.
 
 from __future__ import annotations
 
-import hashlib
 import tomllib
 from dataclasses import dataclass, field
 from difflib import get_close_matches
@@ -19,6 +18,7 @@ from pathlib import Path
 from typing import Any
 
 from asvdock.util.config import data_path
+from asvdock.util.files import file_sha256
 
 ROLES = ("recommended", "thesis", "current")
 """``recommended``: the agent a phase's name stands for; ``thesis``: trained as the thesis trains (its
@@ -135,15 +135,6 @@ def _row(row: dict[str, Any], kind: type, path: Path) -> dict[str, Any]:
     if unknown:
         raise RegistryError(f"{path}: {row.get('name', '?')}: unknown field(s) {sorted(unknown)}")
     return row
-
-
-def file_sha256(path: Path) -> str:
-    """SHA-256 of a file's bytes."""
-    digest = hashlib.sha256()
-    with path.open("rb") as stream:
-        for block in iter(lambda: stream.read(1 << 20), b""):
-            digest.update(block)
-    return digest.hexdigest()
 
 
 def shipped_path(name: str) -> Path:

@@ -24,8 +24,6 @@ Two studies, each behind ``asvdock compare``:
 
 from __future__ import annotations
 
-import csv
-import io
 import json
 import math
 import re
@@ -41,7 +39,7 @@ import numpy as np
 from asvdock.agents.controllers import BatchedController, ControllerError, resolve_controller
 from asvdock.agents.files import load_agent
 from asvdock.evaluation.metrics import SuccessCriteria
-from asvdock.evaluation.rollout import Evaluation, evaluate
+from asvdock.evaluation.rollout import Evaluation, evaluate, json_ready, records_csv
 from asvdock.sim.phase import Phase, load_phase
 from asvdock.util.files import write_text_atomically
 from asvdock.util.provenance import asvdock_version, git_commit
@@ -230,7 +228,7 @@ class Comparison:
     def to_json(self) -> dict[str, Any]:
         """A JSON-ready dict (NaN as null): settings, provenance and per row its numbers, the evaluation's
         summary and the failed episodes."""
-        return _plain(
+        return json_ready(
             {
                 "phase": self.phase,
                 "settings": self.settings,
@@ -258,7 +256,7 @@ class Comparison:
         write_text_atomically(paths[1], self.markdown_table() + "\n")
         for run in self.runs:
             path = folder / f"episodes-{run.label}.csv"
-            write_text_atomically(path, _records_csv(run.records))
+            write_text_atomically(path, records_csv(run.records, lineterminator="\n"))
             paths.append(path)
         return paths
 
@@ -434,24 +432,3 @@ def algorithms_page(rows: list[dict[str, Any]], command: str, episodes: int) -> 
 
 
 # ----------------------------------------------------------------------------- helpers
-def _records_csv(records: list[dict[str, Any]]) -> str:
-    """One row per record, its keys the columns (NaN as an empty field), as an evaluation's metrics.csv."""
-    stream = io.StringIO()
-    writer = csv.DictWriter(stream, fieldnames=list(records[0]) if records else [], lineterminator="\n")
-    writer.writeheader()
-    for record in records:
-        writer.writerow({k: "" if isinstance(v, float) and math.isnan(v) else v for k, v in record.items()})
-    return stream.getvalue()
-
-
-def _plain(value: Any) -> Any:
-    """``value`` with numpy scalars as Python ones and NaN as None (JSON null)."""
-    if isinstance(value, dict):
-        return {str(key): _plain(item) for key, item in value.items()}
-    if isinstance(value, list | tuple):
-        return [_plain(item) for item in value]
-    if isinstance(value, np.bool_ | np.integer):
-        return value.item()
-    if isinstance(value, float | np.floating):
-        return None if math.isnan(value) else float(value)
-    return value

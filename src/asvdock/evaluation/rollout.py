@@ -10,6 +10,7 @@ starts come from the phase's distribution or from :mod:`asvdock.evaluation.start
 from __future__ import annotations
 
 import csv
+import io
 import json
 import math
 from dataclasses import dataclass, replace
@@ -155,7 +156,7 @@ class Evaluation:
 
     def to_json(self) -> dict[str, Any]:
         """A JSON-ready dict (NaN written as null)."""
-        return _json_ready(
+        return json_ready(
             {
                 "phase": self.phase,
                 "controller": self.controller,
@@ -184,22 +185,28 @@ class Evaluation:
         return path
 
 
+def records_csv(records: list[dict[str, Any]], lineterminator: str = "\r\n") -> str:
+    """CSV text of episode records: one row per record, its keys the columns, NaN as an empty field."""
+    stream = io.StringIO()
+    writer = csv.DictWriter(stream, fieldnames=list(records[0]) if records else [], lineterminator=lineterminator)
+    writer.writeheader()
+    for record in records:
+        writer.writerow({k: "" if isinstance(v, float) and math.isnan(v) else v for k, v in record.items()})
+    return stream.getvalue()
+
+
 def write_csv(path: Path, records: list[dict[str, Any]]) -> None:
-    """One row per record, its keys the columns (NaN written as an empty field), written atomically:
-    metrics.csv and replay files."""
+    """:func:`records_csv` written atomically: metrics.csv and replay files."""
     with atomic_output(path) as temporary, temporary.open("w", newline="") as handle:
-        names = list(records[0]) if records else []
-        writer = csv.DictWriter(handle, fieldnames=names)
-        writer.writeheader()
-        for record in records:
-            writer.writerow({k: "" if isinstance(v, float) and math.isnan(v) else v for k, v in record.items()})
+        handle.write(records_csv(records))
 
 
-def _json_ready(value: Any) -> Any:
+def json_ready(value: Any) -> Any:
+    """``value`` with numpy scalars as Python ones, NaN as None (JSON null) and keys as strings."""
     if isinstance(value, dict):
-        return {key: _json_ready(item) for key, item in value.items()}
+        return {str(key): json_ready(item) for key, item in value.items()}
     if isinstance(value, list | tuple):
-        return [_json_ready(item) for item in value]
+        return [json_ready(item) for item in value]
     if isinstance(value, float | np.floating):
         return None if math.isnan(value) else float(value)
     if isinstance(value, np.integer | np.bool_):

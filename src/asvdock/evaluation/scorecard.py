@@ -25,11 +25,7 @@ heading [rad] errors and the median time to berth [s]. :func:`write_scorecard` w
 from __future__ import annotations
 
 import argparse
-import csv
-import hashlib
-import io
 import json
-import math
 import re
 import sys
 import tempfile
@@ -47,11 +43,11 @@ from asvdock.agents.controllers import BatchedController, ControllerError, resol
 from asvdock.agents.files import resolve_agent_path
 from asvdock.envs.common import build_simulator
 from asvdock.evaluation.metrics import SuccessCriteria, summarise
-from asvdock.evaluation.rollout import Evaluation, evaluate, evaluate_thesis_starts
+from asvdock.evaluation.rollout import Evaluation, evaluate, evaluate_thesis_starts, json_ready, records_csv
 from asvdock.evaluation.starts import THESIS_CURRENT, read_starts_file, thesis_starts
 from asvdock.sim.phase import BUNDLED_PHASES, Phase, load_phase
 from asvdock.util.config import ConfigError, data_path, read_toml
-from asvdock.util.files import write_text_atomically
+from asvdock.util.files import file_sha256, write_text_atomically
 from asvdock.util.provenance import asvdock_version, git_commit
 
 FORMAT = "asvdock-scorecard"
@@ -184,7 +180,7 @@ def suite_toml(definition: SuiteDefinition, steps: dict[str, int]) -> str:
             "# evaluate_thesis_starts, reading the bundled file below.",
             f"name = {_toml(THESIS_STARTS)}",
             f"file = {_toml(thesis_file.name)}",
-            f"sha256 = {_toml(sha256_of(thesis_file))}",
+            f"sha256 = {_toml(file_sha256(thesis_file))}",
             "",
         ]
     return "\n".join(lines)
@@ -355,14 +351,6 @@ def _not_in_suite(phase: str, suite: Suite, who: str = "") -> str:
     return f"{subject} is not in suite {suite.label} (phases: {', '.join(suite.phases)}); {hint}"
 
 
-def sha256_of(path: str | Path) -> str:
-    digest = hashlib.sha256()
-    with Path(path).open("rb") as stream:
-        for block in iter(lambda: stream.read(1 << 20), b""):
-            digest.update(block)
-    return digest.hexdigest()
-
-
 # ----------------------------------------------------------------------------- scorecards
 @dataclass
 class Scorecard:
@@ -434,7 +422,7 @@ def run_scorecard(
         entry = condition_summary(result, time.perf_counter() - clock)
         entry["current"] = entry["max_steps"] = "per start (thesis_tables.csv)"
         entry["starts_file"] = suite_obj.thesis_starts["file"]
-        entry["starts_sha256"] = sha256_of(data_path(suite_obj.thesis_starts["file"]))
+        entry["starts_sha256"] = file_sha256(data_path(suite_obj.thesis_starts["file"]))
         conditions[THESIS_STARTS], records[THESIS_STARTS] = entry, result.records
         say(_progress_line(count, count, THESIS_STARTS, entry, time.perf_counter() - began))
     card = {
@@ -457,7 +445,7 @@ def run_scorecard(
         "elapsed_s": time.perf_counter() - began,
         "conditions": conditions,
     }
-    return Scorecard(_plain(card), records)
+    return Scorecard(json_ready(card), records)
 
 
 def _phase_of(controller: str, phase: str | None, suite: Suite) -> str:
@@ -484,7 +472,7 @@ def _agent_record(controller: str, ctrl: BatchedController) -> dict[str, Any]:
     text = str(controller).strip()
     if ctrl.kind == "agent" and text != "classical" and not (":" in text and not Path(text).exists()):
         path = resolve_agent_path(text)
-        record |= {"file": path.name if path.parent == data_path("agents") else str(path), "sha256": sha256_of(path)}
+        record |= {"file": path.name if path.parent == data_path("agents") else str(path), "sha256": file_sha256(path)}
         target = ctrl.target
         record |= {"trained_on": getattr(target, "phase", None), "algorithm": getattr(target, "algorithm", None)}
     return record
@@ -536,19 +524,6 @@ def _progress_line(index: int, count: int, name: str, entry: dict[str, Any], tot
         f"({total_s:.0f} s in all): success {entry['success_rate']:.1%}, contact {entry['contact_rate']:.1%}, "
         f"speed violation {entry['speed_violation_rate']:.1%}"
     )
-
-
-def _plain(value: Any) -> Any:
-    """``value`` with numpy scalars as Python ones and NaN as None (JSON null)."""
-    if isinstance(value, dict):
-        return {str(key): _plain(item) for key, item in value.items()}
-    if isinstance(value, list | tuple):
-        return [_plain(item) for item in value]
-    if isinstance(value, np.bool_ | np.integer):
-        return value.item()
-    if isinstance(value, float | np.floating):
-        return None if math.isnan(value) else float(value)
-    return value
 
 
 # ----------------------------------------------------------------------------- the headline row
@@ -639,18 +614,9 @@ def write_scorecard(scorecard: Scorecard, directory: str | Path) -> list[Path]:
     write_text_atomically(paths[1], markdown_table(scorecard.card) + "\n")
     for name, records in scorecard.records.items():
         path = folder / f"episodes-{name}.csv"
-        write_text_atomically(path, _records_csv(records))
+        write_text_atomically(path, records_csv(records, lineterminator="\n"))
         paths.append(path)
     return paths
-
-
-def _records_csv(records: list[dict[str, Any]]) -> str:
-    stream = io.StringIO()
-    writer = csv.DictWriter(stream, fieldnames=list(records[0]) if records else [], lineterminator="\n")
-    writer.writeheader()
-    for record in records:
-        writer.writerow({k: "" if isinstance(v, float) and math.isnan(v) else v for k, v in record.items()})
-    return stream.getvalue()
 
 
 # ----------------------------------------------------------------------------- python -m

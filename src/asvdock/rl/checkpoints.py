@@ -12,7 +12,6 @@ and says what is wrong with every newer one.
 from __future__ import annotations
 
 import fcntl
-import hashlib
 import json
 import os
 import re
@@ -33,7 +32,7 @@ from stable_baselines3.common.vec_env import VecNormalize
 from asvdock.agents.files import write_agent_file
 from asvdock.rl.config import CHECKPOINTS_KEPT, TrainConfig, config_phase, resolved_settings
 from asvdock.rl.policies import actor_layers
-from asvdock.util.files import write_text_atomically
+from asvdock.util.files import file_sha256, write_text_atomically
 from asvdock.util.provenance import environment_versions
 
 MANIFEST = "manifest.json"
@@ -147,7 +146,7 @@ def checkpoint_problem(folder: Path, verify_digests: bool = True) -> str | None:
             return f"{name} is truncated ({actual} of {size} bytes)"
         if actual != size:
             return f"{name} has {actual} bytes, its manifest says {size}"
-        if verify_digests and _sha256(path) != digest:
+        if verify_digests and file_sha256(path) != digest:
             return f"{name} does not match its SHA-256 in {MANIFEST} (corrupted)"
     return None
 
@@ -296,15 +295,7 @@ def load_replay_buffer(model: OffPolicyAlgorithm, path: Path) -> None:
 
 
 def _file_entry(path: Path) -> dict[str, Any]:
-    return {"bytes": path.stat().st_size, "sha256": _sha256(path)}
-
-
-def _sha256(path: Path) -> str:
-    digest = hashlib.sha256()
-    with path.open("rb") as stream:
-        for block in iter(lambda: stream.read(1 << 20), b""):
-            digest.update(block)
-    return digest.hexdigest()
+    return {"bytes": path.stat().st_size, "sha256": file_sha256(path)}
 
 
 def _fsync_tree(folder: Path) -> None:

@@ -9,6 +9,7 @@ output folder can be written and that it holds no earlier result of the same kin
 
 from __future__ import annotations
 
+import hashlib
 import os
 import tempfile
 from collections.abc import Iterable, Iterator
@@ -44,6 +45,15 @@ def write_text_atomically(path: str | Path, text: str) -> None:
     """Replace ``path`` by ``text`` in one step (:func:`atomic_output`)."""
     with atomic_output(path) as temporary:
         temporary.write_text(text)
+
+
+def file_sha256(path: str | Path) -> str:
+    """SHA-256 of a file's bytes (read in blocks of 1 MiB)."""
+    digest = hashlib.sha256()
+    with Path(path).open("rb") as stream:
+        for block in iter(lambda: stream.read(1 << 20), b""):
+            digest.update(block)
+    return digest.hexdigest()
 
 
 def prepare_output(out: str | Path, results: Iterable[str], overwrite: bool = False) -> Path:
