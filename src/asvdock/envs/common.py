@@ -8,6 +8,7 @@ from pathlib import Path
 import numpy as np
 from gymnasium import spaces
 
+from asvdock.model.disturbances import Disturbances, disturbances_from
 from asvdock.model.harbour import Harbour, load_harbour
 from asvdock.model.vessel import VesselParams, load_vessel
 from asvdock.safety import ContactShield
@@ -25,10 +26,13 @@ def build_simulator(
     harbour: HarbourOption | list[HarbourOption] | tuple[HarbourOption, ...] | None,
     current: tuple[float, float] | None,
     vessel: str | Path | VesselParams | None,
+    disturbances: Disturbances | dict | None = None,
 ) -> DockingSimulator:
     """The batched core for a phase given by name, file or object, with scene overrides; ``harbour`` may
     be a list: then each episode is in one of them (``DockingSimulator(harbours=...)``), the phase in the
-    first. A contact shield is attached where the phase needs one (as ``asvdock.safety.shielded_simulator``)."""
+    first. A contact shield is attached where the phase needs one (as ``asvdock.safety.shielded_simulator``).
+    ``disturbances``: wind, waves and a varying current (:class:`asvdock.model.disturbances.Disturbances` or a
+    mapping of its fields: m/s, s, m, rad), instead of the phase's ``[disturbances]``; ``None``: the phase's."""
     if not isinstance(vessel, VesselParams):
         vessel = load_vessel(vessel)
     harbours = None
@@ -46,7 +50,8 @@ def build_simulator(
         if not (np.isfinite(speed) and np.isfinite(direction)) or speed < 0:
             raise ValueError(f"current must be (speed >= 0 m/s, direction rad), got {current}")
         current = (speed, direction)
-    simulator = DockingSimulator(phase, num_vessels, vessel, current, harbours=harbours)
+    disturbances = disturbances_from(disturbances)  # ValueError naming the key and its unit
+    simulator = DockingSimulator(phase, num_vessels, vessel, current, harbours=harbours, disturbances=disturbances)
     if simulator.needs_shield:
         simulator.attach_shield(ContactShield(simulator))
     return simulator

@@ -44,6 +44,7 @@ import gymnasium as gym
 import numpy as np
 
 from asvdock.envs.common import action_space, build_simulator, observation_space, reset_options
+from asvdock.model.disturbances import Disturbances
 from asvdock.model.harbour import Harbour
 from asvdock.model.vessel import VesselParams
 from asvdock.sim.phase import Phase
@@ -61,10 +62,11 @@ class DockingEnv(gym.Env):
         current: tuple[float, float] | None = None,
         vessel: str | Path | VesselParams | None = None,
         render_mode: str | None = None,
+        disturbances: Disturbances | dict | None = None,
     ) -> None:
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise ValueError(f"render_mode must be one of {self.metadata['render_modes']} or None")
-        self.simulator = build_simulator(phase, 1, harbour, current, vessel)
+        self.simulator = build_simulator(phase, 1, harbour, current, vessel, disturbances)
         self.phase = self.simulator.phase
         self.observation_space = observation_space(self.phase.observation_names)
         self.action_space = action_space(self.phase)

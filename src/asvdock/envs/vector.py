@@ -17,6 +17,7 @@ from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
 from asvdock.envs.common import action_space, build_simulator, observation_space, reset_options
+from asvdock.model.disturbances import Disturbances
 from asvdock.model.harbour import Harbour
 from asvdock.model.vessel import VesselParams
 from asvdock.sim.phase import Phase
@@ -36,11 +37,12 @@ class DockingVectorEnv(VectorEnv):
         vessel: str | Path | VesselParams | None = None,
         max_episode_steps: int | None = None,
         render_mode: str | None = None,
+        disturbances: Disturbances | dict | None = None,
     ) -> None:
-        self.simulator = build_simulator(phase, num_envs, harbour, current, vessel)
+        self.simulator = build_simulator(phase, num_envs, harbour, current, vessel, disturbances)
         self.phase = self.simulator.phase
         self.num_envs = num_envs
-        self.max_episode_steps = int(max_episode_steps or self.phase.episode_steps)
+        self.max_episode_steps = self.phase.episode_steps if max_episode_steps is None else int(max_episode_steps)
         if self.max_episode_steps < 1:
             raise ValueError(f"max_episode_steps must be at least 1, got {max_episode_steps}")
         self.single_observation_space = observation_space(self.phase.observation_names)

@@ -21,6 +21,7 @@ from typing import Any
 
 import numpy as np
 
+from asvdock.model.disturbances import DISTURBANCE_KEYS, Disturbances
 from asvdock.model.geometry import wrap_angle
 from asvdock.model.harbour import Harbour, load_harbour
 from asvdock.model.vessel import ACTION_NAMES
@@ -203,6 +204,9 @@ class Phase:
     not a crash (``l`` stays 0, the episode goes on), while every safety-hull vertex beyond the quay moves
     towards it at no more than this speed and the hull itself (the safety hull less its margin) stays
     clear of every edge (:meth:`asvdock.sim.simulator.Scene.fender_touch`). 0: off."""
+    disturbances: Disturbances | None = None
+    """The ``[disturbances]`` table (variants): wind with gusts, wave drift, a varying current
+    (:class:`asvdock.model.disturbances.Disturbances`); None: none, as in the thesis phases."""
     source: str = field(default="", compare=False)
     """Where the phase was read from."""
 
@@ -342,8 +346,26 @@ def phase_from_table(table: dict[str, Any], where: str, harbour: str | Path | Ha
         episode_steps=steps,
         shielded=as_bool(table.get("shielded", False), f"{where}: shielded"),
         fender_speed=as_float(table.get("fender_speed", 0.0), f"{where}: fender_speed", 0.0),
+        disturbances=_disturbances(table.get("disturbances"), f"{where}: disturbances"),
         source=where,
     )
+
+
+def _disturbances(table: Any, where: str) -> Disturbances | None:
+    """The ``[disturbances]`` table: keys :data:`asvdock.model.disturbances.DISTURBANCE_KEYS` (m/s, s, m,
+    rad); None where absent or all off."""
+    if table is None:
+        return None
+    if not isinstance(table, dict):
+        raise ConfigError(f"{where}: must be a table of {', '.join(DISTURBANCE_KEYS)}")
+    unknown = sorted(set(table) - set(DISTURBANCE_KEYS))
+    if unknown:
+        raise ConfigError(f"{where}: unknown key(s) {unknown}; use {', '.join(DISTURBANCE_KEYS)}")
+    try:
+        disturbances = Disturbances(**table)
+    except ValueError as error:
+        raise ConfigError(f"{where}: {error}") from None
+    return disturbances if disturbances.active else None
 
 
 def _target(table: dict[str, Any], harbour: Harbour, where: str) -> TargetConfig:

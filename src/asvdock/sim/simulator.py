@@ -19,6 +19,15 @@ from typing import Protocol
 import numpy as np
 from numba import njit
 
+from asvdock.model.disturbances import (
+    Disturbances,
+    disturbances_from,
+    environment_loads,
+    gauss_markov_clipped,
+    gauss_markov_coefficients,
+    hull_dimensions,
+    windage_areas,
+)
 from asvdock.model.geometry import body_to_world, wrap_angle
 from asvdock.model.harbour import Harbour
 from asvdock.model.scene import Measurements, Scene
@@ -72,8 +81,11 @@ def _map_actions(action, columns, mean, scale, physical) -> int:
 
 
 @njit(cache=True)
-def _advance(action, columns, vessel, current, state, last_action, action_change, physical) -> int:
+def _advance(action, columns, vessel, current, state, last_action, action_change, physical, loads, has_loads) -> int:
     """One step of every vessel in place: map the actions, record their change, thrust, Euler step.
+
+    With ``has_loads``, ``loads[i]`` (N, 3) = tau_env [kN, kN, kNm] is added to the thrust of vessel i
+    (environmental disturbances); without, ``loads`` is not read and the step is the plain one.
 
     ``vessel`` = (mean, scale, thrust_matrix, velocity_matrix, force_matrix, h); ``current`` =
     (speed, direction) ``(N,)``; ``state`` = (eta, nu_r, elapsed). ``last_action`` and ``action_change``
@@ -93,6 +105,8 @@ def _advance(action, columns, vessel, current, state, last_action, action_change
             last_action[i, a] = normalised
         f1, f2, f3, a1, a2 = physical[i, 0], physical[i, 1], physical[i, 2], physical[i, 3], physical[i, 4]
         tau = thrust_of(f1, f2, f3, a1, a2, thrust_matrix)
+        if has_loads:
+            tau = (tau[0] + loads[i, 0], tau[1] + loads[i, 1], tau[2] + loads[i, 2])
         pose, velocity = euler_step_of(
             (eta[i, 0], eta[i, 1], eta[i, 2]),
             (nu_r[i, 0], nu_r[i, 1], nu_r[i, 2]),
@@ -220,6 +234,10 @@ class DockingSimulator:
         at reset (seeded by its generator) unless the reset names them. ``None``: the phase's harbour.
         They must share the speed limit (the reward's and the shield's), and the berth rectangle where
         the phase computes ``f_a``.
+    disturbances:
+        Wind with gusts, mean wave drift and a slowly varying current
+        (:class:`asvdock.model.disturbances.Disturbances` or a mapping of its fields); ``None`` uses the
+        phase's ``[disturbances]`` (none for the thesis phases). Off: the plain, unchanged step.
     """
 
     def __init__(
@@ -229,6 +247,7 @@ class DockingSimulator:
         vessel: VesselParams | None = None,
         current: tuple[float, float] | None = None,
         harbours: Sequence[Harbour] | None = None,
+        disturbances: Disturbances | dict | None = None,
     ) -> None:
         if num_vessels < 1:
             raise ValueError(f"num_vessels must be at least 1, got {num_vessels}")
@@ -291,6 +310,33 @@ class DockingSimulator:
             float(v.time_step),
         )
         self._has_current = False
+        self._setup_disturbances(disturbances_from(disturbances) or phase.disturbances)
+
+    def _setup_disturbances(self, disturbances: Disturbances | None) -> None:
+        """Hold the disturbance settings and, where on, their per-vessel states (docs/model.md)."""
+        off = disturbances is None or not disturbances.active
+        self.disturbances = None if off else disturbances
+        self._has_loads = not off and disturbances.has_loads
+        self._no_loads = np.zeros((1, 3))
+        if off:
+            return
+        n, d, h = self.num_vessels, disturbances, float(self.vessel.time_step)
+        length, beam = hull_dimensions(self.vessel.hull)
+        self._dimensions = (length, beam, *windage_areas(length, beam))
+        self._gust_coefficients = gauss_markov_coefficients(h, d.gust_time_constant, d.gust_sigma)
+        self._drift_coefficients = gauss_markov_coefficients(h, d.current_time_constant, d.current_sigma)
+        self.gust = np.zeros(n)
+        """Gust of each vessel's wind speed [m/s] (Gauss-Markov about 0; the wind is ``max(V_w + gust, 0)``)."""
+        self.current_drift = np.zeros(n)
+        """Deviation of each vessel's current speed from its episode's mean [m/s] (Gauss-Markov)."""
+        self.current_mean = np.zeros(n)
+        """Each episode's mean current speed [m/s]; :attr:`current_speed` is the present one."""
+        self._wind_mean = np.full(n, d.wind_speed)
+        self.wind_speed = np.full(n, d.wind_speed)
+        """Each vessel's present wind speed [m/s]."""
+        self.environment_loads = np.zeros((n, 3))
+        """tau_env [kN, kN, kNm] of the last step, in the body frame."""
+        self._noise: np.random.Generator | None = None
 
     # ------------------------------------------------------------------ resets
     def reset(
@@ -328,6 +374,8 @@ class DockingSimulator:
         self.f_a_dot[indices] = 0.0
         if self._shield is not None:
             self._shield.reset(indices)
+        if self.disturbances is not None:
+            self._reset_disturbances(rng, indices)
         self._has_current = bool(np.any(self.current_speed))
         self._update_measurements(indices if n < self.num_vessels else None)
         m = self.measurements
@@ -335,6 +383,48 @@ class DockingSimulator:
         if m.f_a is not None:
             self.previous_f_a[indices] = m.f_a[indices]
         return self.observations()[indices]
+
+    def _reset_disturbances(self, rng: np.random.Generator, indices: np.ndarray) -> None:
+        """New episodes ``indices``: their gust and current processes drawn from the stationary distributions,
+        and (on a full reset, or the first) the generator of the steps' noise seeded from ``rng``."""
+        d, n = self.disturbances, len(indices)
+        if self._noise is None or n == self.num_vessels:
+            self._noise = np.random.default_rng(rng.integers(2**63))
+        self.current_mean[indices] = self.current_speed[indices]
+        if d.gust_sigma > 0:
+            self.gust[indices] = d.gust_sigma * rng.standard_normal(n)
+            self.wind_speed[indices] = np.maximum(d.wind_speed + self.gust[indices], 0.0)
+        if d.current_sigma > 0:
+            self.current_drift[indices] = d.current_sigma * rng.standard_normal(n)
+            self.current_speed[indices] = np.maximum(self.current_mean[indices] + self.current_drift[indices], 0.0)
+
+    def _disturb(self) -> np.ndarray:
+        """Advance the gust and current processes one step and return tau_env ``(N, 3)`` of the present state."""
+        d = self.disturbances
+        gusty, drifting = d.gust_sigma > 0, d.current_sigma > 0
+        if gusty or drifting:
+            noise = self._noise.standard_normal((gusty + drifting, self.num_vessels))
+        if gusty:
+            gauss_markov_clipped(self.gust, *self._gust_coefficients, noise[0], self._wind_mean, self.wind_speed)
+        if drifting:
+            drift = self._drift_coefficients
+            gauss_markov_clipped(self.current_drift, *drift, noise[-1], self.current_mean, self.current_speed)
+            self._has_current = True
+        if self._has_loads:
+            environment_loads(
+                self.eta,
+                self.nu_r,
+                self.current_speed,
+                self.current_direction,
+                d.has_wind,
+                self.wind_speed,
+                d.wind_direction,
+                (d.wave_height, d.wave_direction),
+                self._dimensions,
+                self.environment_loads,
+            )
+            return self.environment_loads
+        return self._no_loads
 
     def places(
         self, rng: np.random.Generator, n: int, harbours: object = None, berths: object = None
@@ -617,6 +707,10 @@ class DockingSimulator:
             unsafe = ~self._required_shield().stops_safely(action)
         physical = np.empty((self.num_vessels, 5))
         state = (self.eta, self.nu_r, self.elapsed)
+        loads = self._no_loads
+        if self.disturbances is not None:
+            self._raise_if_bad(action, _first_non_finite(action))  # before the processes advance
+            loads = self._disturb()
         current = (self.current_speed, self.current_direction)  # zero speed: no current
         bad = _advance(
             action,
@@ -627,6 +721,8 @@ class DockingSimulator:
             self.last_action,
             self.action_change,
             physical,
+            loads,
+            self._has_loads,
         )
         self._raise_if_bad(action, bad)
         self._update_measurements()
