@@ -21,7 +21,9 @@ class RunCallback(BaseCallback):
     """Checkpoints every ``checkpoint_every`` interactions and shows a progress bar with recent return.
 
     PPO checkpoints when the rollout after the one that crossed the interval starts, that is after
-    that rollout's update, so that a resumed run continues at an update boundary with nothing lost;
+    that rollout's update, so that a resumed run continues at an update boundary with nothing lost
+    (the checkpoint's resume state, :func:`asvdock.rl.checkpoints.resume_state`, is taken there too,
+    and so is the final one after ``learn`` returns: the resumed run is the uninterrupted one);
     off-policy algorithms at the step that crosses it. No interval checkpoint is taken at the run's
     last step, where the final one (:meth:`checkpoint`, by the runner) follows: each checkpoint is
     at a new step count, and none is ever written over another."""

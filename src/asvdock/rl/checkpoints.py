@@ -1,6 +1,6 @@
-"""Checkpoints of a run: model weights and optimiser, normalisation statistics, run state and the
-replay buffer of off-policy algorithms, written atomically and read without pickle; and the lock
-that keeps a second writer out of a run directory.
+"""Checkpoints of a run: model weights and optimiser, normalisation statistics, run state, the
+replay buffer of off-policy algorithms and PPO's exact training state (env, wrappers, RNGs), written
+atomically and read without pickle; and the lock that keeps a second writer out of a run directory.
 
 A checkpoint ``DIR/checkpoints/step-N/`` is complete or absent: its files are written into
 ``DIR/checkpoints/.tmp-step-N-PID/``, with ``manifest.json`` (every file's size and SHA-256) last,
@@ -14,6 +14,7 @@ from __future__ import annotations
 import fcntl
 import json
 import os
+import random
 import re
 import shutil
 import zipfile
@@ -27,7 +28,7 @@ from stable_baselines3 import PPO
 from stable_baselines3.common.base_class import BaseAlgorithm
 from stable_baselines3.common.off_policy_algorithm import OffPolicyAlgorithm
 from stable_baselines3.common.save_util import load_from_zip_file
-from stable_baselines3.common.vec_env import VecNormalize
+from stable_baselines3.common.vec_env import VecEnv, VecMonitor, VecNormalize
 
 from asvdock.agents.files import write_agent_file
 from asvdock.rl.config import CHECKPOINTS_KEPT, TrainConfig, config_phase, resolved_settings
@@ -38,7 +39,11 @@ from asvdock.util.provenance import environment_versions
 MANIFEST = "manifest.json"
 """The file of a checkpoint that lists its other files with their sizes and SHA-256 digests."""
 REQUIRED_FILES = ("model.zip", "normalisation.json", "state.json")
-"""Files every checkpoint has (off-policy ones also ``replay_buffer.npz``)."""
+"""Files every checkpoint has (off-policy ones also ``replay_buffer.npz``, PPO ones also
+``resume_state.npz`` and ``resume_state.json``)."""
+RESUME_ARRAYS, RESUME_STATE = "resume_state.npz", "resume_state.json"
+"""PPO's exact training state at the checkpoint's rollout boundary (:func:`save_resume_state`): its
+arrays (NPZ) and its scalars and generator states (JSON). Checkpoints written before it have neither."""
 LOCK_FILE = "train.lock"
 """The lock file of a run directory (see :class:`RunLock`)."""
 _STEP_NAME = re.compile(r"step-(\d+)")
@@ -70,6 +75,8 @@ def save_checkpoint(model: BaseAlgorithm, venv: VecNormalize, run_dir: Path, sta
     (temporary / "normalisation.json").write_text(json.dumps(normalisation_state(venv)))
     if isinstance(model, OffPolicyAlgorithm):
         save_replay_buffer(model, temporary / "replay_buffer.npz")
+    if isinstance(model, PPO):
+        save_resume_state(model, venv, temporary)
     (temporary / "state.json").write_text(json.dumps({**state, "num_timesteps": model.num_timesteps}))
     files = {item.name: _file_entry(item) for item in sorted(temporary.iterdir())}
     manifest = {"format": "asvdock-checkpoint", "version": 1, "num_timesteps": model.num_timesteps, "files": files}
@@ -292,6 +299,153 @@ def load_replay_buffer(model: OffPolicyAlgorithm, path: Path) -> None:
                     )
                 target[...] = data[name]
         buffer.pos, buffer.full = int(data["pos"]), bool(data["full"])
+
+
+# --------------------------------------------------------------------------- PPO's exact state
+def _wrapper(venv: VecEnv, kind: type) -> Any:
+    """The first wrapper of ``kind`` in the chain ``venv``, ``venv.venv`` ... (None if none)."""
+    while venv is not None:
+        if isinstance(venv, kind):
+            return venv
+        venv = getattr(venv, "venv", None)
+    return None
+
+
+def resume_state(model: PPO, venv: VecNormalize) -> tuple[dict[str, np.ndarray], dict[str, Any]]:
+    """Everything besides the weights, optimiser and normalisation statistics that PPO's next rollout
+    depends on, at a rollout boundary: the env's full state (:meth:`asvdock.envs.sb3.SB3VecEnv.get_state`),
+    the monitor's episode accumulators, VecNormalize's discounted returns and last observations and
+    rewards, the model's last observations and episode starts, and the global generators of torch,
+    numpy and Python with the action space's: ``(arrays, meta)``, arrays by name and JSON-ready data."""
+    from asvdock.envs.sb3 import SB3VecEnv
+
+    env_arrays, env_meta = _wrapper(venv, SB3VecEnv).get_state()
+    arrays = {f"env.{name}": value for name, value in env_arrays.items()}
+    monitor = _wrapper(venv, VecMonitor)
+    if monitor is not None:
+        arrays["monitor.episode_returns"] = monitor.episode_returns
+        arrays["monitor.episode_lengths"] = monitor.episode_lengths
+    for name in ("returns", "old_obs", "old_reward"):
+        value = getattr(venv, name, None)
+        if isinstance(value, np.ndarray):
+            arrays[f"normalisation.{name}"] = value
+    for name in ("_last_obs", "_last_episode_starts", "_last_original_obs"):
+        value = getattr(model, name, None)
+        if isinstance(value, np.ndarray):
+            arrays[f"model.{name}"] = value
+    arrays["rng.torch"] = torch.get_rng_state().numpy()
+    numpy_state = np.random.get_state(legacy=False)
+    arrays["rng.numpy_key"] = np.asarray(numpy_state["state"]["key"])
+    python_state = random.getstate()
+    meta = {
+        "format": 1,
+        "num_timesteps": int(model.num_timesteps),
+        "env": env_meta,
+        "monitor_episode_count": int(monitor.episode_count) if monitor is not None else None,
+        "model": {
+            "_n_updates": int(model._n_updates),
+            "_episode_num": int(model._episode_num),
+            "ep_info_buffer": _episodes(model.ep_info_buffer),
+            "ep_success_buffer": _episodes(model.ep_success_buffer),
+        },
+        "rng": {
+            "numpy": {
+                "bit_generator": numpy_state["bit_generator"],
+                "pos": int(numpy_state["state"]["pos"]),
+                "has_gauss": int(numpy_state["has_gauss"]),
+                "gauss": float(numpy_state["gauss"]),
+            },
+            "python": [python_state[0], list(python_state[1]), python_state[2]],
+            "action_space": _space_generator(model.action_space),
+        },
+    }
+    for name, value in arrays.items():
+        if value.dtype.hasobject:
+            raise TypeError(f"resume state: {name} is an object array, which cannot be saved without pickle")
+    return arrays, meta
+
+
+def _episodes(buffer: Any) -> list[Any] | None:
+    """A deque of SB3's episode infos (or successes) as JSON-ready data."""
+    if buffer is None:
+        return None
+    plain = lambda value: value.item() if isinstance(value, np.generic) else value  # noqa: E731
+    return [{key: plain(v) for key, v in item.items()} if isinstance(item, dict) else plain(item) for item in buffer]
+
+
+def _space_generator(space: Any) -> dict[str, Any] | None:
+    generator = getattr(space, "_np_random", None)
+    return generator.bit_generator.state if isinstance(generator, np.random.Generator) else None
+
+
+def save_resume_state(model: PPO, venv: VecNormalize, folder: Path) -> None:
+    """Write :func:`resume_state` as ``folder/resume_state.npz`` and ``folder/resume_state.json``."""
+    arrays, meta = resume_state(model, venv)
+    with (folder / RESUME_ARRAYS).open("wb") as stream:
+        np.savez(stream, **arrays)
+    (folder / RESUME_STATE).write_text(json.dumps(meta))
+
+
+def has_resume_state(checkpoint: Path) -> bool:
+    """Whether a checkpoint holds PPO's exact state (checkpoints written before it do not)."""
+    return (checkpoint / RESUME_STATE).is_file() and (checkpoint / RESUME_ARRAYS).is_file()
+
+
+def restore_resume_state(model: PPO, venv: VecNormalize, checkpoint: Path) -> None:
+    """Load :func:`save_resume_state`'s files into a model and env built from the run's config, so that
+    ``learn(reset_num_timesteps=False)`` continues without resetting the env and draws exactly what the
+    uninterrupted run would: call it last before ``learn`` (it sets the global generators)."""
+    from asvdock.envs.sb3 import SB3VecEnv
+
+    path = checkpoint / RESUME_STATE
+    try:
+        meta = json.loads(path.read_text())
+        with np.load(checkpoint / RESUME_ARRAYS, allow_pickle=False) as data:
+            arrays = {name: data[name] for name in data.files}
+        if meta.get("format") != 1:
+            raise ValueError(f"format {meta.get('format')!r}, this version reads 1")
+        if meta["num_timesteps"] != model.num_timesteps:
+            raise ValueError(
+                f"written at step {meta['num_timesteps']}, the checkpoint's model at {model.num_timesteps}"
+            )
+        env_arrays = {name[4:]: value for name, value in arrays.items() if name.startswith("env.")}
+        _wrapper(venv, SB3VecEnv).set_state(env_arrays, meta["env"])
+    except (OSError, ValueError, KeyError, TypeError) as error:
+        raise RunError(f"{path}: PPO's resume state cannot be restored ({type(error).__name__}: {error})") from error
+    monitor = _wrapper(venv, VecMonitor)
+    if monitor is not None and "monitor.episode_returns" in arrays:
+        monitor.episode_returns = arrays["monitor.episode_returns"].copy()
+        monitor.episode_lengths = arrays["monitor.episode_lengths"].copy()
+        monitor.episode_count = int(meta["monitor_episode_count"])
+    for name in ("returns", "old_obs", "old_reward"):
+        if f"normalisation.{name}" in arrays:
+            setattr(venv, name, arrays[f"normalisation.{name}"].copy())
+    for name in ("_last_obs", "_last_episode_starts", "_last_original_obs"):
+        setattr(model, name, arrays[f"model.{name}"].copy() if f"model.{name}" in arrays else None)
+    from collections import deque
+
+    saved = meta["model"]
+    model._n_updates, model._episode_num = int(saved["_n_updates"]), int(saved["_episode_num"])
+    for name in ("ep_info_buffer", "ep_success_buffer"):
+        if saved[name] is not None:
+            setattr(model, name, deque(saved[name], maxlen=model._stats_window_size))
+    rng = meta["rng"]
+    if rng["action_space"] is not None:
+        generator = np.random.Generator(getattr(np.random, rng["action_space"]["bit_generator"])())
+        generator.bit_generator.state = rng["action_space"]
+        model.action_space._np_random = generator
+    version, internal, gauss = rng["python"]
+    random.setstate((version, tuple(internal), gauss))
+    numpy_state = rng["numpy"]
+    np.random.set_state(
+        {
+            "bit_generator": numpy_state["bit_generator"],
+            "state": {"key": arrays["rng.numpy_key"].astype(np.uint32), "pos": numpy_state["pos"]},
+            "has_gauss": numpy_state["has_gauss"],
+            "gauss": numpy_state["gauss"],
+        }
+    )
+    torch.set_rng_state(torch.from_numpy(arrays["rng.torch"].copy()))
 
 
 def _file_entry(path: Path) -> dict[str, Any]:

@@ -6,7 +6,8 @@ A run directory holds everything about one training run::
     DIR/monitor/*.monitor.csv  one row per episode (SB3 VecMonitor), one file per run segment
     DIR/tb/                    TensorBoard logs
     DIR/checkpoints/step-N/    model.zip (weights + optimiser), normalisation.json, state.json,
-                               replay_buffer.npz for off-policy algorithms, and manifest.json (every
+                               replay_buffer.npz for off-policy algorithms, resume_state.npz/.json
+                               for PPO (env, wrapper and RNG state), and manifest.json (every
                                file's size and SHA-256); written atomically
     DIR/checkpoints/latest     name of the newest complete checkpoint
     DIR/checkpoints/broken/    checkpoints a resume found incomplete, set aside (not deleted)
@@ -20,6 +21,12 @@ resume starts from the newest *complete* checkpoint (by its manifest), says whic
 skipped any newer ones, and never deletes or rewrites what is older than it; with checkpoints but
 none complete it refuses and changes nothing. Checkpoints are the user's own files for resuming:
 they are read with ``set_parameters`` (torch weights-only loading) and JSON/NPZ without pickle.
+
+A resumed PPO run is the uninterrupted run, bit for bit (same machine, ``torch_threads`` as
+configured): its checkpoints hold the env's full state, VecMonitor's and VecNormalize's running
+state, the model's last observations and the global generators (``resume_state.npz``/``.json``),
+restored before ``learn`` continues without resetting the env. Off-policy runs, and PPO checkpoints
+written before that state existed, start fresh episodes with a new seed (``seed + 1000 * segment``).
 """
 
 from __future__ import annotations
@@ -53,9 +60,11 @@ from asvdock.rl.checkpoints import (
     checkpoint_name,
     checkpoint_problem,
     export_agent,
+    has_resume_state,
     latest_checkpoint,
     load_replay_buffer,
     restore_checkpoint,
+    restore_resume_state,
     scan_checkpoints,
 )
 from asvdock.rl.config import TrainConfig, config_phase, resolved_settings
@@ -396,7 +405,11 @@ def _run_segment(
     monitor = run_dir / "monitor" / f"segment-{state['segment']}"
     monitor.parent.mkdir(parents=True, exist_ok=True)
     venv = build_env(config, settings, monitor if remaining > 0 else None)
-    model = build_model(config, settings, venv, run_dir, seed=config.seed + 1000 * state["segment"])
+    # A PPO checkpoint with its exact state continues the run's own draws (restored below); an older
+    # one, or an off-policy one, draws new episodes with the segment's seed.
+    exact = checkpoint is not None and config.algo == "ppo" and has_resume_state(checkpoint)
+    seed = config.seed if exact else config.seed + 1000 * state["segment"]
+    model = build_model(config, settings, venv, run_dir, seed=seed)
     if checkpoint is not None:
         restore_checkpoint(model, venv, checkpoint, state)
         if isinstance(model, OffPolicyAlgorithm) and (checkpoint / "replay_buffer.npz").exists():
@@ -425,6 +438,8 @@ def _run_segment(
 
         callback = CallbackList([run_callback, FrozenActor(config.critic_warmup)])
     if remaining > 0:
+        if exact:  # last before learn: it sets the global generators
+            restore_resume_state(model, venv, checkpoint)
         model.learn(
             total_timesteps=remaining, callback=callback, reset_num_timesteps=checkpoint is None, tb_log_name="train"
         )
