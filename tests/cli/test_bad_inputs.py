@@ -104,6 +104,26 @@ CASES = {
         _text("p.toml", 'extends = "LP4"\n[reward]\nterms = ["dd", "psi", "obbs"]\n'),
         "did you mean 'obs'",
     ),
+    "phase-misspelt-key": (
+        ["evaluate", "LP4", "--phase", "{tmp}/p.toml", *QUICK],
+        _text("p.toml", 'extends = "LP4"\nepisode_step = 100\n'),
+        "unknown key 'episode_step'; did you mean 'episode_steps'",
+    ),
+    "phase-misspelt-start-key": (
+        ["evaluate", "LP4", "--phase", "{tmp}/p.toml", *QUICK],
+        _text("p.toml", 'extends = "LP4"\n[start]\nsurg = [0.0, 1.0]\n'),
+        "start: unknown key 'surg'; did you mean 'surge'",
+    ),
+    "phase-fractional-steps": (
+        ["evaluate", "LP4", "--phase", "{tmp}/p.toml", *QUICK],
+        _text("p.toml", 'extends = "LP4"\nepisode_steps = 1.9\n'),
+        "episode_steps: must be a whole number, got 1.9",
+    ),
+    "phase-string-boolean": (
+        ["evaluate", "LP4", "--phase", "{tmp}/p.toml", *QUICK],
+        _text("p.toml", 'extends = "LP4"\nshielded = "false"\n'),
+        "shielded: must be true or false",
+    ),
     # agents
     "agent-unknown-name": (["evaluate", "LP44-v9", *QUICK], None, "LP44-v9"),
     "agent-directory-not-a-run": (["evaluate", "{tmp}", *QUICK], None, "a directory without agent.safetensors"),

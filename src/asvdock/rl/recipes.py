@@ -51,7 +51,6 @@ import time
 import tomllib
 from collections.abc import Callable
 from dataclasses import dataclass, fields, replace
-from difflib import get_close_matches
 from pathlib import Path
 from typing import Any
 
@@ -62,7 +61,7 @@ from asvdock.rl.config import TrainConfig, config_phase
 from asvdock.rl.evolution import EvolutionConfig, evolve
 from asvdock.rl.runner import resume, train
 from asvdock.sim.phase import load_phase
-from asvdock.util.config import ConfigError
+from asvdock.util.config import ConfigError, refuse_unknown_keys
 from asvdock.util.files import write_text_atomically
 from asvdock.util.provenance import PACKAGE_DIR
 
@@ -110,31 +109,24 @@ def load_recipe(path: str | Path) -> Recipe:
         table = tomllib.loads(path.read_text())
     except (OSError, UnicodeDecodeError, tomllib.TOMLDecodeError) as error:
         raise ConfigError(f"{path}: not a readable recipe: {error}") from error
-    _refuse_unknown(table, {"agent", "description", "stage"}, f"{path}")
+    refuse_unknown_keys(table, {"agent", "description", "stage"}, f"{path}")
     if not isinstance(table.get("agent"), str) or not table.get("stage"):
         raise ConfigError(f"{path}: a recipe needs 'agent' (a versioned name) and at least one [[stage]]")
     stages = []
     for number, row in enumerate(table["stage"], start=1):
         where = f"{path}: stage {number}"
-        _refuse_unknown(row, {"kind", "config"}, where)
+        refuse_unknown_keys(row, {"kind", "config"}, where)
         kind = row.get("kind")
         if kind not in KINDS:
             raise ConfigError(f"{where}.kind: '{kind}' is not one of {', '.join(KINDS)}")
         config = dict(row.get("config", {}))
-        _refuse_unknown(config, {f.name for f in fields(KINDS[kind])}, f"{where}.config")
+        refuse_unknown_keys(config, {f.name for f in fields(KINDS[kind])}, f"{where}.config")
         if kind == "recipe":
             _check_recipe_stage(config, where)
         elif number == 1 and any(config.get(key) in (PREVIOUS, PREVIOUS_AGENT) for key in ("init_from", "agent")):
             raise ConfigError(f"{where}: the first stage has no previous stage to start from")
         stages.append(Stage(kind, _with_paths_from(path.resolve().parent, kind, config)))
     return Recipe(table["agent"], str(table.get("description", "")), tuple(stages), path)
-
-
-def _refuse_unknown(table: dict[str, Any], known: set[str], where: str) -> None:
-    for key in table:
-        if key not in known:
-            close = get_close_matches(key, sorted(known), n=1)
-            raise ConfigError(f"{where}: unknown key '{key}'" + (f"; did you mean '{close[0]}'?" if close else ""))
 
 
 def _check_recipe_stage(config: dict[str, Any], where: str) -> None:

@@ -32,10 +32,12 @@ from asvdock.util.config import (
     as_array,
     as_bool,
     as_float,
+    as_int,
     as_range,
     data_path,
     deep_merge,
     read_toml,
+    refuse_unknown_keys,
     require,
 )
 
@@ -315,8 +317,54 @@ def _resolved_table(path: Path, seen: tuple[Path, ...]) -> dict[str, Any]:
     return deep_merge(_resolved_table(base_path, (*seen, path.resolve())), table)
 
 
+PHASE_KEYS = (
+    "name",
+    "description",
+    "observations",
+    "actions",
+    "reward",
+    "start",
+    "harbour",
+    "target",
+    "episode_steps",
+    "shielded",
+    "fender_speed",
+    "disturbances",
+)
+"""The keys of a phase file (besides ``extends``)."""
+START_KEYS = (
+    "x",
+    "y",
+    "psi",
+    "surge",
+    "target_heading_offsets",
+    "sea_surge",
+    "sea_heading",
+    "sea_heading_reference",
+    "offset_frame",
+    "current_speed",
+    "current_direction",
+    "admissible_braking",
+    "admissible_margin",
+    "recoverable",
+    "near_fraction",
+    "near_offset",
+    "harbour_keep",
+    "open_keep",
+    "open_clearance",
+    "replay_file",
+    "replay_fraction",
+    "replay_jitter",
+    "replay_current",
+    "replay_target",
+)
+"""The keys of a phase file's ``[start]`` table."""
+
+
 def phase_from_table(table: dict[str, Any], where: str, harbour: str | Path | Harbour | None = None) -> Phase:
-    """Build a validated :class:`Phase` from a (merged) TOML table."""
+    """Build a validated :class:`Phase` from a (merged) TOML table; an unknown key is refused with the closest
+    known one (a misspelt key would otherwise be silently ignored)."""
+    refuse_unknown_keys(table, PHASE_KEYS, where)
     observations = _observations(table, where)
     actions = tuple(require(table, "actions", where))
     if (
@@ -330,9 +378,7 @@ def phase_from_table(table: dict[str, Any], where: str, harbour: str | Path | Ha
     if not isinstance(harbour, Harbour):
         harbour = load_harbour(harbour if harbour is not None else table.get("harbour"))
     target = require(table, "target", where)
-    steps = int(table.get("episode_steps", 1200))
-    if steps < 1:
-        raise ConfigError(f"{where}: episode_steps: must be at least 1, got {steps}")
+    steps = as_int(table.get("episode_steps", 1200), f"{where}: episode_steps", 1)
     return Phase(
         name=str(require(table, "name", where)),
         description=str(table.get("description", "")),
@@ -436,6 +482,7 @@ def _choice(table: dict[str, Any], key: str, choices: tuple[str, ...], where: st
 
 
 def _start(table: dict[str, Any], where: str) -> StartConfig:
+    refuse_unknown_keys(table, START_KEYS, where)
     optional = {}
     for key in ("sea_surge", "sea_heading", "current_speed", "current_direction", "near_offset"):
         if key in table:

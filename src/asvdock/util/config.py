@@ -8,7 +8,8 @@ such as ``harbour.toml: docking_area.b: expected 5 finite numbers, got NaN``.
 from __future__ import annotations
 
 import tomllib
-from collections.abc import Mapping
+from collections.abc import Iterable, Mapping
+from difflib import get_close_matches
 from pathlib import Path
 from typing import Any
 
@@ -67,6 +68,25 @@ def as_float(value: Any, field: str, low: float = -np.inf, high: float = np.inf)
     if not low <= number <= high:
         raise ConfigError(f"{field}: {number} is outside [{low}, {high}]")
     return number
+
+
+def refuse_unknown_keys(table: Mapping[str, Any], known: Iterable[str], where: str) -> None:
+    """A :class:`ConfigError` for the first key of ``table`` not in ``known``, with the closest known name."""
+    known = sorted(known)
+    for key in table:
+        if key not in known:
+            close = get_close_matches(str(key), known, n=1)
+            hint = f"; did you mean '{close[0]}'?" if close else f"; known: {', '.join(known)}"
+            raise ConfigError(f"{where}: unknown key '{key}'{hint}")
+
+
+def as_int(value: Any, field: str, low: int | None = None) -> int:
+    """``value`` if it is a whole number (``1.9`` and ``true`` are errors, not 1), at least ``low``."""
+    if isinstance(value, bool) or not isinstance(value, int):
+        raise ConfigError(f"{field}: must be a whole number, got {value!r}")
+    if low is not None and value < low:
+        raise ConfigError(f"{field}: must be at least {low}, got {value}")
+    return value
 
 
 def as_bool(value: Any, field: str) -> bool:
