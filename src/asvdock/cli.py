@@ -485,7 +485,7 @@ def dock(
     except ControllerError as error:
         hint = "" if controller else f"\nno bundled docking agent '{name}' is available yet; try --controller classical"
         typer.echo(f"error: {error}{hint}", err=True)
-        raise typer.Exit(1) from error
+        raise typer.Exit(2) from error
     except (ConfigError, OutputError, ValueError) as error:
         typer.echo(f"error: {error}", err=True)
         raise typer.Exit(2) from error

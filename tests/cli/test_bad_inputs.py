@@ -74,6 +74,21 @@ def _earlier_result(folder: Path) -> None:
     (folder / "out" / "metrics.csv").write_text("episode\n")
 
 
+def _harbour_case(old: str, new: str):
+    """A phase in a copy of the bundled basin harbour with ``old`` replaced by ``new``."""
+
+    def write(folder: Path) -> None:
+        text = data_path("harbours", "basin.toml").read_text()
+        assert old in text
+        (folder / "h.toml").write_text(text.replace(old, new))
+        (folder / "p.toml").write_text('extends = "LP4"\nharbour = "h.toml"\n[target]\nberth = 0\n')
+
+    return write
+
+
+HARBOUR_RUN = ["evaluate", "classical", "--phase", "{tmp}/p.toml", *QUICK]
+
+
 CASES = {
     # phases by name
     "phase-typo": (["evaluate", "LP4", "--phase", "LP44", *QUICK], None, r"unknown phase 'LP44': did you mean"),
@@ -124,6 +139,66 @@ CASES = {
         _text("p.toml", 'extends = "LP4"\nshielded = "false"\n'),
         "shielded: must be true or false",
     ),
+    # harbours
+    "harbour-misspelt-key": (
+        HARBOUR_RUN,
+        _harbour_case("speed_limit = 2.5", "speed_limt = 2.5"),
+        "speed_zone.speed_limt: unknown field; did you mean 'speed_limit'",
+    ),
+    "harbour-misspelt-table": (
+        HARBOUR_RUN,
+        _harbour_case("[berth_rectangle]", "[berth_rectangl]"),
+        "berth_rectangle",
+    ),
+    "harbour-obstacle-outside-the-water": (
+        HARBOUR_RUN,
+        _harbour_case("[[450.0, 560.0], [750.0, 560.0]", "[[1450.0, 560.0], [1750.0, 560.0]"),
+        r"obstacles\[0\].vertices: obstacle 'pier' is not inside the water",
+    ),
+    "harbour-berth-on-land": (
+        HARBOUR_RUN,
+        _harbour_case("pose = [650.0, 158.6, 0.0]", "pose = [650.0, 100.0, 0.0]"),
+        r"berths\[0\].pose: berth 'west quay' .* is on land",
+    ),
+    "harbour-self-intersecting-zone": (
+        HARBOUR_RUN,
+        _harbour_case("[250.0, 300.0], [250.0, 600.0]", "[1250.0, 300.0], [1250.0, 600.0]"),
+        "speed_zone.vertices: self-intersecting polygon",
+    ),
+    "harbour-missing-file": (
+        HARBOUR_RUN,
+        lambda f: (f / "p.toml").write_text('extends = "LP4"\nharbour = "nowhere.toml"\n'),
+        "nowhere.toml",
+    ),
+    # training
+    "train-hyperparameter-typo": (
+        ["train", "--config", "{tmp}/c.toml", "--out", "{tmp}/run"],
+        _text("c.toml", 'phase = "LP1-eta"\nsteps = 2048\n[hyperparameters]\nlearning_rat = 0.001\n'),
+        "hyperparameters.learning_rat: .*did you mean 'learning_rate'",
+    ),
+    "train-wrong-type": (
+        ["train", "--config", "{tmp}/c.toml", "--out", "{tmp}/run"],
+        _text("c.toml", 'phase = "LP1-eta"\nsteps = "lots"\n'),
+        "steps: expected an integer, got 'lots'",
+    ),
+    "train-unknown-field": (
+        ["train", "--config", "{tmp}/c.toml", "--out", "{tmp}/run"],
+        _text("c.toml", 'phase = "LP1-eta"\nstep = 2048\n'),
+        "did you mean 'steps'",
+    ),
+    "train-phase-typo": (["train", "LP1etaa", "--steps", "100", "--out", "{tmp}/run"], None, "did you mean 'LP1-eta'"),
+    "train-unknown-algorithm": (
+        ["train", "LP1-eta", "--algo", "a2c", "--out", "{tmp}/run"],
+        None,
+        "'a2c' is not one of",
+    ),
+    "train-resume-nothing": (["train", "--resume", "{tmp}/nowhere"], None, "not a run directory"),
+    # other commands
+    "current-not-a-number": (["evaluate", "LP4", *QUICK, "--current", "nan", "0"], None, "current must be"),
+    "compare-without-phase": (["compare", "classical", "--episodes", "2"], None, "needs a phase"),
+    "sweep-missing-file": (["sweep", "{tmp}/none.toml", "--out", "{tmp}/s"], None, "none.toml: no such file"),
+    "explain-unknown-agent": (["explain", "LP9-v1"], None, "no shipped agent 'LP9-v1'"),
+    "dock-unknown-controller": (["dock", "--controller", "nosuch"], None, "no shipped agent 'nosuch'"),
     # agents
     "agent-unknown-name": (["evaluate", "LP44-v9", *QUICK], None, "LP44-v9"),
     "agent-directory-not-a-run": (["evaluate", "{tmp}", *QUICK], None, "a directory without agent.safetensors"),
@@ -207,11 +282,11 @@ CASES = {
 }
 
 
-def _snapshot(folder: Path) -> dict[str, tuple[bytes, int]]:
+def _snapshot(folder: Path) -> dict[str, tuple[bytes, int] | None]:
+    """Every file's bytes and modification time, and every folder (a bad input must not leave an empty one)."""
     return {
-        str(path.relative_to(folder)): (path.read_bytes(), path.stat().st_mtime_ns)
+        str(path.relative_to(folder)): (path.read_bytes(), path.stat().st_mtime_ns) if path.is_file() else None
         for path in sorted(folder.rglob("*"))
-        if path.is_file()
     }
 
 

@@ -391,7 +391,7 @@ def test_cli_dock_without_a_bundled_agent_says_so(tmp_path):
         load_agent("LP5")
     except AgentFileError:
         result = CliRunner().invoke(app, ["dock", "--steps", "5", "--out", str(tmp_path)])
-        assert result.exit_code == 1
+        assert result.exit_code == 2
         assert "no bundled docking agent 'LP5'" in result.output
     else:
         result = CliRunner().invoke(app, ["dock", "--steps", "5", "--out", str(tmp_path)])

@@ -35,7 +35,7 @@ def test_an_output_folder_with_earlier_results_is_refused_unless_overwrite(tmp_p
     with pytest.raises(OutputError, match=r"already holds metrics.json of an earlier run.*--overwrite"):
         prepare_output(tmp_path, ["metrics.json", "metrics.csv"])
     assert prepare_output(tmp_path, ["metrics.json"], overwrite=True) == tmp_path
-    assert prepare_output(tmp_path / "new" / "deeper", ["metrics.json"]).is_dir()
+    assert not prepare_output(tmp_path / "new" / "deeper", ["metrics.json"]).exists()  # checked, not created
 
 
 def test_an_output_path_that_is_a_file_is_refused(tmp_path):

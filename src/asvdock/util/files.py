@@ -57,15 +57,18 @@ def file_sha256(path: str | Path) -> str:
 
 
 def prepare_output(out: str | Path, results: Iterable[str], overwrite: bool = False) -> Path:
-    """Check, before any work, that ``out`` is a folder this process can write (creating it if needed) and
+    """Check, before any work, that ``out`` is a folder this process can write, or one it can create, and
     that it holds none of ``results`` (file names) unless ``overwrite``; raises :class:`OutputError`
-    naming the folder and the files, with the way out."""
+    naming the folder and the files, with the way out. Nothing is created: the results' writers make the
+    folder when they write, so that a command stopped by a later error leaves no empty folder behind."""
     out = Path(out)
     if out.exists() and not out.is_dir():
         raise OutputError(f"--out {out}: exists and is not a folder")
+    existing_folder = next(folder for folder in (out, *out.absolute().parents) if folder.exists())
+    if not existing_folder.is_dir():
+        raise OutputError(f"--out {out}: {existing_folder} is not a folder")
     try:
-        out.mkdir(parents=True, exist_ok=True)
-        handle, probe = tempfile.mkstemp(dir=out, prefix=".write-check.")
+        handle, probe = tempfile.mkstemp(dir=existing_folder, prefix=".write-check.")
         os.close(handle)
         os.remove(probe)
     except OSError as error:
