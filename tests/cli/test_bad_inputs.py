@@ -195,6 +195,16 @@ CASES = {
     "train-resume-nothing": (["train", "--resume", "{tmp}/nowhere"], None, "not a run directory"),
     # other commands
     "current-not-a-number": (["evaluate", "LP4", *QUICK, "--current", "nan", "0"], None, "current must be"),
+    "current-too-fast": (["evaluate", "LP4", *QUICK, "--current", "1e300", "0"], None, r"speed in \[0, 5.0\] m/s"),
+    "starts-file-nan": (
+        ["evaluate", "LP4", "--starts-file", "{tmp}/s.csv"],
+        _text(
+            "s.csv",
+            "start_x,start_y,start_psi,start_u,start_v,start_r,target_x,target_y,target_psi\n"
+            "nan,600,0,0,0,0,700,529.5,-0.116\n",
+        ),
+        "start state 0 contains NaN or infinity",
+    ),
     "compare-without-phase": (["compare", "classical", "--episodes", "2"], None, "needs a phase"),
     "sweep-missing-file": (["sweep", "{tmp}/none.toml", "--out", "{tmp}/s"], None, "none.toml: no such file"),
     "explain-unknown-agent": (["explain", "LP9-v1"], None, "no shipped agent 'LP9-v1'"),

@@ -58,3 +58,10 @@ def test_a_vector_env_over_several_harbours():
     with pytest.raises(ValueError, match="unknown reset option"):
         env.reset(options={"harbours": "basin"})
     env.close()
+
+
+def test_a_step_before_reset_is_refused():
+    from asvdock.envs.docking import DockingEnv
+
+    with pytest.raises(RuntimeError, match=r"call reset\(\) before step\(\)"):
+        DockingEnv("LP4").step(np.zeros(5))

@@ -20,6 +20,10 @@ HarbourOption = str | Path | Harbour
 """A harbour given by bundled name, file or object."""
 
 
+MAX_CURRENT_SPEED = 5.0
+"""[m/s] The fastest current accepted (about 10 kn, beyond any harbour's and the vessel's own top speed)."""
+
+
 def build_simulator(
     phase: str | Path | Phase,
     num_vessels: int,
@@ -47,8 +51,10 @@ def build_simulator(
         phase = replace(phase, harbour=harbour)
     if current is not None:
         speed, direction = (float(c) for c in current)
-        if not (np.isfinite(speed) and np.isfinite(direction)) or speed < 0:
-            raise ValueError(f"current must be (speed >= 0 m/s, direction rad), got {current}")
+        if not (np.isfinite(speed) and np.isfinite(direction)) or not 0 <= speed <= MAX_CURRENT_SPEED:
+            raise ValueError(
+                f"current must be (speed in [0, {MAX_CURRENT_SPEED}] m/s, finite direction in rad), got {current}"
+            )
         current = (speed, direction)
     disturbances = disturbances_from(disturbances)  # ValueError naming the key and its unit
     simulator = DockingSimulator(phase, num_vessels, vessel, current, harbours=harbours, disturbances=disturbances)

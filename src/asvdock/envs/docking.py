@@ -75,14 +75,18 @@ class DockingEnv(gym.Env):
         self._renderer = None
         self._last_action: np.ndarray | None = None
         """The physical action of the last step, drawn by ``render``."""
+        self._started = False
+        """False until the first ``reset``: a step before it would move a vessel that was never placed."""
 
     def reset(self, *, seed: int | None = None, options: dict | None = None):
         super().reset(seed=seed)
         obs = self.simulator.reset(self.np_random, **reset_options(options, 1))
-        self._last_action = None
+        self._last_action, self._started = None, True
         return obs[0].astype(np.float32), self._state_info()
 
     def step(self, action):
+        if not self._started:
+            raise RuntimeError("call reset() before step(): the vessel has no start yet")
         action = np.asarray(action, dtype=float)
         if action.shape != self._action_shape:
             raise ValueError(f"action must have shape {self._action_shape}, got {action.shape}")

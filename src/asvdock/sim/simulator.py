@@ -362,6 +362,10 @@ class DockingSimulator:
         if states is None:
             eta, nu_r, target, speed, direction = self.sample_starts(rng, n, targets, harbour_index, berth_index)
         else:
+            bad = np.flatnonzero(~np.isfinite(states).all(axis=1))
+            if len(bad):
+                row = [float(v) for v in states[bad[0]]]
+                raise ValueError(f"start state {int(bad[0])} contains NaN or infinity: {row}")
             eta, nu_r = states[:, :3].copy(), states[:, 3:].copy()
             eta[:, 2] = wrap_angle(eta[:, 2])
             target = self._targets(rng, harbour_index, berth_index) if targets is None else targets
