@@ -15,6 +15,15 @@ app = typer.Typer(
 
 
 Overwrite = Annotated[bool, typer.Option(help="Replace the results an earlier run left in --out")]
+Wind = Annotated[
+    tuple[float, float] | None,
+    typer.Option(help="Mean wind: SPEED [m/s] DIRECTION [deg, towards] (docs/model.md, disturbances)"),
+]
+Gust = Annotated[float, typer.Option(help="Gusts on the wind speed: standard deviation [m/s] (with --wind)")]
+Waves = Annotated[
+    tuple[float, float, float] | None,
+    typer.Option(help="Sea state: HS [m] TP [s] DIRECTION [deg, towards]; its mean wave drift"),
+]
 """The --overwrite option of every command that writes results into --out (refused otherwise)."""
 
 
@@ -185,6 +194,9 @@ def evaluate(
     failed_starts: Annotated[
         str | None, typer.Option(help="Also write the failed episodes' rows to this CSV (a phase's replay_file)")
     ] = None,
+    wind: Wind = None,
+    gust: Gust = 0.0,
+    waves: Waves = None,
     overwrite: Overwrite = False,
 ) -> None:
     """Evaluate a controller over seeded episodes (batched); write metrics.json and metrics.csv and print a table."""
@@ -207,6 +219,7 @@ def evaluate(
             prepare_output(Path(failed_starts).parent, [Path(failed_starts).name], overwrite)
         ctrl, phase_obj = _controller_and_phase(controller, phase)
         options = {"current": current_rad, "max_steps": max_steps, "sse": compensation, "shield": shield}
+        options["disturbances"] = _disturbances(wind, gust, waves)
         options |= {"fender_speed": fender_speed, "criteria": criteria, "keep": 1}
         if thesis_states and starts_file:
             raise ValueError("--thesis-states and --starts-file each choose the starts: give one")
@@ -367,6 +380,22 @@ def _controller_and_phase(controller: str, phase: str | None):
     return ctrl, load_phase(ctrl.phase)
 
 
+def _disturbances(wind, gust: float, waves) -> dict[str, float] | None:
+    """The --wind, --gust and --waves options as disturbance settings (directions from degrees to radians);
+    None where none is given."""
+    settings: dict[str, float] = {}
+    if gust and wind is None:
+        raise ValueError("--gust needs --wind, the mean wind the gusts vary")
+    for option, values, directed in (("--wind", wind, 1), ("--waves", waves, 2)):
+        if values is not None and not -360.0 <= values[directed] <= 360.0:
+            raise ValueError(f"{option}: DIRECTION is in degrees, within [-360, 360], got {values[directed]}")
+    if wind is not None:
+        settings |= {"wind_speed": wind[0], "wind_direction": float(np.deg2rad(wind[1])), "gust_sigma": gust}
+    if waves is not None:
+        settings |= {"wave_height": waves[0], "wave_period": waves[1], "wave_direction": float(np.deg2rad(waves[2]))}
+    return settings or None
+
+
 FIGURE_FILES = ("summary.png", "summary.svg")
 """Figures an evaluation with --figures writes (beside the first episode's, named episode0-*)."""
 
@@ -460,6 +489,9 @@ def dock(
     shield: Annotated[
         bool, typer.Option(help="Behind the contact shield (asvdock.safety.shield; not in the thesis)")
     ] = False,
+    wind: Wind = None,
+    gust: Gust = 0.0,
+    waves: Waves = None,
     overwrite: Overwrite = False,
 ) -> None:
     """Dock the ship once (by default the bundled LP5 agent from the thesis's sea start); print its metrics and
@@ -480,7 +512,14 @@ def dock(
         prepare_output(out, [*RESULT_FILES, "dock.gif"], overwrite)
         ctrl, phase_obj = _controller_and_phase(name, phase)
         result = run_evaluation(
-            ctrl, phase_obj, starts=np.array([start]), current=current_rad, max_steps=steps, shield=shield, keep=1
+            ctrl,
+            phase_obj,
+            starts=np.array([start]),
+            current=current_rad,
+            max_steps=steps,
+            shield=shield,
+            keep=1,
+            disturbances=_disturbances(wind, gust, waves),
         )
     except ControllerError as error:
         hint = "" if controller else f"\nno bundled docking agent '{name}' is available yet; try --controller classical"

@@ -425,3 +425,31 @@ def test_recorded_starts_run_the_same_episodes_again():
     for before, after in zip(first.records, again.records, strict=True):
         assert after["return"] == pytest.approx(before["return"])
         assert after["final_x_m"] == pytest.approx(before["final_x_m"])
+
+
+def test_cli_evaluate_under_wind_and_waves_records_them_and_is_seeded(tmp_path, user_module):
+    args = ["evaluate", user_module, "--phase", "LP4", "--episodes", "3", "--max-steps", "40"]
+    args += ["--wind", "10", "90", "--gust", "2", "--waves", "1", "8", "90"]
+    first = CliRunner().invoke(app, [*args, "--out", str(tmp_path / "a")])
+    again = CliRunner().invoke(app, [*args, "--out", str(tmp_path / "b")])
+    calm = CliRunner().invoke(
+        app,
+        [
+            "evaluate",
+            user_module,
+            "--phase",
+            "LP4",
+            "--episodes",
+            "3",
+            "--max-steps",
+            "40",
+            "--out",
+            str(tmp_path / "c"),
+        ],
+    )
+    assert first.exit_code == again.exit_code == calm.exit_code == 0, first.output
+    settings = json.loads((tmp_path / "a" / "metrics.json").read_text())["settings"]["disturbances"]
+    assert settings["wind_speed"] == 10.0 and settings["wind_direction"] == pytest.approx(np.pi / 2)
+    assert settings["wave_height"] == 1.0 and settings["gust_sigma"] == 2.0
+    assert (tmp_path / "a" / "metrics.csv").read_bytes() == (tmp_path / "b" / "metrics.csv").read_bytes()
+    assert (tmp_path / "a" / "metrics.csv").read_bytes() != (tmp_path / "c" / "metrics.csv").read_bytes()

@@ -241,6 +241,7 @@ def evaluate(
     chunk_size: int = DEFAULT_CHUNK,
     harbour: str | Path | Harbour | None = None,
     vessel: str | Path | VesselParams | None = None,
+    disturbances: dict[str, float] | None = None,
 ) -> Evaluation:
     """Run ``episodes`` seeded episodes of ``controller`` (batched) and measure them.
 
@@ -253,7 +254,8 @@ def evaluate(
     of :class:`asvdock.safety.shield.ContactShield` such as ``{"candidates": 0}``) filters the actions with
     the contact shield and records its overrides per episode (``shield_steps``); ``fender_speed``
     [m/s] replaces the phase's (:attr:`Phase.fender_speed`; 0: every contact ends the episode);
-    ``keep`` trajectories are returned.
+    ``keep`` trajectories are returned; ``disturbances`` (wind, waves, a varying current:
+    :class:`asvdock.model.disturbances.Disturbances` fields, m/s, s, m, rad) replace the phase's.
     """
     phase_obj = with_fenders(phase if isinstance(phase, Phase) else load_phase(phase, harbour=harbour), fender_speed)
     ctrl = resolve_controller(controller, phase_obj)
@@ -276,7 +278,7 @@ def evaluate(
     for first in range(0, episodes, chunk_size):
         rows = slice(first, min(first + chunk_size, episodes))
         n = rows.stop - rows.start
-        sim = build_simulator(phase_obj, n, harbour, current, vessel)
+        sim = build_simulator(phase_obj, n, harbour, current, vessel, disturbances)
         mode = sse if isinstance(sse, str) else "thesis"
         integrator = compensator(mode, n, sim.vessel.time_step, phase_obj.near_field_column) if sse else None
         safety = ContactShield(sim, **({} if shield is True else shield)) if shield else None
@@ -306,6 +308,7 @@ def evaluate(
         "fender_speed": phase_obj.fender_speed,
         "criteria": vars(criteria or SuccessCriteria()),
         "chunk_size": chunk_size,
+        **({"disturbances": dict(disturbances)} if disturbances else {}),
     }
     return Evaluation(phase_obj.name, ctrl.name, records, summarise(records), kept, settings)
 
