@@ -325,11 +325,12 @@ def evaluate_thesis_starts(
     criteria: SuccessCriteria | None = None,
     keep: int = 0,
     harbour: str | Path | Harbour | None = None,
+    disturbances: dict[str, float] | None = None,
 ) -> Evaluation:
     """Evaluate on the thesis's test starts of the phase, each with its current and length from the CSV.
 
     ``current`` (if given) replaces every row's current; ``max_steps`` replaces the CSV's durations;
-    ``fender_speed`` as in :func:`evaluate`.
+    ``fender_speed`` and ``disturbances`` as in :func:`evaluate`.
     """
     phase_obj = with_fenders(phase if isinstance(phase, Phase) else load_phase(phase, harbour=harbour), fender_speed)
     ctrl = resolve_controller(controller, phase_obj)
@@ -352,6 +353,7 @@ def evaluate_thesis_starts(
             criteria=criteria,
             keep=len(indices),
             harbour=harbour,
+            disturbances=disturbances,
         )
         for i, record, trajectory in zip(indices, result.records, result.trajectories, strict=True):
             records[i] = {"episode": i, "thesis_tables": " ".join(starts[i].tables), **record}
@@ -365,6 +367,7 @@ def evaluate_thesis_starts(
         "shield": shield,
         "fender_speed": phase_obj.fender_speed,
         "criteria": vars(criteria or SuccessCriteria()),
+        **({"disturbances": dict(disturbances)} if disturbances else {}),
     }
     kept = [t for t in trajectories[:keep] if t is not None]
     return Evaluation(phase_obj.name, ctrl.name, records, summarise(records), kept, settings)
