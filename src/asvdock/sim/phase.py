@@ -21,7 +21,7 @@ from typing import Any
 
 import numpy as np
 
-from asvdock.model.disturbances import DISTURBANCE_KEYS, Disturbances
+from asvdock.model.disturbances import Disturbances, disturbances_from
 from asvdock.model.geometry import wrap_angle
 from asvdock.model.harbour import Harbour, load_harbour
 from asvdock.model.vessel import ACTION_NAMES
@@ -400,18 +400,11 @@ def phase_from_table(table: dict[str, Any], where: str, harbour: str | Path | Ha
 def _disturbances(table: Any, where: str) -> Disturbances | None:
     """The ``[disturbances]`` table: keys :data:`asvdock.model.disturbances.DISTURBANCE_KEYS` (m/s, s, m,
     rad); None where absent or all off."""
-    if table is None:
-        return None
-    if not isinstance(table, dict):
-        raise ConfigError(f"{where}: must be a table of {', '.join(DISTURBANCE_KEYS)}")
-    unknown = sorted(set(table) - set(DISTURBANCE_KEYS))
-    if unknown:
-        raise ConfigError(f"{where}: unknown key(s) {unknown}; use {', '.join(DISTURBANCE_KEYS)}")
     try:
-        disturbances = Disturbances(**table)
+        disturbances = disturbances_from(table)
     except ValueError as error:
-        raise ConfigError(f"{where}: {error}") from None
-    return disturbances if disturbances.active else None
+        raise ConfigError(f"{where}: {str(error).removeprefix('disturbances: ')}") from None
+    return disturbances if disturbances is not None and disturbances.active else None
 
 
 def _target(table: dict[str, Any], harbour: Harbour, where: str) -> TargetConfig:
