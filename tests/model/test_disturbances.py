@@ -130,7 +130,7 @@ def test_defaults_are_off():
         ({"wind_direction": 45.0}, "wind_direction is in radians"),
         ({"wave_direction": -270.0}, "wave_direction is in radians"),
         ({"wind_speed": "10"}, "wind_speed must be a number"),
-        ({"wind_speeds": 10.0}, "unknown key(s) ['wind_speeds']"),
+        ({"wind_speeds": 10.0}, "unknown key 'wind_speeds'; did you mean 'wind_speed'"),
     ],
 )
 def test_bad_settings_are_refused_naming_the_unit(settings, message):

@@ -146,7 +146,7 @@ def test_phase_file_disturbances(tmp_path):
         ("wave_direction = 90.0", "wave_direction is in radians"),
         ("wave_height = nan", "wave_height must be finite"),
         ("wave_period = 0.0", "wave_period must be > 0 s"),
-        ("gust = 1.0", r"unknown key\(s\) \['gust'\]"),
+        ("gust = 1.0", "disturbances: unknown key 'gust'"),
     ],
 )
 def test_phase_file_refuses_bad_disturbances(tmp_path, table, message):

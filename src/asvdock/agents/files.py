@@ -40,8 +40,8 @@ from asvdock.agents.registry import RegistryError, manifest, shipped_path
 from asvdock.model.vessel import ACTION_NAMES
 from asvdock.sim.observations import FEATURES, Derivation, derivation
 from asvdock.sim.phase import KNOWN_PHASES, load_phase
-from asvdock.util.config import ConfigError
-from asvdock.util.schema import StrictModel, closest_name, validated
+from asvdock.util.config import ConfigError, closest_name
+from asvdock.util.schema import StrictModel, validated
 
 FORMAT = "asvdock-agent"
 RUN_AGENT = "agent.safetensors"

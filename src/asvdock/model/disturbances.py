@@ -32,6 +32,8 @@ from dataclasses import dataclass, fields
 import numpy as np
 from numba import njit
 
+from asvdock.util.config import refuse_unknown_keys
+
 RHO_AIR = 1.225
 """Air density [kg/m^3] (Fossen 2021 sec. 10.1, 15 degC at sea level)."""
 RHO_WATER = 1025.0
@@ -128,9 +130,7 @@ def disturbances_from(value: Disturbances | dict | None) -> Disturbances | None:
         return value
     if not isinstance(value, dict):
         raise ValueError(f"disturbances: expected a mapping of {list(DISTURBANCE_KEYS)}, got {value!r}")
-    unknown = sorted(set(value) - set(DISTURBANCE_KEYS))
-    if unknown:
-        raise ValueError(f"disturbances: unknown key(s) {unknown}; use {', '.join(DISTURBANCE_KEYS)}")
+    refuse_unknown_keys(value, DISTURBANCE_KEYS, "disturbances")  # a ConfigError, which is a ValueError
     return Disturbances(**value)
 
 

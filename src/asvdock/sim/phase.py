@@ -410,9 +410,7 @@ def _disturbances(table: Any, where: str) -> Disturbances | None:
 def _target(table: dict[str, Any], harbour: Harbour, where: str) -> TargetConfig:
     """The ``[target]`` table: ``berth`` (index, name or ``"any"``) with an optional ``offset`` in the
     berth's frame, or an absolute ``pose``; the berth checked against ``harbour``."""
-    unknown = set(table) - {"berth", "offset", "pose", "position_only"}
-    if unknown:
-        raise ConfigError(f"{where}: unknown field(s) {sorted(unknown)}; use berth, offset, pose, position_only")
+    refuse_unknown_keys(table, ("berth", "offset", "pose", "position_only"), where)
     if "pose" in table:  # wins over a berth, so that a phase extending a berth-relative one can give a pose
         return TargetConfig(berth=None, pose=tuple(float(v) for v in as_array(table["pose"], f"{where}.pose", (3,))))
     berth = require(table, "berth", where)

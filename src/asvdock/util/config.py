@@ -70,13 +70,19 @@ def as_float(value: Any, field: str, low: float = -np.inf, high: float = np.inf)
     return number
 
 
+def closest_name(name: str, names: Iterable[str]) -> str | None:
+    """The valid name closest to a misspelt one (difflib ratio at least 0.6), or None."""
+    close = get_close_matches(name, list(names), n=1, cutoff=0.6)
+    return close[0] if close else None
+
+
 def refuse_unknown_keys(table: Mapping[str, Any], known: Iterable[str], where: str) -> None:
     """A :class:`ConfigError` for the first key of ``table`` not in ``known``, with the closest known name."""
     known = sorted(known)
     for key in table:
         if key not in known:
-            close = get_close_matches(str(key), known, n=1)
-            hint = f"; did you mean '{close[0]}'?" if close else f"; known: {', '.join(known)}"
+            close = closest_name(str(key), known)
+            hint = f"; did you mean '{close}'?" if close else f"; known: {', '.join(known)}"
             raise ConfigError(f"{where}: unknown key '{key}'{hint}")
 
 

@@ -15,12 +15,11 @@ from __future__ import annotations
 import types
 import typing
 from collections.abc import Sequence
-from difflib import get_close_matches
 from typing import Any, TypeVar
 
 from pydantic import BaseModel, ConfigDict, ValidationError
 
-from asvdock.util.config import ConfigError
+from asvdock.util.config import ConfigError, closest_name
 
 Model = TypeVar("Model", bound=BaseModel)
 
@@ -43,12 +42,6 @@ def field_error(where: str, loc: Sequence[str | int], message: str) -> ConfigErr
     """``ConfigError("where: dotted.field: message")`` (the field left out where ``loc`` is empty)."""
     field = dotted(loc)
     return ConfigError(f"{where}: {field}: {message}" if field else f"{where}: {message}")
-
-
-def closest_name(name: str, names: Sequence[str]) -> str | None:
-    """The valid name closest to a misspelt one (difflib ratio at least 0.6), or None."""
-    close = get_close_matches(name, list(names), n=1, cutoff=0.6)
-    return close[0] if close else None
 
 
 def validated(model: type[Model], table: Any, where: str) -> Model:
