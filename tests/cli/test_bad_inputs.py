@@ -208,6 +208,7 @@ CASES = {
     "compare-without-phase": (["compare", "classical", "--episodes", "2"], None, "needs a phase"),
     "sweep-missing-file": (["sweep", "{tmp}/none.toml", "--out", "{tmp}/s"], None, "none.toml: no such file"),
     "explain-unknown-agent": (["explain", "LP9-v1"], None, "no shipped agent 'LP9-v1'"),
+    "dock-phase-without-an-agent": (["dock", "--phase", "LP4-near-field"], None, "try --controller classical"),
     "dock-unknown-controller": (["dock", "--controller", "nosuch"], None, "no shipped agent 'nosuch'"),
     # agents
     "agent-unknown-name": (["evaluate", "LP44-v9", *QUICK], None, "LP44-v9"),

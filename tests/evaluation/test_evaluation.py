@@ -384,20 +384,6 @@ def test_cli_dock_with_a_user_controller_writes_figures_and_animation(tmp_path, 
     assert record["start_x"] == 317.0 and record["start_u"] == 3.0 and record["steps"] == 40
 
 
-def test_cli_dock_without_a_bundled_agent_says_so(tmp_path):
-    from asvdock.agents.files import AgentFileError, load_agent
-
-    try:
-        load_agent("LP5")
-    except AgentFileError:
-        result = CliRunner().invoke(app, ["dock", "--steps", "5", "--out", str(tmp_path)])
-        assert result.exit_code == 2
-        assert "no bundled docking agent 'LP5'" in result.output
-    else:
-        result = CliRunner().invoke(app, ["dock", "--steps", "5", "--out", str(tmp_path)])
-        assert result.exit_code == 0, result.output
-
-
 def test_fender_touch_seconds_count_the_steps_resting_on_the_fenders():
     fender = np.zeros(301)
     fender[10:25] = 1.0
