@@ -122,12 +122,12 @@ CASES = {
     "phase-misspelt-key": (
         ["evaluate", "LP4", "--phase", "{tmp}/p.toml", *QUICK],
         _text("p.toml", 'extends = "LP4"\nepisode_step = 100\n'),
-        "unknown key 'episode_step'; did you mean 'episode_steps'",
+        "episode_step: unknown field; did you mean 'episode_steps'",
     ),
     "phase-misspelt-start-key": (
         ["evaluate", "LP4", "--phase", "{tmp}/p.toml", *QUICK],
         _text("p.toml", 'extends = "LP4"\n[start]\nsurg = [0.0, 1.0]\n'),
-        "start: unknown key 'surg'; did you mean 'surge'",
+        r"start\.surg: unknown field; did you mean 'surge'",
     ),
     "phase-fractional-steps": (
         ["evaluate", "LP4", "--phase", "{tmp}/p.toml", *QUICK],

@@ -94,7 +94,7 @@ width = 15.4
         (
             "b = [-5163.85, 1242.0, 1503.81, 2846.56, -120.0]",
             "b = [-5163.85, 1242.0, 1503.81, 2846.56, nan]",
-            r"bad.toml: docking_area.b\[4\]: Input should be a finite number",
+            r"bad.toml: docking_area.b\[4\]: must be a finite number, got nan",
         ),
         (
             "A = [[-1.0, -8.57], [1.0, 0.0], [1.0, 0.52], [1.0, 2.77], [-1.0, 0.0]]",
@@ -126,7 +126,7 @@ width = 15.4
             "pose = [700.0, 529.5]",
             r"berths\[0\].pose: too few items: no item \[2\]",
         ),
-        ("speed_limit = 2.5", "speed_limit = -1.0", r"speed_zone.speed_limit: Input should be greater than 0"),
+        ("speed_limit = 2.5", "speed_limit = -1.0", r"speed_zone.speed_limit: must be more than 0.0, got -1.0"),
         ("length = 83.82", "length = 0.0", "berth_rectangle.length"),
         ("[berth_rectangle]\nlength = 83.82\nwidth = 15.4", "", "bad.toml: missing field 'berth_rectangle'"),
         (
@@ -135,7 +135,7 @@ width = 15.4
             "speed_zone.vertices: self-intersecting polygon",
         ),
         ("[speed_zone]\nA", "[speed_zone]\nvertices = [[0, 0], [2, 0]]\nA", "speed_zone.vertices: a polygon needs"),
-        ("[docking_area]\nA", "[docking_area]\nA = 3\nB", "docking_area.A: Input should be a valid list"),
+        ("[docking_area]\nA", "[docking_area]\nA = 3\nB", "docking_area.A: must be a list, got 3"),
         (
             "[docking_area]\nA",
             "[docking_area]\nvertex = [[0, 0], [1, 0], [0, 1]]\nA",

@@ -9,7 +9,7 @@ from hypothesis import strategies as st
 
 from asvdock.model.vessel import current_in_body, euler_step, load_vessel, thrust, velocity_over_ground
 from asvdock.sim.simulator import DockingSimulator
-from asvdock.util.config import ConfigError
+from asvdock.util.config import ConfigError, data_path
 from conftest import cached_phase
 
 
@@ -147,4 +147,32 @@ def test_bad_vessel_file_names_the_field(tmp_path, old, new, field):
     bad = tmp_path / "bad.toml"
     bad.write_text(VESSEL_TEXT.replace(old, new))
     with pytest.raises(ConfigError, match=field):
+        load_vessel(bad)
+
+
+@pytest.mark.parametrize(
+    ("old", "new", "message"),
+    [
+        ("safety_factor = 1.1", "safety_factr = 1.1", "safety_factr: unknown field; did you mean 'safety_factor'"),
+        ("time_step = 1.0", 'time_step = "1"', "time_step: must be a number, got '1'"),
+        ("time_step = 1.0", "time_step = 0.0", r"time_step: must be at least 0.001, got 0.0"),
+        ("name = ", "name = 3 #", "name: must be a string, got 3"),
+        ("hull = [[38.1, 0.0]", "hull = [[1.0, 90.0], [38.1, 0.0]", "hull: the polygon must be convex"),
+    ],
+)
+def test_the_vessel_schema_refuses_unknown_keys_wrong_types_and_bounds(tmp_path, old, new, message):
+    text = data_path("vessel.toml").read_text()
+    assert old in text
+    bad = tmp_path / "bad.toml"
+    bad.write_text(text.replace(old, new, 1))
+    with pytest.raises(ConfigError, match=f"bad.toml: {message}"):
+        load_vessel(bad)
+
+
+def test_a_hull_that_leaves_out_the_body_origin_is_refused(tmp_path):
+    text = data_path("vessel.toml").read_text()
+    shifted = "hull = [[138.1, 0.0], [119.06, 7.0], [61.9, 7.0], [61.9, -7.0], [119.06, -7.0]]"
+    bad = tmp_path / "bad.toml"
+    bad.write_text(text.replace("hull = [[38.1, 0.0], [19.06, 7.0], [-38.1, 7.0], [-38.1, -7.0], [19.06, -7.0]]", shifted))
+    with pytest.raises(ConfigError, match="the body origin must lie inside the hull"):
         load_vessel(bad)

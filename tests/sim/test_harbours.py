@@ -124,7 +124,7 @@ def test_a_berth_by_name_or_drawn_per_episode():
     np.testing.assert_allclose(sim.target[:, :2], poses[sim.berth_index, :2])
     with pytest.raises(ConfigError, match=r"target\.berth: harbour basin has no berth 'south'"):
         load_phase("LP4", harbour="basin", overrides={"target": {"berth": "south"}})
-    with pytest.raises(ConfigError, match="target: unknown key 'bert'; did you mean 'berth'"):
+    with pytest.raises(ConfigError, match=r"target\.bert: unknown field; did you mean 'berth'"):
         load_phase("LP4", overrides={"target": {"bert": 0}})
 
 

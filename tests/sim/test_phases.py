@@ -9,7 +9,7 @@ from asvdock.safety import shielded_simulator
 from asvdock.sim.observations import FEATURES, STATE_VECTORS
 from asvdock.sim.phase import BUNDLED_PHASES, load_phase, observing
 from asvdock.sim.simulator import DockingSimulator
-from asvdock.util.config import ConfigError
+from asvdock.util.config import ConfigError, data_path
 from conftest import WALL_INPUTS, cached_phase, variant_phase
 
 EXPECTED = {
@@ -77,24 +77,24 @@ def test_user_phase_extends_a_bundled_one(tmp_path):
         ('extends = "LP4"\nactions = ["f2", "f1"]', "actions: expected a subset"),
         ('extends = "LP4"\nactions = ["f9"]', "actions"),
         ('extends = "LP4"\n[reward]\nterms = ["dd", "magic"]', r"reward.terms: unknown term"),
-        ('extends = "LP4"\n[reward]\nC_magic = 1.0', "unknown weight"),
-        ('extends = "LP4"\n[reward]\ns_dd = 0.0', "s_dd: must be positive"),
-        ('extends = "LP4"\n[reward]\nC_dd = nan', "C_dd: contains NaN"),
+        ('extends = "LP4"\n[reward]\nC_magic = 1.0', "C_magic: unknown field"),
+        ('extends = "LP4"\n[reward]\ns_dd = 0.0', "s_dd: must be more than 0"),
+        ('extends = "LP4"\n[reward]\nC_dd = nan', "C_dd: must be a finite number"),
         ('extends = "LP4"\n[start]\nx = [10.0, -10.0]', r"start.x: lower bound"),
         ('extends = "LP4"\n[start]\nsea_surge = [2.0, 3.0]', "sea_surge and sea_heading"),
-        ('extends = "LP4"\n[start]\nnear_fraction = 1.5', r"near_fraction: 1.5 is outside"),
+        ('extends = "LP4"\n[start]\nnear_fraction = 1.5', r"near_fraction: must be at most 1.0, got 1.5"),
         ('extends = "LP4"\n[start]\nnear_offset = [5.0, -5.0]', r"near_offset: lower bound"),
-        ('extends = "LP4"\n[start]\nharbour_keep = 0.5', "harbour_keep: a share in"),
-        ('extends = "LP5"\n[start]\nharbour_keep = 0.0', "harbour_keep: a share in"),
-        ('extends = "LP3"\n[start]\nopen_keep = 0.0', "open_keep: a share in"),
+        ('extends = "LP4"\n[start]\nharbour_keep = 0.5', "harbour_keep: a share of a phase with sea starts"),
+        ('extends = "LP5"\n[start]\nharbour_keep = 0.0', "harbour_keep: must be more than 0"),
+        ('extends = "LP3"\n[start]\nopen_keep = 0.0', "open_keep: must be more than 0"),
         ('extends = "LP4"\n[start]\nadmissible_margin = 0.2', "admissible_margin: a margin of admissible_braking"),
         ('extends = "LP5"\n[start]\nadmissible_margin = -0.1', "admissible_margin"),
-        ('extends = "LP3"\n[start]\nopen_clearance = -1.0', "open_clearance: -1.0 is outside"),
+        ('extends = "LP3"\n[start]\nopen_clearance = -1.0', "open_clearance: must be at least 0.0, got -1.0"),
         ('extends = "LP3"\n[start]\nreplay_fraction = 0.3', "replay_fraction: needs replay_file"),
         ('extends = "LP3"\n[start]\nreplay_jitter = [1.0, 0.1]', "replay_jitter: needs replay_file"),
         ('extends = "LP3"\n[start]\nreplay_current = true', "replay_current: needs replay_file"),
         ('extends = "LP3"\n[start]\nreplay_target = true', "replay_target: needs replay_file"),
-        ('extends = "LP3"\n[start]\nreplay_file = "absent.csv"', "replay_file: no file absent.csv"),
+        ('extends = "LP3"\n[start]\nreplay_file = "absent.csv"', r"start.replay_file: no file .*absent.csv"),
         ('extends = "LP4"\n[target]\nberth = 3', "target.berth: harbour trondheim has no berth 3"),
         ('extends = "LP4"\nepisode_steps = 0', "episode_steps"),
         ('extends = "LP4"\nharbour = "atlantis"', "atlantis"),
@@ -389,7 +389,7 @@ def test_every_feature_is_documented_with_a_unit():
         ('["SV5"]', "unknown feature 'SV5'; did you mean 'SV."),
         ('["SV1", "u"]', "feature.s. u listed twice"),
         ("[]", "at least one feature"),
-        ("3", "a list of feature names"),
+        ("3", "observations: must be a list, got 3"),
     ],
 )
 def test_a_bad_observation_list_is_refused_naming_the_feature(tmp_path, observations, message):
@@ -435,3 +435,29 @@ def test_a_phase_is_named_by_its_name_or_its_env_id_spelling(spelling, name):
 def test_a_misspelt_phase_suggests_the_closest_name():
     with pytest.raises(ConfigError, match="unknown phase 'LP4-penalti': did you mean 'LP4-penalty'"):
         load_phase("LP4-penalti")
+
+
+@pytest.mark.parametrize(
+    ("target", "where"),
+    [
+        ("pose = [650.0, 100.0, 0.0]", r"target\.pose: the target \(650, 100\) is on land"),
+        ("berth = 0\noffset = [0.0, -500.0, 0.0]", r"target\.offset: the target .* is on land"),
+    ],
+)
+def test_a_target_on_land_is_refused(tmp_path, target, where):
+    path = tmp_path / "p.toml"
+    path.write_text(f'extends = "LP4"\nharbour = "basin"\n[target]\n{target}\n')
+    with pytest.raises(ConfigError, match=where):
+        load_phase(path)
+
+
+def test_relative_paths_in_a_phase_file_are_read_from_its_folder(tmp_path, monkeypatch):
+    folder = tmp_path / "project"
+    (folder / "harbours").mkdir(parents=True)
+    (folder / "harbours" / "mine.toml").write_text(data_path("harbours", "basin.toml").read_text())
+    (folder / "base.toml").write_text('extends = "LP4"\nname = "base"\nharbour = "harbours/mine.toml"\n')
+    (folder / "sub").mkdir()
+    (folder / "sub" / "p.toml").write_text('extends = "../base.toml"\nname = "p"\n')
+    monkeypatch.chdir(tmp_path)  # not the phase files' folder
+    phase = load_phase(folder / "sub" / "p.toml")
+    assert phase.harbour.name == "basin" and phase.name == "p"

@@ -18,7 +18,6 @@ from asvdock.sim.rewards import (
     PhaseReward,
     RewardConfig,
     reward_components,
-    reward_config,
 )
 from asvdock.sim.simulator import DockingSimulator
 from asvdock.util.config import ConfigError
@@ -263,20 +262,18 @@ def test_reward_config_has_one_field_per_parameter_with_its_default():
 @pytest.mark.parametrize(
     ("table", "message"),
     [
-        ({"terms": ["dd", "pis"]}, r"LP9.toml: reward.terms: unknown term 'pis'; did you mean 'psi'\?"),
+        ({"terms": ["dd", "pis"]}, r"LP4.toml: reward.terms: unknown term 'pis'; did you mean 'psi'\?"),
         ({"terms": ["magic"]}, r"reward.terms: unknown term 'magic'; known: obs, dd, psi"),
-        (
-            {"terms": ["dd"], "C_pis": 1.0},
-            r"LP9.toml: reward: unknown weight 'C_pis'; did you mean 'C_psi' \(term psi\)",
-        ),
-        ({"terms": ["dd"], "brake_decel": 0.1}, r"did you mean 'brake_deceleration' \(term brake\)"),
-        ({"terms": ["dd"], "s_psi": 0.0}, r"reward.s_psi: must be positive \(a parameter of term psi\)"),
-        ({"terms": ["u"], "speed_margin": -1.0}, r"reward.speed_margin: must be zero or positive \(.* term u\)"),
+        ({"terms": ["dd"], "C_pis": 1.0}, r"LP4.toml: reward.C_pis: unknown field; did you mean 'C_psi'\?"),
+        ({"terms": ["dd"], "brake_decel": 0.1}, r"did you mean 'brake_deceleration'"),
+        ({"terms": ["dd"], "s_psi": 0.0}, r"reward.s_psi: must be more than 0.0, got 0.0"),
+        ({"terms": ["u"], "speed_margin": -1.0}, r"reward.speed_margin: must be at least 0.0, got -1.0"),
+        ({"terms": ["dd"], "C_dd": "2.5"}, r"reward.C_dd: must be a number, got '2.5'"),
     ],
 )
 def test_unknown_terms_and_weights_are_refused_with_the_closest_name(table, message):
     with pytest.raises(ConfigError, match=message):
-        reward_config(table, "LP9.toml: reward")
+        load_phase("LP4", overrides={"reward": table})
 
 
 def test_a_weight_of_a_term_the_phase_does_not_list_is_accepted_as_before():

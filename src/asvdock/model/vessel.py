@@ -14,8 +14,10 @@ from pathlib import Path
 import numpy as np
 from numba import njit
 
-from asvdock.model.geometry import counter_clockwise, halfspaces_from_vertices, is_strictly_convex, wrap_scalar
-from asvdock.util.config import ConfigError, as_array, as_float, as_range, data_path, read_toml, require
+from asvdock.model.geometry import counter_clockwise, halfspaces_from_vertices, wrap_scalar
+from asvdock.model.vessel_file import VesselFile
+from asvdock.util.config import data_path, read_toml
+from asvdock.util.schema import validated
 
 ACTION_NAMES = ("f1", "f2", "f3", "a1", "a2")
 """Physical action order: azimuth forces, tunnel force [kN], azimuth angles [rad]."""
@@ -80,37 +82,25 @@ class VesselParams:
 
 
 def load_vessel(path: str | Path | None = None) -> VesselParams:
-    """Read vessel parameters from a TOML file (default: the thesis vessel)."""
+    """Read vessel parameters from a TOML file (default: the thesis vessel), checked by
+    :class:`~asvdock.model.vessel_file.VesselFile`; a bad file raises a ``ConfigError`` naming it and
+    the field."""
     path = Path(path) if path is not None else data_path("vessel.toml")
-    table = read_toml(path)
-    where = str(path)
-    mass = as_array(require(table, "mass", where), f"{where}: mass", (3, 3))
-    if not np.allclose(mass, mass.T) or np.any(np.linalg.eigvalsh(mass) <= 0):
-        raise ConfigError(f"{where}: mass: must be symmetric positive definite")
-    damping = as_array(require(table, "damping", where), f"{where}: damping", (3, 3))
-    if np.any(np.linalg.eigvalsh(damping + damping.T) <= 0):
-        raise ConfigError(f"{where}: damping: its symmetric part must be positive definite")
-    f_low, f_high = as_range(require(table, "azimuth_force_kn", where), f"{where}: azimuth_force_kn")
-    a_low, a_high = np.deg2rad(as_range(require(table, "azimuth_angle_deg", where), f"{where}: azimuth_angle_deg"))
-    t_low, t_high = as_range(require(table, "tunnel_force_kn", where), f"{where}: tunnel_force_kn")
-    hull = as_array(require(table, "hull", where), f"{where}: hull", (None, 2))
-    if not is_strictly_convex(hull):
-        raise ConfigError(f"{where}: hull: the polygon must be convex with at least 3 vertices")
-    params = VesselParams(
-        name=str(table.get("name", path.stem)),
-        mass=mass,
-        damping=damping,
-        azimuth_positions=as_array(require(table, "azimuth_positions", where), f"{where}: azimuth_positions", (2, 2)),
-        tunnel_position=as_array(require(table, "tunnel_position", where), f"{where}: tunnel_position", (2,)),
+    file = validated(VesselFile, read_toml(path), str(path))
+    (f_low, f_high), (t_low, t_high) = file.azimuth_force_kn, file.tunnel_force_kn
+    a_low, a_high = np.deg2rad(file.azimuth_angle_deg)
+    return VesselParams(
+        name=file.name if file.name is not None else path.stem,
+        mass=np.array(file.mass),
+        damping=np.array(file.damping),
+        azimuth_positions=np.array(file.azimuth_positions),
+        tunnel_position=np.array(file.tunnel_position),
         action_low=np.array([f_low, f_low, t_low, a_low, a_low]),
         action_high=np.array([f_high, f_high, t_high, a_high, a_high]),
-        hull=hull,
-        safety_factor=as_float(table.get("safety_factor", 1.1), f"{where}: safety_factor", 1.0, 10.0),
-        time_step=as_float(table.get("time_step", 1.0), f"{where}: time_step", 1e-3, 10.0),
+        hull=np.array(file.hull),
+        safety_factor=file.safety_factor,
+        time_step=file.time_step,
     )
-    if np.any(params.safety_hull_b <= 0):
-        raise ConfigError(f"{where}: hull: the body origin must lie inside the hull")
-    return params
 
 
 def thrust(params: VesselParams, action: np.ndarray) -> np.ndarray:

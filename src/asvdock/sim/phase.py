@@ -17,29 +17,29 @@ import csv
 from dataclasses import dataclass, field, replace
 from difflib import get_close_matches
 from pathlib import Path
-from typing import Any
+from typing import Annotated, Any, Literal
 
 import numpy as np
+import shapely
+from pydantic import (
+    AfterValidator,
+    BeforeValidator,
+    Field,
+    StrictBool,
+    StrictFloat,
+    StrictInt,
+    StrictStr,
+    model_validator,
+)
 
 from asvdock.model.disturbances import Disturbances, disturbances_from
 from asvdock.model.geometry import wrap_angle
-from asvdock.model.harbour import Harbour, load_harbour
+from asvdock.model.harbour import Harbour, load_harbour, resolve_harbour_path
 from asvdock.model.vessel import ACTION_NAMES
 from asvdock.sim.observations import expand, state_vector_of
-from asvdock.sim.rewards import RewardConfig, inputs_read, reward_config
-from asvdock.util.config import (
-    ConfigError,
-    as_array,
-    as_bool,
-    as_float,
-    as_int,
-    as_range,
-    data_path,
-    deep_merge,
-    read_toml,
-    refuse_unknown_keys,
-    require,
-)
+from asvdock.sim.rewards import RewardConfig, RewardTable, inputs_read, reward_config
+from asvdock.util.config import ConfigError, data_path, deep_merge, read_toml
+from asvdock.util.schema import Range, StrictModel, validated
 
 BUNDLED_PHASES = ("LP1-a", "LP1-eta", "LP2-a", "LP2-eta", "LP3", "LP4", "LP4-penalty", "LP4-extended", "LP5")
 """The thesis's phases, unchanged."""
@@ -125,7 +125,7 @@ class StartConfig:
     open_clearance: float = 30.0
     """[m] Clearance beyond which a start counts as in open water for ``open_keep``."""
     replay_file: str | None = None
-    """CSV of start states to practise again (variants; a path from the working directory): the
+    """CSV of start states to practise again (variants; a path relative to the phase file): the
     ``metrics.csv`` of ``asvdock evaluate``, or the file its ``--failed-starts`` writes; where it has a
     ``success`` column only the failed rows count."""
     replay_states: tuple[tuple[float, ...], ...] = ()
@@ -305,11 +305,24 @@ def _phase_path(name_or_path: str | Path) -> Path:
     return path
 
 
+def _paths_from(table: dict[str, Any], folder: Path) -> dict[str, Any]:
+    """``table`` with its relative paths (a ``harbour`` file, ``start.replay_file``) made relative to ``folder``,
+    that of the file naming them, so that a phase file means the same from any working directory and through
+    ``extends``; a bundled harbour name stays a name."""
+    harbour = table.get("harbour")
+    if isinstance(harbour, str) and resolve_harbour_path(harbour) == Path(harbour):
+        table["harbour"] = str(folder / harbour)
+    start = table.get("start")
+    if isinstance(start, dict) and isinstance(start.get("replay_file"), str):
+        start["replay_file"] = str(folder / start["replay_file"])
+    return table
+
+
 def _resolved_table(path: Path, seen: tuple[Path, ...]) -> dict[str, Any]:
     """The phase table with its ``extends`` chain merged in (base first)."""
     if path.resolve() in seen:
         raise ConfigError(f"{path}: 'extends' forms a cycle")
-    table = read_toml(path)
+    table = _paths_from(read_toml(path), path.parent)
     base = table.pop("extends", None)
     if base is None:
         return table
@@ -317,87 +330,134 @@ def _resolved_table(path: Path, seen: tuple[Path, ...]) -> dict[str, Any]:
     return deep_merge(_resolved_table(base_path, (*seen, path.resolve())), table)
 
 
-PHASE_KEYS = (
-    "name",
-    "description",
-    "observations",
-    "actions",
-    "reward",
-    "start",
-    "harbour",
-    "target",
-    "episode_steps",
-    "shielded",
-    "fender_speed",
-    "disturbances",
-)
+Fraction = Annotated[StrictFloat, Field(ge=0.0, le=1.0)]
+"""A share of draws in [0, 1]."""
+KeptShare = Annotated[StrictFloat, Field(gt=0.0, le=1.0)]
+"""A share of starts kept, in (0, 1]."""
+NonNegative = Annotated[StrictFloat, Field(ge=0.0)]
+Pose = tuple[StrictFloat, StrictFloat, StrictFloat]
+REPLAY_KEYS = ("replay_fraction", "replay_jitter", "replay_current", "replay_target")
+"""The ``[start]`` keys that need a ``replay_file``."""
+
+
+class StartTable(StrictModel):
+    """A phase file's ``[start]`` table (:class:`StartConfig` has each key's meaning and unit)."""
+
+    x: Range
+    y: Range
+    psi: Range
+    surge: Range
+    target_heading_offsets: list[StrictFloat] = Field([0.0], min_length=1)
+    sea_surge: Range | None = None
+    sea_heading: Range | None = None
+    sea_heading_reference: Literal["ned", "berth", "entrance"] = "ned"
+    offset_frame: Literal["ned", "berth"] = "ned"
+    current_speed: Range = (0.0, 0.0)
+    current_direction: Range = (0.0, 0.0)
+    admissible_braking: StrictBool = False
+    admissible_margin: NonNegative = 0.0
+    recoverable: StrictBool = False
+    near_fraction: Fraction = 0.0
+    near_offset: Range = (-10.0, 10.0)
+    harbour_keep: KeptShare = 1.0
+    open_keep: KeptShare = 1.0
+    open_clearance: NonNegative = 30.0
+    replay_file: StrictStr | None = None
+    replay_fraction: Fraction = 0.0
+    replay_jitter: tuple[NonNegative, NonNegative] = (5.0, 0.1)
+    replay_current: StrictBool = False
+    replay_target: StrictBool = False
+
+    @model_validator(mode="after")
+    def _options_fit_together(self) -> StartTable:
+        if (self.sea_surge is None) != (self.sea_heading is None):
+            raise ValueError("sea_surge and sea_heading must be given together")
+        if self.harbour_keep < 1.0 and self.sea_surge is None:
+            raise ValueError(f"harbour_keep: a share of a phase with sea starts (sea_surge), got {self.harbour_keep}")
+        if self.admissible_margin > 0 and not self.admissible_braking:
+            raise ValueError("admissible_margin: a margin of admissible_braking, which is off")
+        given = [key for key in REPLAY_KEYS if key in self.model_fields_set]
+        if given and self.replay_file is None:
+            raise ValueError(f"{given[0]}: needs replay_file, the start states to replay")
+        return self
+
+
+class TargetTable(StrictModel):
+    """A phase file's ``[target]`` table (:class:`TargetConfig`): a ``berth`` (index, name or ``"any"``) with
+    an ``offset`` (along, across [m], heading [rad]) in its frame, or an absolute ``pose`` [m, m, rad]."""
+
+    berth: StrictInt | StrictStr | None = None
+    offset: Pose = (0.0, 0.0, 0.0)
+    pose: Pose | None = None
+    """Wins over ``berth``, so that a phase extending a berth-relative one can give a pose."""
+    position_only: StrictBool = False
+
+    @model_validator(mode="after")
+    def _berth_or_pose(self) -> TargetTable:
+        if self.berth is None and self.pose is None:
+            raise ValueError("missing field 'berth' (or a 'pose')")
+        return self
+
+
+def _ordered_actions(actions: list[str]) -> list[str]:
+    if not actions or any(a not in ACTION_NAMES for a in actions) or actions != sorted(actions, key=ACTION_NAMES.index):
+        raise ValueError(f"expected a subset of {list(ACTION_NAMES)} in that order, got {actions}")
+    return actions
+
+
+class PhaseFile(StrictModel):
+    """A phase file, its ``extends`` chain merged in (docs/model.md sections 4-7)."""
+
+    name: StrictStr
+    description: StrictStr = ""
+    observations: Annotated[
+        list[StrictStr], BeforeValidator(lambda names: [names] if isinstance(names, str) else names)
+    ]
+    """Feature and state-vector names (``["SV1", "x_near"]``), checked against the feature registry."""
+    actions: Annotated[list[StrictStr], AfterValidator(_ordered_actions)]
+    reward: RewardTable
+    start: StartTable
+    harbour: StrictStr | None = None
+    """A bundled harbour name or a harbour file (relative to the phase file that names it)."""
+    target: TargetTable
+    episode_steps: StrictInt = Field(1200, ge=1)
+    shielded: StrictBool = False
+    fender_speed: NonNegative = 0.0
+    disturbances: dict[str, Any] | None = None
+    """Checked by :class:`asvdock.model.disturbances.Disturbances`."""
+
+
+PHASE_KEYS = tuple(PhaseFile.model_fields)
 """The keys of a phase file (besides ``extends``)."""
-START_KEYS = (
-    "x",
-    "y",
-    "psi",
-    "surge",
-    "target_heading_offsets",
-    "sea_surge",
-    "sea_heading",
-    "sea_heading_reference",
-    "offset_frame",
-    "current_speed",
-    "current_direction",
-    "admissible_braking",
-    "admissible_margin",
-    "recoverable",
-    "near_fraction",
-    "near_offset",
-    "harbour_keep",
-    "open_keep",
-    "open_clearance",
-    "replay_file",
-    "replay_fraction",
-    "replay_jitter",
-    "replay_current",
-    "replay_target",
-)
+START_KEYS = tuple(StartTable.model_fields)
 """The keys of a phase file's ``[start]`` table."""
 
 
 def phase_from_table(table: dict[str, Any], where: str, harbour: str | Path | Harbour | None = None) -> Phase:
-    """Build a validated :class:`Phase` from a (merged) TOML table; an unknown key is refused with the closest
-    known one (a misspelt key would otherwise be silently ignored)."""
-    refuse_unknown_keys(table, PHASE_KEYS, where)
-    observations = _observations(table, where)
-    actions = tuple(require(table, "actions", where))
-    if (
-        not actions
-        or any(a not in ACTION_NAMES for a in actions)
-        or list(actions) != sorted(actions, key=ACTION_NAMES.index)
-    ):
-        raise ConfigError(
-            f"{where}: actions: expected a subset of {list(ACTION_NAMES)} in that order, got {list(actions)}"
-        )
+    """Build a validated :class:`Phase` from a (merged) TOML table, checked by :class:`PhaseFile`; an unknown
+    key is refused with the closest known one (a misspelt key would otherwise be silently ignored)."""
+    file = validated(PhaseFile, table, where)
     if not isinstance(harbour, Harbour):
-        harbour = load_harbour(harbour if harbour is not None else table.get("harbour"))
-    target = require(table, "target", where)
-    steps = as_int(table.get("episode_steps", 1200), f"{where}: episode_steps", 1)
+        harbour = load_harbour(harbour if harbour is not None else file.harbour)
     return Phase(
-        name=str(require(table, "name", where)),
-        description=str(table.get("description", "")),
-        observations=observations,
-        actions=actions,
-        reward=_reward(require(table, "reward", where), f"{where}: reward"),
-        start=_start(require(table, "start", where), f"{where}: start"),
+        name=file.name,
+        description=file.description,
+        observations=expand(file.observations, f"{where}: observations"),
+        actions=tuple(file.actions),
+        reward=reward_config(file.reward),
+        start=_start(file.start, where),
         harbour=harbour,
-        target=_target(target, harbour, f"{where}: target"),
-        position_only=as_bool(target.get("position_only", False), f"{where}: target.position_only"),
-        episode_steps=steps,
-        shielded=as_bool(table.get("shielded", False), f"{where}: shielded"),
-        fender_speed=as_float(table.get("fender_speed", 0.0), f"{where}: fender_speed", 0.0),
-        disturbances=_disturbances(table.get("disturbances"), f"{where}: disturbances"),
+        target=_target(file.target, harbour, f"{where}: target"),
+        position_only=file.target.position_only,
+        episode_steps=file.episode_steps,
+        shielded=file.shielded,
+        fender_speed=file.fender_speed,
+        disturbances=_disturbances(file.disturbances, f"{where}: disturbances"),
         source=where,
     )
 
 
-def _disturbances(table: Any, where: str) -> Disturbances | None:
+def _disturbances(table: dict[str, Any] | None, where: str) -> Disturbances | None:
     """The ``[disturbances]`` table: keys :data:`asvdock.model.disturbances.DISTURBANCE_KEYS` (m/s, s, m,
     rad); None where absent or all off."""
     try:
@@ -407,100 +467,46 @@ def _disturbances(table: Any, where: str) -> Disturbances | None:
     return disturbances if disturbances is not None and disturbances.active else None
 
 
-def _target(table: dict[str, Any], harbour: Harbour, where: str) -> TargetConfig:
-    """The ``[target]`` table: ``berth`` (index, name or ``"any"``) with an optional ``offset`` in the
-    berth's frame, or an absolute ``pose``; the berth checked against ``harbour``."""
-    refuse_unknown_keys(table, ("berth", "offset", "pose", "position_only"), where)
-    if "pose" in table:  # wins over a berth, so that a phase extending a berth-relative one can give a pose
-        return TargetConfig(berth=None, pose=tuple(float(v) for v in as_array(table["pose"], f"{where}.pose", (3,))))
-    berth = require(table, "berth", where)
-    if isinstance(berth, bool) or not isinstance(berth, int | str):
-        raise ConfigError(f"{where}.berth: a berth index, a berth name or '{ANY_BERTH}', got {berth!r}")
-    if berth != ANY_BERTH:
-        try:
-            harbour.berth_index(berth)
-        except ValueError as error:
-            raise ConfigError(f"{where}.berth: {error}") from None
-    offset = as_array(table.get("offset", [0.0, 0.0, 0.0]), f"{where}.offset", (3,))
-    return TargetConfig(berth=berth, offset=tuple(float(v) for v in offset))
+def _target(table: TargetTable, harbour: Harbour, where: str) -> TargetConfig:
+    """The target of a checked ``[target]`` table, its berth checked against ``harbour``, which must hold the
+    target pose in its water."""
+    if table.pose is not None:
+        target = TargetConfig(berth=None, pose=table.pose)
+    else:
+        if table.berth != ANY_BERTH:
+            try:
+                harbour.berth_index(table.berth)
+            except ValueError as error:
+                raise ConfigError(f"{where}.berth: {error}") from None
+        target = TargetConfig(berth=table.berth, offset=table.offset)
+    _refuse_target_on_land(target, harbour, where)
+    return target
 
 
-def _observations(table: dict[str, Any], where: str) -> tuple[str, ...]:
-    """The phase's inputs: ``observations``, a list of feature and state-vector names (``["SV1", "x_near"]``)."""
-    names = require(table, "observations", where)
-    if isinstance(names, str):
-        names = [names]
-    if not isinstance(names, list):
-        raise ConfigError(f"{where}: observations: a list of feature names, got {names!r}")
-    return expand(names, f"{where}: observations")
+def _refuse_target_on_land(target: TargetConfig, harbour: Harbour, where: str) -> None:
+    """A :class:`ConfigError` where a target position (of any berth the target may head for) is not in the
+    harbour's free water: on land or in an obstacle."""
+    free = harbour.free_water()
+    choices = [None] if target.pose is not None else target.berth_choices(harbour)
+    for berth in choices:
+        x, y, _ = target.pose_in(harbour, berth)
+        if not free.covers(shapely.Point(x, y)):
+            field = "pose" if target.pose is not None else "offset"
+            raise ConfigError(f"{where}.{field}: the target ({x:g}, {y:g}) is on land, outside the harbour's water")
 
 
-def _reward(table: dict[str, Any], where: str) -> RewardConfig:
-    """The ``[reward]`` table: ``terms``, names of :data:`asvdock.sim.rewards.REWARD_TERMS`, and their weights."""
-    return reward_config(table, where)
-
-
-def _share(table: dict[str, Any], key: str, where: str) -> float:
-    """A share of starts kept: in (0, 1], default 1."""
-    keep = as_float(table.get(key, 1.0), f"{where}.{key}", 0.0, 1.0)
-    if keep == 0.0:
-        raise ConfigError(f"{where}.{key}: a share in (0, 1], got 0")
-    return keep
-
-
-def _harbour_keep(table: dict[str, Any], where: str, has_sea_starts: bool) -> float:
-    keep = _share(table, "harbour_keep", where)
-    if keep < 1.0 and not has_sea_starts:
-        raise ConfigError(f"{where}.harbour_keep: a share in (0, 1] of a phase with sea starts, got {keep}")
-    return keep
-
-
-def _admissible_margin(table: dict[str, Any], where: str) -> float:
-    margin = as_float(table.get("admissible_margin", 0.0), f"{where}.admissible_margin", 0.0)
-    if margin > 0 and not table.get("admissible_braking", False):
-        raise ConfigError(f"{where}.admissible_margin: a margin of admissible_braking, which is off")
-    return margin
-
-
-def _choice(table: dict[str, Any], key: str, choices: tuple[str, ...], where: str) -> str:
-    """``table[key]``, one of ``choices`` (the first by default)."""
-    value = table.get(key, choices[0])
-    if value not in choices:
-        close = get_close_matches(str(value), choices, n=1)
-        hint = f"did you mean '{close[0]}'? " if close else ""
-        raise ConfigError(f"{where}.{key}: {hint}expected one of {', '.join(choices)}, got {value!r}")
-    return value
-
-
-def _start(table: dict[str, Any], where: str) -> StartConfig:
-    refuse_unknown_keys(table, START_KEYS, where)
-    optional = {}
-    for key in ("sea_surge", "sea_heading", "current_speed", "current_direction", "near_offset"):
-        if key in table:
-            optional[key] = as_range(table[key], f"{where}.{key}")
-    if ("sea_surge" in optional) != ("sea_heading" in optional):
-        raise ConfigError(f"{where}: sea_surge and sea_heading must be given together")
-    optional["sea_heading_reference"] = _choice(table, "sea_heading_reference", HEADING_REFERENCES, where)
-    optional["offset_frame"] = _choice(table, "offset_frame", FRAMES, where)
-    offsets = tuple(as_array(table.get("target_heading_offsets", [0.0]), f"{where}.target_heading_offsets", (None,)))
-    if not offsets:
-        raise ConfigError(f"{where}.target_heading_offsets: must not be empty")
-    return StartConfig(
-        x=as_range(require(table, "x", where), f"{where}.x"),
-        y=as_range(require(table, "y", where), f"{where}.y"),
-        psi=as_range(require(table, "psi", where), f"{where}.psi"),
-        surge=as_range(require(table, "surge", where), f"{where}.surge"),
-        target_heading_offsets=tuple(float(o) for o in offsets),
-        admissible_braking=as_bool(table.get("admissible_braking", False), f"{where}.admissible_braking"),
-        admissible_margin=_admissible_margin(table, where),
-        recoverable=as_bool(table.get("recoverable", False), f"{where}.recoverable"),
-        near_fraction=as_float(table.get("near_fraction", 0.0), f"{where}.near_fraction", 0.0, 1.0),
-        harbour_keep=_harbour_keep(table, where, "sea_surge" in optional),
-        open_keep=_share(table, "open_keep", where),
-        open_clearance=as_float(table.get("open_clearance", 30.0), f"{where}.open_clearance", 0.0),
-        **_replay(table, where),
-        **optional,
-    )
+def _start(table: StartTable, where: str) -> StartConfig:
+    """The :class:`StartConfig` of a checked ``[start]`` table, its replay file read."""
+    settings = table.model_dump(exclude={"replay_file", "replay_current", "replay_target"})
+    settings["target_heading_offsets"] = tuple(table.target_heading_offsets)
+    if table.replay_file is None:
+        for key in ("replay_fraction", "replay_jitter"):
+            settings.pop(key)
+        return StartConfig(**settings)
+    try:
+        return StartConfig(**settings, **_replay(table))
+    except ConfigError as error:
+        raise ConfigError(f"{where}: start.{error}") from None
 
 
 REPLAY_COLUMNS = ("start_x", "start_y", "start_psi", "start_u", "start_v", "start_r")
@@ -511,29 +517,16 @@ REPLAY_TARGET_COLUMNS = ("target_x", "target_y", "target_psi")
 """The columns of ``asvdock evaluate``'s metrics.csv that hold an episode's target pose."""
 
 
-def _replay(table: dict[str, Any], where: str) -> dict[str, Any]:
-    fraction = as_float(table.get("replay_fraction", 0.0), f"{where}.replay_fraction", 0.0, 1.0)
-    if "replay_file" not in table:
-        for key in ("replay_fraction", "replay_jitter", "replay_current", "replay_target"):
-            if key in table:
-                raise ConfigError(f"{where}.{key}: needs replay_file, the start states to replay")
-        return {}
-    path = str(table["replay_file"])
-    jitter = as_array(table.get("replay_jitter", [5.0, 0.1]), f"{where}.replay_jitter", (2,))
-    if np.any(jitter < 0):
-        raise ConfigError(f"{where}.replay_jitter: two non-negative half-widths [m, rad], got {list(jitter)}")
-    states = replay_states(path)
-    keeps_current = as_bool(table.get("replay_current", False), f"{where}.replay_current")
-    currents = replay_currents(path) if keeps_current else ()
-    keeps_target = as_bool(table.get("replay_target", False), f"{where}.replay_target")
-    targets = _failed_rows(path, REPLAY_TARGET_COLUMNS, "targets") if keeps_target else ()
+def _replay(table: StartTable) -> dict[str, Any]:
+    """The start states (and, where asked, currents and targets) the ``replay_file`` of ``table`` holds."""
+    path = table.replay_file
+    currents = replay_currents(path) if table.replay_current else ()
+    targets = _failed_rows(path, REPLAY_TARGET_COLUMNS, "targets") if table.replay_target else ()
     return {
         "replay_file": path,
-        "replay_states": tuple(tuple(float(v) for v in row) for row in states),
+        "replay_states": tuple(tuple(float(v) for v in row) for row in replay_states(path)),
         "replay_currents": tuple((float(speed), float(direction)) for speed, direction in currents),
         "replay_targets": tuple((float(x), float(y), float(psi)) for x, y, psi in targets),
-        "replay_fraction": fraction,
-        "replay_jitter": (float(jitter[0]), float(jitter[1])),
     }
 
 

@@ -18,12 +18,13 @@ import inspect
 from collections.abc import Mapping
 from dataclasses import dataclass, field, make_dataclass, replace
 from difflib import get_close_matches
-from typing import Any
+from typing import Annotated, Any
 
 import numpy as np
 from numba import njit
+from pydantic import AfterValidator, Field, StrictFloat, StrictStr, create_model
 
-from asvdock.util.config import ConfigError, as_float, require
+from asvdock.util.schema import StrictModel
 
 
 @njit(cache=True)
@@ -460,26 +461,32 @@ def _hint(name: Any, known: Mapping[str, Any], describe: Any = None) -> str:
     return f"; did you mean '{close[0]}'{describe(close[0]) if describe else ''}?"
 
 
-def reward_config(table: Mapping[str, Any], where: str) -> RewardConfig:
-    """The validated :class:`RewardConfig` of a phase file's ``[reward]`` table (``where`` names it in errors):
-    ``terms`` names terms of :data:`REWARD_TERMS`, every other key a parameter of :data:`PARAMETERS` (of any
-    term, listed or not); unknown names are refused with the closest known one."""
-    terms = tuple(require(table, "terms", where))
+def _known_terms(terms: list[str]) -> list[str]:
     for term in terms:
-        if not isinstance(term, str) or term not in REWARD_TERMS:
-            raise ConfigError(f"{where}.terms: unknown term {term!r}{_hint(term, REWARD_TERMS)}")
-    for key in table:
-        if key != "terms" and key not in PARAMETERS:
-            hint = _hint(key, PARAMETERS, lambda name: f" (term {PARAMETERS[name].term})")
-            raise ConfigError(f"{where}: unknown weight '{key}'{hint}")
-    weights = {key: as_float(value, f"{where}.{key}") for key, value in table.items() if key != "terms"}
-    for name, value in weights.items():
-        p = PARAMETERS[name]
-        if p.bound == "positive" and value <= 0:
-            raise ConfigError(f"{where}.{name}: must be positive (a parameter of term {p.term})")
-        if p.bound == "non-negative" and value < 0:
-            raise ConfigError(f"{where}.{name}: must be zero or positive (a parameter of term {p.term})")
-    return RewardConfig(terms=terms, **weights)
+        if term not in REWARD_TERMS:
+            raise ValueError(f"unknown term {term!r}{_hint(term, REWARD_TERMS)}")
+    return terms
+
+
+_BOUNDS = {"positive": {"gt": 0.0}, "non-negative": {"ge": 0.0}, "": {}}
+
+
+def _reward_table_schema() -> type[StrictModel]:
+    """The schema of a phase file's ``[reward]`` table: ``terms`` (names of :data:`REWARD_TERMS`) and, optional,
+    one number per parameter of :data:`PARAMETERS` within the parameter's bound, built from the registry."""
+    weights = {p.name: (StrictFloat | None, Field(None, **_BOUNDS[p.bound])) for p in PARAMETERS.values()}
+    terms = Annotated[list[StrictStr], AfterValidator(_known_terms)]
+    return create_model("RewardTable", __base__=StrictModel, terms=(terms, ...), **weights)
+
+
+RewardTable = _reward_table_schema()
+
+
+def reward_config(table: RewardTable) -> RewardConfig:
+    """The :class:`RewardConfig` of a phase file's checked ``[reward]`` table: its terms, and its weights
+    where it gives them (the parameters' defaults elsewhere)."""
+    weights = table.model_dump(exclude_unset=True, exclude={"terms"})
+    return RewardConfig(terms=tuple(table.terms), **weights)
 
 
 # The compiled pass is generated from the registry: one loop over the vessels that evaluates the terms the phase

@@ -12,12 +12,13 @@ so that every file format reports a bad value the same way (``where: field: what
 
 from __future__ import annotations
 
+import re
 import types
 import typing
 from collections.abc import Sequence
-from typing import Any, TypeVar
+from typing import Annotated, Any, TypeVar
 
-from pydantic import BaseModel, ConfigDict, ValidationError
+from pydantic import AfterValidator, BaseModel, ConfigDict, Field, StrictFloat, ValidationError
 
 from asvdock.util.config import ConfigError, closest_name
 
@@ -28,6 +29,40 @@ class StrictModel(BaseModel):
     """Base of every file schema: unknown keys are errors, numbers must be finite, values are frozen."""
 
     model_config = ConfigDict(extra="forbid", allow_inf_nan=False, frozen=True)
+
+
+def _ordered(pair: tuple[float, float]) -> tuple[float, float]:
+    if pair[0] > pair[1]:
+        raise ValueError(f"lower bound {pair[0]} exceeds upper bound {pair[1]}")
+    return pair
+
+
+Range = Annotated[tuple[StrictFloat, StrictFloat], AfterValidator(_ordered)]
+"""A ``[low, high]`` pair of numbers with ``low <= high``."""
+Share = Annotated[StrictFloat, Field(ge=0.0, le=1.0)]
+"""A share in [0, 1]."""
+
+TYPE_WORDS = {
+    "int_type": "must be a whole number",
+    "int_from_float": "must be a whole number",
+    "bool_type": "must be true or false",
+    "float_type": "must be a number",
+    "finite_number": "must be a finite number",
+    "string_type": "must be a string",
+    "list_type": "must be a list",
+    "tuple_type": "must be a list",
+    "dict_type": "must be a table",
+    "model_type": "must be a table",
+    "dataclass_type": "must be a table",
+}
+"""Pydantic's type errors in words a file's author reads (``1.9`` for an integer: "must be a whole number")."""
+BOUND_WORDS = {
+    "greater_than_equal": "at least",
+    "greater_than": "more than",
+    "less_than_equal": "at most",
+    "less_than": "less than",
+}
+"""Pydantic's bound errors in words: ``time_step: must be at least 0.001, got 0.0``."""
 
 
 def dotted(loc: Sequence[str | int]) -> str:
@@ -66,6 +101,16 @@ def first_error(error: ValidationError, model: type[BaseModel], where: str) -> C
         close = closest_name(str(loc[-1]), known)
         hint = f"did you mean '{close}'?" if close else f"expected one of {', '.join(known)}"
         return field_error(where, loc, f"unknown field; {hint}")
+    if kind in TYPE_WORDS:
+        return field_error(where, loc, f"{TYPE_WORDS[kind]}, got {detail['input']!r}")
+    if kind == "literal_error":
+        choices = re.findall(r"'([^']*)'", detail["ctx"]["expected"])
+        close = closest_name(str(detail["input"]), choices)
+        hint = f"did you mean '{close}'? " if close else ""
+        return field_error(where, loc, f"{hint}expected one of {', '.join(choices)}, got {detail['input']!r}")
+    if kind in BOUND_WORDS:
+        (bound,) = detail["ctx"].values()
+        return field_error(where, loc, f"must be {BOUND_WORDS[kind]} {bound}, got {detail['input']!r}")
     message = detail["msg"].removeprefix("Value error, ").removeprefix("Assertion failed, ")
     return field_error(where, loc, message)
 
