@@ -171,8 +171,9 @@ def test_the_vessel_schema_refuses_unknown_keys_wrong_types_and_bounds(tmp_path,
 
 def test_a_hull_that_leaves_out_the_body_origin_is_refused(tmp_path):
     text = data_path("vessel.toml").read_text()
+    hull = "hull = [[38.1, 0.0], [19.06, 7.0], [-38.1, 7.0], [-38.1, -7.0], [19.06, -7.0]]"
     shifted = "hull = [[138.1, 0.0], [119.06, 7.0], [61.9, 7.0], [61.9, -7.0], [119.06, -7.0]]"
     bad = tmp_path / "bad.toml"
-    bad.write_text(text.replace("hull = [[38.1, 0.0], [19.06, 7.0], [-38.1, 7.0], [-38.1, -7.0], [19.06, -7.0]]", shifted))
+    bad.write_text(text.replace(hull, shifted))
     with pytest.raises(ConfigError, match="the body origin must lie inside the hull"):
         load_vessel(bad)
