@@ -179,7 +179,7 @@ CASES = {
     "train-wrong-type": (
         ["train", "--config", "{tmp}/c.toml", "--out", "{tmp}/run"],
         _text("c.toml", 'phase = "LP1-eta"\nsteps = "lots"\n'),
-        "steps: expected an integer, got 'lots'",
+        "c.toml: steps: must be a whole number, got 'lots'",
     ),
     "train-unknown-field": (
         ["train", "--config", "{tmp}/c.toml", "--out", "{tmp}/run"],
@@ -190,7 +190,7 @@ CASES = {
     "train-unknown-algorithm": (
         ["train", "LP1-eta", "--algo", "a2c", "--out", "{tmp}/run"],
         None,
-        "'a2c' is not one of",
+        "algo: expected one of ppo, ddpg, td3, sac, got 'a2c'",
     ),
     "train-resume-nothing": (["train", "--resume", "{tmp}/nowhere"], None, "not a run directory"),
     # other commands

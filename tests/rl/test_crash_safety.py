@@ -371,8 +371,11 @@ def _cli_train(*args: str):
     [
         ("[hyperparameters]\nlearning_rat = 1e-3\n", "hyperparameters.learning_rat: not a parameter of"),
         ("learning_rat = 1e-3\n", "did you mean 'learning_rate' in the [hyperparameters] table"),
-        ('steps = "lots"\n', "steps: expected an integer, got 'lots'"),
-        ('n_envs = "four"\n', "n_envs: expected an integer, got 'four'"),
+        ('steps = "lots"\n', "bad.toml: steps: must be a whole number, got 'lots'"),
+        ('n_envs = "four"\n', "bad.toml: n_envs: must be a whole number, got 'four'"),
+        ("steps = 0\n", "bad.toml: steps: must be at least 1, got 0"),
+        ("keep_agents = 1\n", "bad.toml: keep_agents: must be true or false, got 1"),
+        ('preset = "fats"\n', "bad.toml: preset: did you mean 'fast'? expected one of thesis, fast"),
         ("[hyperparameters]\nn_steps = 1.5\n", "hyperparameters.n_steps: expected an integer, got 1.5"),
         ("[hyperparameters]\nseed = 3\n", "hyperparameters.seed: set by asvdock"),
         ("[hyperparameters]\nbatch_size = 1\n", "Stable-Baselines3's PPO refuses the settings"),
@@ -435,7 +438,7 @@ def test_resume_refuses_a_phase_or_setting_other_than_the_runs(run, tmp_path):
 def test_load_train_config_refuses_wrong_types_before_training(tmp_path):
     config = tmp_path / "c.toml"
     config.write_text('phase = "LP1-eta"\nkeep_agents = "yes"\n')
-    with pytest.raises(ConfigError, match="keep_agents: expected true or false"):
+    with pytest.raises(ConfigError, match=r"c\.toml: keep_agents: must be true or false"):
         load_train_config(config).validate()
 
 

@@ -352,7 +352,7 @@ def test_the_wall_inputs_new_to_an_agent_take_the_statistics_asked_for(statistic
 @pytest.mark.parametrize(
     ("overrides", "message"),
     [
-        ({"new_input_statistics": "visited", "init_from": "LP4"}, "'starts' or 'raw'"),
+        ({"new_input_statistics": "visited", "init_from": "LP4"}, "expected one of starts, raw, got 'visited'"),
         ({"new_input_statistics": "raw"}, "init_from"),
     ],
 )

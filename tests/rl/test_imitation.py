@@ -204,7 +204,7 @@ def test_distilling_before_the_tanh_needs_a_bounded_mean():
         ({"imitate": "classical", "init_from": "runs/x"}, "fresh PPO run"),
         ({"imitate": "classical", "algo": "sac"}, "fresh PPO run"),
         ({"imitation": {"rounds": 2}}, "imitate is not set"),
-        ({"imitate": "classical", "imitation": {"round": 2}}, "unknown key"),
+        ({"imitate": "classical", "imitation": {"round": 2}}, "imitation.round: unknown field; did you mean 'rounds'"),
         ({"imitate": "classical", "imitation": {"vessels": 0}}, "imitation.vessels"),
         ({"critic_warmup": -1}, "critic_warmup"),
         ({"critic_warmup": 100, "algo": "sac"}, "critic_warmup"),

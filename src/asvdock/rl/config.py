@@ -13,11 +13,14 @@ import importlib.util
 from dataclasses import dataclass, field, fields
 from functools import cache
 from pathlib import Path
-from typing import Any
+from typing import Annotated, Any, Literal
+
+from pydantic import ConfigDict, Field, StrictBool, StrictFloat, StrictInt, StrictStr, with_config
 
 from asvdock.rl.presets import ALGORITHMS, PRESETS, preset
 from asvdock.sim.phase import Phase, load_phase
 from asvdock.util.config import ConfigError, read_toml
+from asvdock.util.schema import Share, validated
 
 CHECKPOINTS_KEPT = 2
 
@@ -26,167 +29,159 @@ ACTIVATIONS = ("relu", "tanh")
 """Hidden-layer activations a network may use (names of torch modules)."""
 
 
+Positive = Annotated[StrictInt, Field(ge=1)]
+"""A whole number, at least 1."""
+Algorithm = Literal[ALGORITHMS]  # type: ignore[valid-type]
+Preset = Literal[tuple(PRESETS)]  # type: ignore[valid-type]
+Activation = Literal[ACTIVATIONS]  # type: ignore[valid-type]
+
+
+@with_config(ConfigDict(extra="forbid", allow_inf_nan=False))
 @dataclass
 class TrainConfig:
-    """Everything that defines a training run; readable from a TOML file (see :func:`load_train_config`)."""
+    """Everything that defines a training run; readable from a TOML file (see :func:`load_train_config`).
 
-    phase: str = "LP2-eta"
+    Its schema is its fields' types: pydantic checks a config against them (:meth:`validate`), strictly
+    (``steps = 1.9``, ``"lots"`` or ``true`` is no whole number), with each field's bounds."""
+
+    phase: StrictStr = "LP2-eta"
     """Bundled phase name or phase file."""
-    algo: str = "ppo"
+    algo: Algorithm = "ppo"
     """One of ppo, ddpg, td3, sac."""
-    steps: int = 1_000_000
+    steps: Positive = 1_000_000
     """Total environment interactions (vessel-steps)."""
-    seed: int = 0
-    preset: str = "fast"
+    seed: Annotated[StrictInt, Field(ge=0)] = 0
+    preset: Preset = "fast"
     """Hyperparameter preset: thesis or fast (asvdock.rl.presets)."""
-    n_envs: int | None = None
+    n_envs: Positive | None = None
     """Parallel vessels; None = the preset's."""
-    checkpoint_every: int = 100_000
+    checkpoint_every: Positive = 100_000
     """Interactions between checkpoints (PPO checkpoints at the end of the rollout reaching it)."""
-    keep_agents: bool = False
+    keep_agents: StrictBool = False
     """At each checkpoint also write the actor as an agent file ``DIR/agents/step-N.safetensors`` and keep
     it (of the checkpoints only the last two are kept), to evaluate the run along the way
     (``asvdock progress DIR``, asvdock.evaluation.progress)."""
-    max_episode_steps: int | None = None
+    max_episode_steps: Positive | None = None
     """Episode length; None = the phase's (1200)."""
-    current: list[float] | None = None
+    current: Annotated[list[StrictFloat], Field(min_length=2, max_length=2)] | None = None
     """Constant current [speed m/s, direction rad] for every episode; None = the phase's."""
-    harbour: str | None = None
+    harbour: StrictStr | None = None
     """Harbour name or file; None = the phase's."""
     phase_overrides: dict[str, Any] = field(default_factory=dict)
     """Table merged over the phase's (e.g. {"reward": {"C_psi": 1.0}})."""
     hyperparameters: dict[str, Any] = field(default_factory=dict)
     """SB3 constructor keywords overriding the preset's."""
-    net_arch: dict[str, list[int]] | None = None
-    activation: str | None = None
-    normalize_reward: bool | None = None
-    init_from: str | None = None
+    net_arch: dict[str, list[Positive]] | None = None
+    """Hidden layer sizes of the actor (``pi``) and the critic (``vf`` for PPO, ``qf`` for the others)."""
+    activation: Activation | None = None
+    """Hidden-layer activation (:data:`ACTIVATIONS`); None = the preset's."""
+    normalize_reward: StrictBool | None = None
+    init_from: StrictStr | None = None
     """Run directory whose final weights and normalisation start this run (curriculum transfer), or a
     PPO agent file or bundled agent name whose actor starts it (the critic starts fresh)."""
-    imitate: str | None = None
+    imitate: Literal["classical", "shield"] | None = None
     """``"classical"``: start PPO from a clone of the classical controller; ``"shield"``: from the
     ``init_from`` agent distilled with its actions behind the contact shield (asvdock.rl.imitation)."""
     imitation: dict[str, Any] = field(default_factory=dict)
     """Settings of the cloning (:class:`asvdock.rl.imitation.ImitationSettings`)."""
-    critic_warmup: int = 0
+    critic_warmup: Annotated[StrictInt, Field(ge=0)] = 0
     """PPO only: interactions at the start of training with the actor (mean and log-std) frozen, so
     that a critic that starts untrained (after cloning or a transfer to a new reward) learns first."""
-    bounded_mean: bool = False
+    bounded_mean: StrictBool = False
     """PPO only: the Gaussian's mean is tanh of the network's output (:class:`BoundedMeanPolicy`), so
     it stays inside the action range, where exploration noise changes the applied action."""
-    saturation_penalty: float = 0.0
+    saturation_penalty: Annotated[StrictFloat, Field(ge=0.0)] = 0.0
     """PPO (not with ``squashed_gaussian``): weight w of a loss ``w * mean(sum(relu(|z| - b)^2))`` on the
     network's output z, the Gaussian's mean (b = 1, the action clip) or, with ``bounded_mean``, the
     output before the mean's tanh (b = 2). Beyond the clip noise never changes the applied action,
     and where |z| is large tanh'(z) (0.004 at |z| = 3.4) scales the policy gradient on the mean down:
     either way the mean cannot leave the end of the range where it sits (:class:`SaturationPenalty`);
     0: none."""
-    tanh_gradient_floor: float = 0.0
+    tanh_gradient_floor: Share = 0.0
     """PPO with ``bounded_mean`` only: in training, the mean's tanh passes back at least this share of
     the gradient, ``max(tanh'(z), floor)`` (:class:`FlooredTanh`); the actions are unchanged. Where the
     output z sits deep in the tanh's saturation, tanh'(z) (0.004 at |z| = 3.4) would scale the policy
     gradient on the mean down by as much; 0: none."""
-    squashed_gaussian: bool = False
+    squashed_gaussian: StrictBool = False
     """PPO only: actions are tanh of a Gaussian sample, with the tanh's Jacobian in the log-likelihood
     (:class:`SquashedGaussianPolicy`, SAC's distribution), instead of a Gaussian clipped to the range."""
-    new_input_statistics: str = "starts"
+    new_input_statistics: Literal["starts", "raw"] = "starts"
     """With init_from an agent file or name: where the observation statistics of the inputs the agent
     lacks come from. ``"starts"``: the observations at ``START_SAMPLES`` starts of the phase; ``"raw"``:
     none, mean 0 and variance 1 (the raw values), for inputs of order one by design that starts hardly
     vary, such as the wall inputs, 0 in open water (asvdock.rl.transfer.transfer_from_agent)."""
-    freeze_obs_statistics: bool = False
+    freeze_obs_statistics: StrictBool = False
     """With init_from only: keep the observation normalisation statistics the run starts with (the
     source's, by name) instead of updating them with its own data, so that the transferred actor keeps
     seeing its inputs as its source did."""
-    exploration_std: float | None = None
+    exploration_std: Annotated[StrictFloat, Field(gt=0.0, le=2.0)] | None = None
     """PPO with init_from only: set the transferred policy's action standard deviation (in units of the
     [-1, 1] action range) to this value, for every action, before training; None keeps the source's."""
-    torch_threads: int = 1
+    torch_threads: Positive = 1
     """torch intra-op threads. The networks are small: on a shared machine more threads slow training
     down (2.6x with two runs on two cores; a lone run on an idle machine gains 1.4x from two; docs/performance.md)."""
 
     def validate(self) -> None:
-        """Check every field (types first, then values, the phase and the SB3 hyperparameter names),
-        so that a config error is found before a run directory is written; a :class:`ConfigError`
-        names the field. Whole numbers written as floats (``buffer_size = 1e6``) become ints."""
-        check_field_types(self)
-        if self.algo not in ALGORITHMS:
-            raise ConfigError(f"algo: '{self.algo}' is not one of {', '.join(ALGORITHMS)}")
-        if self.preset not in PRESETS:
-            raise ConfigError(f"preset: '{self.preset}' is not one of {', '.join(PRESETS)}")
-        if self.steps < 1:
-            raise ConfigError(f"steps: must be positive, got {self.steps}")
-        if self.checkpoint_every < 1:
-            raise ConfigError(f"checkpoint_every: must be positive, got {self.checkpoint_every}")
-        if self.n_envs is not None and self.n_envs < 1:
-            raise ConfigError(f"n_envs: must be positive, got {self.n_envs}")
-        if self.max_episode_steps is not None and self.max_episode_steps < 1:
-            raise ConfigError(f"max_episode_steps: must be positive, got {self.max_episode_steps}")
-        if self.torch_threads < 1:
-            raise ConfigError(f"torch_threads: must be positive, got {self.torch_threads}")
-        if self.current is not None and len(self.current) != 2:
-            raise ConfigError(f"current: [speed m/s, direction rad], got {self.current}")
-        if self.activation is not None and self.activation not in ACTIVATIONS:
-            raise ConfigError(f"activation: '{self.activation}' is not one of {', '.join(ACTIVATIONS)}")
+        """Check every field against the schema (types and bounds), then the rules that tie fields together,
+        the phase and the SB3 hyperparameter names, so that a config error is found before a run directory
+        is written; a :class:`ConfigError` names the field. Hyperparameters that SB3 types as ints may be
+        written as whole floats (``buffer_size = 1e6``); they become ints."""
+        checked = validated(TrainConfig, {item.name: getattr(self, item.name) for item in fields(self)}, "")
+        for item in fields(self):
+            setattr(self, item.name, getattr(checked, item.name))
         if self.net_arch is not None:
             wanted = {"pi", "vf" if self.algo == "ppo" else "qf"}  # PPO may leave one out (no hidden layers)
             keys = set(self.net_arch)
-            if not (keys <= wanted if self.algo == "ppo" else keys == wanted) or not all(
-                size > 0 for sizes in self.net_arch.values() for size in sizes
-            ):
+            if not (keys <= wanted if self.algo == "ppo" else keys == wanted):
                 raise ConfigError(
-                    f"net_arch: hidden layer sizes (positive) for {' and '.join(sorted(wanted))}, got {self.net_arch}"
+                    f"net_arch: hidden layer sizes for {' and '.join(sorted(wanted))}, got {self.net_arch}"
                 )
         check_hyperparameters(self.algo, self.hyperparameters)
         config_phase(self)  # an unknown phase, harbour or override fails here
-        if self.critic_warmup < 0 or (self.critic_warmup and self.algo != "ppo"):
-            raise ConfigError(f"critic_warmup: a non-negative number of PPO interactions, got {self.critic_warmup}")
-        if self.new_input_statistics not in ("starts", "raw"):
-            raise ConfigError(f"new_input_statistics: 'starts' or 'raw', got '{self.new_input_statistics}'")
+        self._check_options()
+
+    def _check_options(self) -> None:
+        """The rules between fields: which options need which algorithm or source."""
+        if self.critic_warmup and self.algo != "ppo":
+            raise ConfigError(f"critic_warmup: PPO interactions (algo = 'ppo'), got {self.critic_warmup}")
         if self.new_input_statistics != "starts" and not self.init_from:
             raise ConfigError("new_input_statistics: sets the statistics of inputs an init_from agent lacks")
         if self.freeze_obs_statistics and not self.init_from:
             raise ConfigError("freeze_obs_statistics: keeps the statistics of an init_from source; this run has none")
         if self.bounded_mean and self.algo != "ppo":
             raise ConfigError("bounded_mean: a PPO option (the other algorithms' actors end in tanh already)")
-        if self.saturation_penalty < 0 or (self.saturation_penalty and (self.algo != "ppo" or self.squashed_gaussian)):
+        if self.saturation_penalty and (self.algo != "ppo" or self.squashed_gaussian):
             raise ConfigError(
-                f"saturation_penalty: a non-negative PPO weight (not squashed_gaussian), got {self.saturation_penalty}"
+                f"saturation_penalty: a PPO weight (not squashed_gaussian), got {self.saturation_penalty}"
             )
-        if not 0 <= self.tanh_gradient_floor <= 1 or (self.tanh_gradient_floor and not self.bounded_mean):
-            raise ConfigError(
-                f"tanh_gradient_floor: a share in [0, 1], with bounded_mean, got {self.tanh_gradient_floor}"
-            )
+        if self.tanh_gradient_floor and not self.bounded_mean:
+            raise ConfigError(f"tanh_gradient_floor: a share with bounded_mean, got {self.tanh_gradient_floor}")
         if self.squashed_gaussian and (self.algo != "ppo" or self.bounded_mean):
             raise ConfigError("squashed_gaussian: a PPO option, and one of it and bounded_mean at most")
-        if self.exploration_std is not None and (
-            self.algo != "ppo" or not self.init_from or not 0 < self.exploration_std <= 2
-        ):
-            raise ConfigError(
-                f"exploration_std: a value in (0, 2] for a PPO run with init_from, got {self.exploration_std}"
-            )
-        if self.imitate is not None:
-            if self.imitate not in ("classical", "shield"):
-                raise ConfigError(f"imitate: '{self.imitate}' is not 'classical' or 'shield'")
-            if self.imitate == "classical" and (self.algo != "ppo" or self.init_from):
-                raise ConfigError("imitate: clones the controller into a fresh PPO run (algo = 'ppo', no init_from)")
-            if self.imitate == "shield" and (self.algo != "ppo" or not self.init_from):
-                raise ConfigError("imitate = 'shield': distils the init_from agent (algo = 'ppo' and init_from)")
-            imitation = ImitationSettings.from_table(self.imitation)
-            if imitation.before_tanh and not (self.imitate == "shield" and self.bounded_mean):
-                raise ConfigError("imitation.before_tanh: distils the shield into a bounded_mean agent")
-            linear_mean = not (self.bounded_mean or self.squashed_gaussian)
-            if imitation.hold_kept and not (self.imitate == "shield" and linear_mean):
-                raise ConfigError("imitation.hold_kept: distils the shield into an agent with a linear mean")
-        elif self.imitation:
-            raise ConfigError("imitation: settings given but imitate is not set")
+        if self.exploration_std is not None and (self.algo != "ppo" or not self.init_from):
+            raise ConfigError(f"exploration_std: a value for a PPO run with init_from, got {self.exploration_std}")
+        if self.imitate is None:
+            if self.imitation:
+                raise ConfigError("imitation: settings given but imitate is not set")
+            return
+        if self.imitate == "classical" and (self.algo != "ppo" or self.init_from):
+            raise ConfigError("imitate: clones the controller into a fresh PPO run (algo = 'ppo', no init_from)")
+        if self.imitate == "shield" and (self.algo != "ppo" or not self.init_from):
+            raise ConfigError("imitate = 'shield': distils the init_from agent (algo = 'ppo' and init_from)")
+        imitation = ImitationSettings.from_table(self.imitation)
+        if imitation.before_tanh and not (self.imitate == "shield" and self.bounded_mean):
+            raise ConfigError("imitation.before_tanh: distils the shield into a bounded_mean agent")
+        linear_mean = not (self.bounded_mean or self.squashed_gaussian)
+        if imitation.hold_kept and not (self.imitate == "shield" and linear_mean):
+            raise ConfigError("imitation.hold_kept: distils the shield into an agent with a linear mean")
 
 
 def load_train_config(path: str | Path, **overrides: Any) -> TrainConfig:
     """Read a training config TOML (top-level keys are :class:`TrainConfig` fields); ``overrides`` win.
 
-    Unknown keys are refused here, with the closest field (or SB3 hyperparameter) suggested; the
-    values are checked by :meth:`TrainConfig.validate`."""
+    Unknown keys are refused here, with the closest field (or SB3 hyperparameter) suggested, and each value
+    is checked against its field's type and bounds, the error naming the file; the rules between fields,
+    the phase and the hyperparameters are checked by :meth:`TrainConfig.validate`."""
     table = read_toml(path)
     known = {f.name for f in fields(TrainConfig)}
     unknown = sorted(set(table) - known)
@@ -197,7 +192,7 @@ def load_train_config(path: str | Path, **overrides: Any) -> TrainConfig:
             hints.append(f"known: {', '.join(sorted(known))}")
         raise ConfigError(f"{path}: unknown field(s) {unknown}; {'; '.join(hints)}")
     table.update({k: v for k, v in overrides.items() if v is not None})
-    return TrainConfig(**table)
+    return validated(TrainConfig, table, str(path))
 
 
 def _unknown_field_hint(name: str, known: set[str], algo: str) -> str | None:
@@ -275,13 +270,6 @@ def check_hyperparameters(algo: str, hyperparameters: dict[str, Any]) -> None:
             raise ConfigError(f"{where}: not a parameter of Stable-Baselines3's {_SB3_CLASSES[algo][1]}; {hint}")
         if parameters[name] is not None:
             hyperparameters[name] = _checked(value, parameters[name], where)
-
-
-def check_field_types(config: TrainConfig) -> None:
-    """Refuse a field whose value does not have the field's type (``steps = "lots"``)."""
-    for item in fields(config):
-        annotation = ast.parse(str(item.type), mode="eval").body
-        setattr(config, item.name, _checked(getattr(config, item.name), annotation, item.name))
 
 
 def _checked(value: Any, annotation: ast.expr, where: str) -> Any:
@@ -389,52 +377,35 @@ def config_phase(config: TrainConfig) -> Phase:
     return load_phase(config.phase, harbour=config.harbour, overrides=config.phase_overrides or None)
 
 
+@with_config(ConfigDict(extra="forbid", allow_inf_nan=False))
 @dataclass(frozen=True)
 class ImitationSettings:
     """The ``[imitation]`` table of a training config."""
 
-    rounds: int = 4
+    rounds: Annotated[StrictInt, Field(ge=0)] = 4
     """DAgger rounds after the controller's own round."""
-    vessels: int = 128
+    vessels: Positive = 128
     """Vessels (episodes) per round."""
-    episode_steps: int | None = None
+    episode_steps: Positive | None = None
     """Steps per episode; None = the phase's episode length."""
-    epochs: int = 10
+    epochs: Positive = 10
     """Passes over the aggregated data after each round."""
-    batch_size: int = 4096
-    learning_rate: float = 1e-3
-    log_std: float = -1.5
+    batch_size: Positive = 4096
+    learning_rate: Annotated[StrictFloat, Field(gt=0.0)] = 1e-3
+    log_std: StrictFloat = -1.5
     """The PPO policy's log standard deviation after cloning the controller (exploration of the fine-tuning)."""
-    override_weight: float = 1.0
+    override_weight: Annotated[StrictFloat, Field(gt=0.0)] = 1.0
     """``imitate = "shield"``: weight in the fit of the pairs whose label the shield changed (the others: 1)."""
-    before_tanh: bool = False
+    before_tanh: StrictBool = False
     """``imitate = "shield"`` with ``bounded_mean``: fit the network's output before the mean's tanh
     (:func:`tanh_targets`) instead of the mean, through which a pair at a saturated thrust (tanh'
     0.004-0.0001 at LP5's) weighs almost nothing in the fit beside the unsaturated ones."""
-    hold_kept: bool = False
+    hold_kept: StrictBool = False
     """``imitate = "shield"`` with SB3's linear mean: fit the pairs the shield kept to the agent's own
     mean, unclipped, instead of the applied action in [-1, 1], so that a thrust the agent holds beyond
     the clip is not pulled inside it (``before_tanh`` does the same for a bounded mean)."""
 
     @classmethod
     def from_table(cls, table: dict[str, Any]) -> ImitationSettings:
-        known = {f.name for f in fields(cls)}
-        unknown = set(table) - known
-        if unknown:
-            raise ConfigError(f"imitation: unknown key(s) {sorted(unknown)}; known: {sorted(known)}")
-        table = dict(table)
-        for item in fields(cls):
-            if item.name in table:
-                annotation = ast.parse(str(item.type), mode="eval").body
-                table[item.name] = _checked(table[item.name], annotation, f"imitation.{item.name}")
-        settings = cls(**table)
-        for name in ("vessels", "epochs", "batch_size"):
-            if getattr(settings, name) < 1:
-                raise ConfigError(f"imitation.{name}: must be positive, got {getattr(settings, name)}")
-        if settings.rounds < 0:
-            raise ConfigError(f"imitation.rounds: must be zero or positive, got {settings.rounds}")
-        if not settings.override_weight > 0:
-            raise ConfigError(f"imitation.override_weight: must be positive, got {settings.override_weight}")
-        if settings.episode_steps is not None and settings.episode_steps < 1:
-            raise ConfigError(f"imitation.episode_steps: must be positive, got {settings.episode_steps}")
-        return settings
+        """The settings of a config's ``[imitation]`` table, checked against their types and bounds."""
+        return validated(cls, table, "", at=("imitation",))

@@ -70,9 +70,9 @@ def as_float(value: Any, field: str, low: float = -np.inf, high: float = np.inf)
     return number
 
 
-def closest_name(name: str, names: Iterable[str]) -> str | None:
-    """The valid name closest to a misspelt one (difflib ratio at least 0.6), or None."""
-    close = get_close_matches(name, list(names), n=1, cutoff=0.6)
+def closest_name(name: str, names: Iterable[str], cutoff: float = 0.6) -> str | None:
+    """The valid name closest to a misspelt one (difflib ratio at least ``cutoff``), or None."""
+    close = get_close_matches(name, list(names), n=1, cutoff=cutoff)
     return close[0] if close else None
 
 

@@ -12,13 +12,14 @@ so that every file format reports a bad value the same way (``where: field: what
 
 from __future__ import annotations
 
+import dataclasses
 import re
 import types
 import typing
 from collections.abc import Sequence
 from typing import Annotated, Any, TypeVar
 
-from pydantic import AfterValidator, BaseModel, ConfigDict, Field, StrictFloat, ValidationError
+from pydantic import AfterValidator, BaseModel, ConfigDict, Field, StrictFloat, TypeAdapter, ValidationError
 
 from asvdock.util.config import ConfigError, closest_name
 
@@ -75,39 +76,54 @@ def dotted(loc: Sequence[str | int]) -> str:
 
 def field_error(where: str, loc: Sequence[str | int], message: str) -> ConfigError:
     """``ConfigError("where: dotted.field: message")`` (the field left out where ``loc`` is empty)."""
-    field = dotted(loc)
-    return ConfigError(f"{where}: {field}: {message}" if field else f"{where}: {message}")
+    parts = [part for part in (where, dotted(loc), message) if part]
+    return ConfigError(": ".join(parts))
 
 
-def validated(model: type[Model], table: Any, where: str) -> Model:
-    """``model`` validated from ``table``; the first error raised as a one-line :class:`ConfigError`."""
+def validated(model: type[Model], table: Any, where: str, at: Sequence[str | int] = ()) -> Model:
+    """``model`` (a :class:`StrictModel` or a dataclass with a pydantic config) validated from ``table``; the
+    first error raised as a one-line :class:`ConfigError` (its field under ``at`` where the table is a part
+    of the file, such as ``("imitation",)``)."""
     try:
-        return model.model_validate(table)
+        if isinstance(model, type) and issubclass(model, BaseModel):
+            return model.model_validate(table)
+        return TypeAdapter(model).validate_python(table)
     except ValidationError as error:
-        raise first_error(error, model, where) from None
+        raise first_error(error, model, where, tuple(at)) from None
 
 
-def first_error(error: ValidationError, model: type[BaseModel], where: str) -> ConfigError:
+def first_error(error: ValidationError, model: type[BaseModel], where: str, at: tuple = ()) -> ConfigError:
     """The first error of a :class:`ValidationError` as ``where: dotted.field: message``."""
     detail = error.errors(include_url=False)[0]
-    loc = tuple(part for part in detail["loc"] if isinstance(part, str | int))
+    inner = tuple(part for part in detail["loc"] if isinstance(part, str | int))
+    if detail["type"] in ("extra_forbidden", "unexpected_keyword_argument"):
+        known = field_names(model, inner[:-1])
+        close = closest_name(str(inner[-1]), known)
+        hint = f"did you mean '{close}'?" if close else f"expected one of {', '.join(known)}"
+        return field_error(where, (*at, *inner), f"unknown field; {hint}")
+    return _error_in_words(detail, where, (*at, *inner))
+
+
+def _error_in_words(detail: dict[str, Any], where: str, loc: tuple) -> ConfigError:
+    """One error of pydantic's as ``where: dotted.field: message`` in the words of :data:`TYPE_WORDS` and
+    :data:`BOUND_WORDS`."""
     kind = detail["type"]
     if kind == "missing" and isinstance(loc[-1], int):  # a tuple too short
         return field_error(where, loc[:-1], f"too few items: no item [{loc[-1]}]")
     if kind == "missing":
         return field_error(where, loc[:-1], f"missing field '{loc[-1]}'")
-    if kind == "extra_forbidden":
-        known = field_names(model, loc[:-1])
-        close = closest_name(str(loc[-1]), known)
-        hint = f"did you mean '{close}'?" if close else f"expected one of {', '.join(known)}"
-        return field_error(where, loc, f"unknown field; {hint}")
     if kind in TYPE_WORDS:
         return field_error(where, loc, f"{TYPE_WORDS[kind]}, got {detail['input']!r}")
     if kind == "literal_error":
         choices = re.findall(r"'([^']*)'", detail["ctx"]["expected"])
-        close = closest_name(str(detail["input"]), choices)
+        close = closest_name(str(detail["input"]), choices, cutoff=0.7)  # short names: 'a2c' is not 'sac'
+
         hint = f"did you mean '{close}'? " if close else ""
         return field_error(where, loc, f"{hint}expected one of {', '.join(choices)}, got {detail['input']!r}")
+    if kind in ("too_short", "too_long"):
+        limit = detail["ctx"]["min_length" if kind == "too_short" else "max_length"]
+        words = "at least" if kind == "too_short" else "at most"
+        return field_error(where, loc, f"must hold {words} {limit} items, got {detail['ctx']['actual_length']}")
     if kind in BOUND_WORDS:
         (bound,) = detail["ctx"].values()
         return field_error(where, loc, f"must be {BOUND_WORDS[kind]} {bound}, got {detail['input']!r}")
@@ -123,17 +139,23 @@ def field_names(model: type[BaseModel], loc: Sequence[str | int]) -> list[str]:
             current = _element_type(current)
             continue
         holder = _model_in(current)
-        field = holder.model_fields.get(part) if holder is not None else None
-        if field is None:
+        if holder is None or part not in _fields_of(holder):
             return []
-        current = field.annotation
+        current = _fields_of(holder)[part]
     current = _model_in(current)
-    return list(current.model_fields) if current is not None else []
+    return list(_fields_of(current)) if current is not None else []
+
+
+def _fields_of(holder: type) -> dict[str, Any]:
+    """The field names of a pydantic model or dataclass, with their annotations."""
+    if issubclass(holder, BaseModel):
+        return {name: field.annotation for name, field in holder.model_fields.items()}
+    return typing.get_type_hints(holder, include_extras=True)
 
 
 def _model_in(annotation: Any) -> type[BaseModel] | None:
-    """The pydantic model an annotation holds directly or as ``X | None``; None if it holds none."""
-    if isinstance(annotation, type) and issubclass(annotation, BaseModel):
+    """The pydantic model (or dataclass) an annotation holds directly or as ``X | None``; None if it holds none."""
+    if isinstance(annotation, type) and (issubclass(annotation, BaseModel) or dataclasses.is_dataclass(annotation)):
         return annotation
     if typing.get_origin(annotation) in (typing.Union, types.UnionType):
         for option in typing.get_args(annotation):
