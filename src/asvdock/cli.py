@@ -924,6 +924,132 @@ def compare_classical(
         typer.echo(f"wrote {path}")
 
 
+# --------------------------------------------------------------------------- harbours (issue 29)
+harbour_app = typer.Typer(
+    no_args_is_help=True,
+    rich_markup_mode=None,
+    help="Harbours: generate seeded ones, import one from a chart's GeoJSON, draw one (docs/harbours.md).",
+)
+app.add_typer(harbour_app, name="harbour")
+
+
+@harbour_app.command("generate")
+def harbour_generate(
+    out: Annotated[str, typer.Option(help="Folder for the harbour files and index.csv")],
+    n: Annotated[int, typer.Option("--n", min=1, help="Harbours to generate")] = 10,
+    seed: Annotated[int, typer.Option(help="Seed of the geometry and of the dockability starts")] = 0,
+    family: Annotated[str, typer.Option(help="convex, piers, moored, or all (the families in turn)")] = "all",
+    starts: Annotated[int, typer.Option(min=1, help="Dockability: classical-controller starts per berth")] = 8,
+    overwrite: Overwrite = False,
+) -> None:
+    """Generate N seeded harbours of a family, each checked as any harbour file and kept only where the
+    classical controller docks from at least 75 % of its LP4 starts (2000 s); writes FAMILY-SEED-K.toml files
+    and index.csv (the same seed gives the same files, byte for byte)."""
+    from dataclasses import replace
+
+    from asvdock.evaluation.harbours import (
+        DockabilityRule,
+        GenerationError,
+        generate_harbours,
+        index_files,
+        write_harbours,
+    )
+    from asvdock.util.config import ConfigError
+    from asvdock.util.files import OutputError, prepare_output
+
+    try:
+        prepare_output(out, index_files(n, seed, family), overwrite)
+        rule = replace(DockabilityRule(), starts=starts)
+        harbours = generate_harbours(n, seed, family, rule, report=lambda line: typer.echo(line, err=True))
+    except (ConfigError, GenerationError, OutputError, ValueError) as error:
+        typer.echo(f"error: {error}", err=True)
+        raise typer.Exit(2) from error
+    for path in write_harbours(harbours, out):
+        typer.echo(f"wrote {path}")
+
+
+@harbour_app.command("import")
+def harbour_import(
+    geojson: Annotated[
+        str, typer.Argument(help="GeoJSON file: the water polygon (holes and other polygons: obstacles)")
+    ],
+    berth: Annotated[
+        list[str],
+        typer.Option(help="A berth, NAME:X,Y: a point on its quay in the file's coordinates (lon,lat for WGS84)"),
+    ],
+    out: Annotated[str, typer.Option(help="Harbour file to write (TOML)")],
+    crs: Annotated[
+        str | None,
+        typer.Option(help="CRS of the coordinates (default: the file's crs member, else EPSG:4326); local: metres"),
+    ] = None,
+    simplify: Annotated[
+        float, typer.Option(min=0.0, help="Simplification tolerance [m] (shapely, topology kept)")
+    ] = 1.0,
+    speed_limit: Annotated[float, typer.Option(min=0.0, help="Surge limit in the whole water [m/s]")] = 2.5,
+    name: Annotated[str | None, typer.Option(help="The harbour's name (default: the GeoJSON file's stem)")] = None,
+    overwrite: Overwrite = False,
+) -> None:
+    """Import a harbour from a chart's GeoJSON: projected to local NED metres with pyproj (origin: the water's
+    centroid), simplified and checked with shapely, each berth placed on the quay edge nearest its point."""
+    from pathlib import Path
+
+    from asvdock.chart.geojson import BerthPoint, import_geojson
+    from asvdock.model.harbour_family import harbour_toml
+    from asvdock.util.config import ConfigError
+    from asvdock.util.files import OutputError, prepare_output, write_text_atomically
+
+    target = Path(out)
+    try:
+        prepare_output(target.parent, [target.name], overwrite)
+        imported = import_geojson(geojson, [BerthPoint.parse(text) for text in berth], crs, simplify, speed_limit, name)
+    except (ConfigError, OutputError, ValueError) as error:
+        typer.echo(f"error: {error}", err=True)
+        raise typer.Exit(2) from error
+    write_text_atomically(target, harbour_toml(imported.table, imported.header))
+    harbour = imported.harbour
+    typer.echo(
+        f"{harbour.name}: water {harbour.docking_area.area:,.0f} m^2, {len(harbour.obstacles)} obstacle(s), "
+        f"berths {[b.name for b in harbour.berths]}"
+    )
+    typer.echo(f"wrote {target}")
+
+
+@harbour_app.command("show")
+def harbour_show(
+    harbour: Annotated[str, typer.Argument(help="Harbour file or bundled harbour name")],
+    out: Annotated[str | None, typer.Option(help="PNG file to write (default: HARBOUR's stem .png, here)")] = None,
+    phase: Annotated[str, typer.Option(help="Phase whose starts are drawn (berths drawn in turn)")] = "LP4",
+    starts: Annotated[int, typer.Option(min=0, help="Starts of the phase to draw")] = 20,
+    seed: Annotated[int, typer.Option(help="Seed of the starts")] = 0,
+    overwrite: Overwrite = False,
+) -> None:
+    """Draw a harbour: water, obstacles, speed zone, berths with the berthed hull, and starts of a phase."""
+    from pathlib import Path
+
+    from asvdock.chart.plotting import save_figure
+    from asvdock.evaluation.harbours import phase_starts
+    from asvdock.model.harbour import load_harbour, resolve_harbour_path
+    from asvdock.sim.phase import load_phase
+    from asvdock.util.config import ConfigError
+    from asvdock.util.files import OutputError, prepare_output
+    from asvdock.viz.figures import harbour_figure
+
+    target = Path(out) if out else Path(f"{resolve_harbour_path(harbour).stem}.png")
+    try:
+        if target.suffix != ".png":
+            raise ValueError(f"--out: give a .png file, got {target}")
+        prepare_output(target.parent, [target.name], overwrite)
+        layout = load_harbour(harbour)
+        phase_obj = load_phase(phase, harbour=layout, overrides={"target": {"berth": "any"}})
+        poses = phase_starts(phase_obj, starts, seed) if starts else np.zeros((0, 3))
+    except (ConfigError, OutputError, FileNotFoundError, ValueError) as error:
+        typer.echo(f"error: {error}", err=True)
+        raise typer.Exit(2) from error
+    figure = harbour_figure(layout, poses, title=f"{layout.name}: {len(poses)} {phase_obj.name} starts")
+    for path in save_figure(figure, target.with_suffix(""), formats=("png",)):
+        typer.echo(f"wrote {path}")
+
+
 def main() -> None:
     """Entry point of the ``asvdock`` script."""
     app()

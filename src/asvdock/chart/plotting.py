@@ -34,11 +34,13 @@ def _chart(points: np.ndarray) -> np.ndarray:
 
 
 def draw_harbour(ax: Axes, harbour: Harbour, margin: float = 60.0) -> None:
-    """Land, water (docking area S_s), the speed zone S_h and every berth rectangle and pose."""
+    """Land, water (docking area S_s), the obstacles in it, the speed zone S_h and every berth rectangle and pose."""
     area = harbour.docking_area.vertices
     low, high = area.min(axis=0) - margin, area.max(axis=0) + margin
     ax.set_facecolor(LAND)
     ax.add_patch(PolygonPatch(_chart(area), closed=True, facecolor=WATER, edgecolor="#555555", lw=1.0))
+    for obstacle in harbour.obstacles:
+        ax.add_patch(PolygonPatch(_chart(obstacle.vertices), closed=True, facecolor=LAND, edgecolor="#555555", lw=0.8))
     ax.add_patch(
         PolygonPatch(
             _chart(harbour.speed_zone.vertices),

@@ -181,3 +181,9 @@ def index_files(count: int, seed: int, family: str) -> list[str]:
     names = list(FAMILIES) if family == "all" else [family]
     return [INDEX_FILE, *(f"{names[k % len(names)]}-{seed}-{k:03d}.toml" for k in range(count) if names)]
 
+
+def phase_starts(phase: Phase, count: int, seed: int) -> np.ndarray:
+    """``count`` start poses ``(count, 3)`` [m, m, rad] drawn from the phase's distribution in its harbour."""
+    sim = build_simulator(phase, count, None, None, None)
+    sim.reset(np.random.default_rng(seed))
+    return sim.eta.copy()

@@ -200,13 +200,19 @@ def _quay_edges(outline: np.ndarray, count: int, rng: np.random.Generator) -> li
 
 
 def _berth_on(start: np.ndarray, end: np.ndarray, rng: np.random.Generator) -> list[float]:
-    """A berth pose ``[x, y, psi]`` on the quay edge ``start -> end`` of a CCW outline: parallel to it, the
-    quay on the port side, :data:`QUAY_OFFSET` into the water, at least the approach's reach from its ends."""
-    along = _unit(end - start)
-    inward = np.array([-along[1], along[0]])  # left of a CCW edge in (x, y) is inside
+    """A berth on the quay edge ``start -> end`` at least the approach's reach from its ends."""
     reach = APPROACH_ALONG + CLEAR_RADIUS
-    s = rng.uniform(reach, np.linalg.norm(end - start) - reach)
-    x, y = np.round(start + s * along + QUAY_OFFSET * inward, DECIMALS)
+    return berth_pose(start, end, rng.uniform(reach, np.linalg.norm(end - start) - reach))
+
+
+def berth_pose(start: np.ndarray, end: np.ndarray, along: float) -> list[float]:
+    """The berth pose ``[x, y, psi]`` [m, m, rad] at ``along`` metres from ``start`` on the quay edge
+    ``start -> end`` of a CCW outline: parallel to the edge, the quay on the port side, :data:`QUAY_OFFSET`
+    into the water (as Trondheim's berth sits); the position rounded to :data:`DECIMALS`."""
+    start, end = np.asarray(start, dtype=float), np.asarray(end, dtype=float)
+    direction = _unit(end - start)
+    inward = np.array([-direction[1], direction[0]])  # left of a CCW edge in (x, y) is inside
+    x, y = np.round(start + along * direction + QUAY_OFFSET * inward, DECIMALS)
     heading = math.atan2(inward[1], inward[0]) - math.pi / 2  # port (psi - 90 deg) faces the quay
     return [float(x), float(y), math.remainder(heading, 2 * math.pi)]
 

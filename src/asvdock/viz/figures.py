@@ -299,3 +299,25 @@ def episode_figures(
     paths += save_figure(thruster_figure(trajectory), directory / f"{prefix}thrusters")
     paths += save_figure(reward_figure(trajectory), directory / f"{prefix}rewards")
     return paths
+
+
+def harbour_figure(
+    harbour: Harbour, starts: np.ndarray, vessel: VesselParams | None = None, title: str | None = None
+) -> plt.Figure:
+    """The harbour map (water, obstacles, speed zone, berth rectangles) with the hull berthed at each berth
+    and the start poses ``(K, 3)`` [m, m, rad] of a phase as arrows."""
+    vessel = vessel or load_vessel()
+    extent = np.ptp(harbour.docking_area.vertices, axis=0)
+    fig, ax = plt.subplots(figsize=(7.0, max(4.0, min(10.0, 7.0 * extent[0] / max(extent[1], 1.0)))))
+    draw_harbour(ax, harbour)
+    for berth in harbour.berths:
+        draw_vessel(ax, vessel, berth.pose)
+        ax.annotate(berth.name, (berth.pose[1], berth.pose[0]), fontsize=7, xytext=(4, 4), textcoords="offset points")
+    for start in starts:
+        draw_pose(ax, start, PATH, length=25.0)
+    ax.plot([], [], "o", color=PATH, ms=3, label=f"{len(starts)} starts")
+    ax.plot([], [], color=HULL, lw=6, label="berthed hull")
+    ax.legend(loc="lower right", fontsize=8)
+    ax.set_title(title or harbour.name, fontsize=10)
+    fig.tight_layout()
+    return fig
