@@ -179,7 +179,7 @@ def write_harbours(harbours: list[GeneratedHarbour], out: str | Path) -> list[Pa
 def index_files(count: int, seed: int, family: str) -> list[str]:
     """The files a generation would write (for the check that --out holds none of them)."""
     names = list(FAMILIES) if family == "all" else [family]
-    return [INDEX_FILE, *(f"{names[k % len(names)]}-{seed}-{k:03d}.toml" for k in range(count) if names)]
+    return [INDEX_FILE, *(f"{names[k % len(names)]}-{seed}-{k:03d}.toml" for k in range(count))]
 
 
 def phase_starts(phase: Phase, count: int, seed: int) -> np.ndarray:

@@ -39,6 +39,8 @@ APPROACH_OFF = 60.0
 CLEAR_RADIUS = 47.0
 """[m] The guidance's straight legs keep the hull (radius 42.6 m) in the water between points this far inside
 every edge line."""
+HULL_REACH = 42.0
+"""[m] Half the safety hull's length (1.1 x 38.1 m): the berthed hull's reach along the quay."""
 QUAY_MARGIN = 5.0
 """[m] Every edge line other than the quay is at least this much farther from the berth than the quay."""
 SHIP_GAP = 1.5
@@ -234,7 +236,7 @@ def berth_is_open(water: list[list[float]] | np.ndarray, obstacles: list, pose: 
     approaches = berth + APPROACH_OFF * inward + np.outer([1.0, -1.0], APPROACH_ALONG * heading)
     if np.any(b[None] - approaches @ A.T < CLEAR_RADIUS):
         return False
-    corridor = shapely.MultiPoint([*approaches, berth + 42.0 * heading, berth - 42.0 * heading]).convex_hull
+    corridor = shapely.MultiPoint([*approaches, berth + HULL_REACH * heading, berth - HULL_REACH * heading]).convex_hull
     return not any(corridor.distance(shapely.Polygon(obstacle)) < CLEAR_RADIUS for obstacle in obstacles)
 
 
