@@ -666,6 +666,55 @@ def sweep(
         typer.echo(f"{unfinished} trial(s) unfinished: continue with `asvdock sweep {config} --out {out} --resume`")
 
 
+# --------------------------------------------------------------------------- robustness (issue 30)
+@app.command()
+def robustness(
+    agent: Annotated[str, typer.Argument(help="Agent: shipped name or alias (LP4), agent file or run directory")],
+    phase: Annotated[str | None, typer.Option(help="Phase name or file (default: the agent's phase)")] = None,
+    episodes: Annotated[
+        int, typer.Option(help="Seeded starts, the same for every condition and both controllers")
+    ] = 100,
+    axes: Annotated[
+        str | None,
+        typer.Option(help="Comma-separated axes to sweep (default all: wind,waves,current,combined)"),
+    ] = None,
+    seed: Annotated[int, typer.Option(help="Seed of the start states")] = 0,
+    max_steps: Annotated[int | None, typer.Option(help="Episode length [steps of 1 s] (default: the phase's)")] = None,
+    out: Annotated[str, typer.Option(help="Directory for robustness.csv, robustness.json and the figure")] = (
+        "asvdock-robustness"
+    ),
+    progress: Annotated[bool, typer.Option(help="Show a progress bar")] = True,
+    overwrite: Overwrite = False,
+) -> None:
+    """The agent and the classical controller on the same seeded starts under growing wind, waves, current and
+    all three combined, each onto the quay (docs/robustness.md): success, contact, speed violations and final
+    errors per axis and magnitude, in robustness.csv, robustness.json and robustness.png/svg."""
+    from asvdock.agents.controllers import ControllerError
+    from asvdock.agents.files import AgentFileError
+    from asvdock.evaluation.robustness import ROBUSTNESS_FILES, markdown_table, robustness_sweep
+    from asvdock.util.config import ConfigError
+    from asvdock.util.files import OutputError, prepare_output
+    from asvdock.viz.figures import robustness_figure
+
+    try:
+        prepare_output(out, ROBUSTNESS_FILES, overwrite)
+        result = robustness_sweep(
+            agent, phase, episodes=episodes, seed=seed, axes=axes, max_steps=max_steps, progress=progress
+        )
+    except (AgentFileError, ConfigError, ControllerError, OutputError, FileNotFoundError, ValueError) as error:
+        typer.echo(f"error: {error}", err=True)
+        raise typer.Exit(2) from error
+    rows = result.rows()
+    title = f"{agent} and classical on {result.phase}: {episodes} starts (seed {seed}), disturbances onto the quay"
+    paths = result.write(out, robustness_figure(rows, title))
+    typer.echo(markdown_table(rows))
+    for name, axis in result.settings["axes"].items():
+        if axis["missing"]:
+            typer.echo(f"note: {name}: {axis['missing']}")
+    for path in paths:
+        typer.echo(f"wrote {path}")
+
+
 # --------------------------------------------------------------------------- standard scorecards
 @app.command()
 def benchmark(

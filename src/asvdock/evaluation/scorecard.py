@@ -428,7 +428,7 @@ def run_scorecard(
     card = {
         "format": FORMAT,
         "format_version": FORMAT_VERSION,
-        "agent": _agent_record(controller, ctrl),
+        "agent": agent_record(controller, ctrl),
         "phase": phase_name,
         "position_only": phase_obj.position_only,
         "suite": {
@@ -466,7 +466,7 @@ def _phase_of(controller: str, phase: str | None, suite: Suite) -> str:
     return own
 
 
-def _agent_record(controller: str, ctrl: BatchedController) -> dict[str, Any]:
+def agent_record(controller: str, ctrl: BatchedController) -> dict[str, Any]:
     """Name, kind, file and SHA-256 of the controller (file and hash None for classical and callables)."""
     record: dict[str, Any] = {"name": str(controller), "kind": ctrl.kind, "file": None, "sha256": None}
     text = str(controller).strip()

@@ -10,6 +10,8 @@
   the final errors.
 * :func:`reward_map_figure` — each static reward component of a phase over the harbour for one
   heading at zero speed (thesis figures 4.26 and 4.37).
+* :func:`robustness_figure` — a robustness sweep: success and contact against each disturbance's
+  magnitude, one panel per axis, one colour per controller (docs/robustness.md).
 
 Every function returns a matplotlib figure; :func:`asvdock.chart.plotting.save_figure` writes it.
 """
@@ -281,6 +283,49 @@ def reward_map_figure(
             ax.set_xlim(ys[0], ys[-1])
             ax.set_ylim(xs[0], xs[-1])
     fig.suptitle(f"{phase.name}: reward at rest, heading {heading:.3f} rad", fontsize=10)
+    fig.tight_layout()
+    return fig
+
+
+CONTROLLER_COLOURS = ("#1f4e79", "#c0392b", "#2e8b57", "#8e44ad")
+"""Colours of the controllers of :func:`robustness_figure`, in the order their rows come."""
+
+
+def robustness_figure(rows: list[dict[str, Any]], title: str = "") -> plt.Figure:
+    """One panel per axis of a robustness sweep's rows (:meth:`asvdock.evaluation.robustness.Cell.row`): the
+    success (solid) and contact (dashed) rates [%] of each controller against the axis's magnitude."""
+    axes = list(dict.fromkeys(row["axis"] for row in rows))
+    controllers = list(dict.fromkeys(row["controller"] for row in rows))
+    fig, panels = plt.subplots(1, len(axes), figsize=(3.4 * len(axes) + 0.6, 3.8), sharey=True, squeeze=False)
+    for panel, axis in zip(panels[0], axes, strict=True):
+        for controller, colour in zip(controllers, CONTROLLER_COLOURS, strict=False):
+            mine = [row for row in rows if row["axis"] == axis and row["controller"] == controller]
+            magnitude = [row["magnitude"] for row in mine]
+            panel.plot(
+                magnitude,
+                [100 * row["success_rate"] for row in mine],
+                "o-",
+                ms=4,
+                color=colour,
+                label=f"{controller}: success",
+            )
+            panel.plot(
+                magnitude,
+                [100 * row["contact_rate"] for row in mine],
+                "s--",
+                ms=3,
+                color=colour,
+                alpha=0.7,
+                label=f"{controller}: contact",
+            )
+        unit = next(row["unit"] for row in rows if row["axis"] == axis)
+        panel.set_xlabel(f"{axis} [{unit}]")
+        panel.set_ylim(-3, 103)
+        panel.grid(alpha=0.3)
+    panels[0, 0].set_ylabel("episodes [%]")
+    panels[0, 0].legend(fontsize=7, loc="center left")
+    if title:
+        fig.suptitle(title, fontsize=10)
     fig.tight_layout()
     return fig
 
