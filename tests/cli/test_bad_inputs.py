@@ -74,6 +74,11 @@ def _earlier_result(folder: Path) -> None:
     (folder / "out" / "metrics.csv").write_text("episode\n")
 
 
+def _earlier_robustness(folder: Path) -> None:
+    (folder / "out").mkdir()
+    (folder / "out" / "robustness.csv").write_text("axis\n")
+
+
 def _harbour_case(old: str, new: str):
     """A phase in a copy of the bundled basin harbour with ``old`` replaced by ``new``."""
 
@@ -290,6 +295,17 @@ CASES = {
     "compare-bad-phase": (["compare", "classical", "--phase", "LP44"], None, "did you mean"),
     "compare-bad-algorithm": (["compare", "algorithms", "--algos", "a2c", "--out", "{tmp}/c"], None, "a2c"),
     "explain-bad-method": (["explain", "LP4", "--method", "lime"], None, "lime"),
+    "robustness-unknown-agent": (["robustness", "LP9", "--phase", "LP4"], None, "cannot load agent 'LP9'"),
+    "robustness-bad-phase": (["robustness", "LP4", "--phase", "LP44"], None, "unknown phase 'LP44': did you mean"),
+    "robustness-no-episodes": (["robustness", "LP4", "--episodes", "0"], None, "--episodes must be at least 1"),
+    "robustness-unknown-axis": (["robustness", "LP4", "--axes", "wind,wavs"], None, "did you mean 'waves'"),
+    "robustness-planned-axis": (["robustness", "LP4", "--axes", "model_error"], None, "not available yet"),
+    "robustness-classical-as-agent": (["robustness", "classical", "--phase", "LP4"], None, "give an agent"),
+    "robustness-out-holds-a-result": (
+        ["robustness", "LP4", "--out", "{tmp}/out"],
+        _earlier_robustness,
+        "--overwrite",
+    ),
 }
 
 

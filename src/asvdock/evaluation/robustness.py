@@ -140,6 +140,8 @@ class Axis:
     """A named disturbance swept from calm (magnitude 0) upwards."""
 
     name: str
+    quantity: str
+    """What the magnitude is, in words (the figure's axis label)."""
     unit: str
     """Unit of the magnitude (``-`` for a scale)."""
     magnitudes: tuple[float, ...]
@@ -152,7 +154,13 @@ class Axis:
 
     def describe(self) -> dict[str, Any]:
         """The axis as robustness.json records it."""
-        return {"unit": self.unit, "magnitudes": list(self.magnitudes), "rule": self.rule, "missing": self.missing}
+        return {
+            "quantity": self.quantity,
+            "unit": self.unit,
+            "magnitudes": list(self.magnitudes),
+            "rule": self.rule,
+            "missing": self.missing,
+        }
 
 
 AXES: dict[str, Axis] = {
@@ -160,6 +168,7 @@ AXES: dict[str, Axis] = {
     for axis in (
         Axis(
             "wind",
+            "mean wind speed V_w",
             "m/s",
             (0.0, 2.5, 5.0, 7.5, 10.0, 15.0, 20.0),
             f"mean wind V_w onto the quay with gusts sigma = {GUST_INTENSITY} V_w (correlation time 30 s)",
@@ -167,6 +176,7 @@ AXES: dict[str, Axis] = {
         ),
         Axis(
             "waves",
+            "significant wave height Hs",
             "m",
             (0.0, 0.25, 0.5, 1.0, 1.5, 2.0),
             f"mean wave drift of a sea state of height Hs onto the quay, Tp = {PEAK_PERIOD_FACTOR:g} sqrt(Hs) s",
@@ -174,6 +184,7 @@ AXES: dict[str, Axis] = {
         ),
         Axis(
             "current",
+            "current speed",
             "m/s",
             (0.0, 0.05, 0.1, 0.15, 0.25, 0.35, 0.5),
             "constant current onto the quay",
@@ -181,6 +192,7 @@ AXES: dict[str, Axis] = {
         ),
         Axis(
             "combined",
+            "scale of the combined condition",
             "-",
             (0.0, 0.1, 0.2, 0.3, 0.5, 0.75, 1.0),
             "scale s of wind 10 s m/s with its gusts, Hs 1 s m and current 0.25 s m/s, all onto the quay",

@@ -35,6 +35,7 @@ from asvdock.chart.plotting import (
     save_figure,
 )
 from asvdock.evaluation.metrics import Trajectory
+from asvdock.evaluation.robustness import AXES
 from asvdock.model.harbour import Harbour
 from asvdock.model.vessel import VesselParams, load_vessel
 from asvdock.sim.phase import Phase, load_phase
@@ -319,7 +320,8 @@ def robustness_figure(rows: list[dict[str, Any]], title: str = "") -> plt.Figure
                 label=f"{controller}: contact",
             )
         unit = next(row["unit"] for row in rows if row["axis"] == axis)
-        panel.set_xlabel(f"{axis} [{unit}]")
+        panel.set_title(axis, fontsize=10)
+        panel.set_xlabel(f"{AXES[axis].quantity} [{unit}]", fontsize=9)
         panel.set_ylim(-3, 103)
         panel.grid(alpha=0.3)
     panels[0, 0].set_ylabel("episodes [%]")
