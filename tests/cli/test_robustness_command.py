@@ -17,7 +17,7 @@ def test_robustness_writes_its_files_and_keeps_them_without_overwrite(tmp_path):
     assert sorted(path.name for path in out.iterdir()) == sorted(ROBUSTNESS_FILES)
     lines = (out / "robustness.csv").read_text().splitlines()
     assert len(lines) == 1 + 2 * len(AXES["current"].magnitudes)
-    assert "| current | 0.5 m/s | classical |" in first.output
+    assert "| current | 0.5 m/s | " in first.output and "classical success" in first.output
     before = {path.name: path.read_bytes() for path in out.iterdir()}
     again = CliRunner().invoke(app, ["robustness", "LP4", *QUICK, "--out", str(out)])
     assert again.exit_code == 2 and "--overwrite" in again.output

@@ -390,17 +390,26 @@ def robustness_sweep(
 
 
 def markdown_table(rows: list[dict[str, Any]]) -> str:
-    """The sweep as a markdown table: per axis and magnitude, each controller's success (with its 95 %
-    interval), contact and speed-violation rates and median final position error [m]."""
-    lines = [
-        "| axis | magnitude | controller | success (95 % CI) | contact | speed violation | median final d_d [m] |",
-        "|---|---:|---|---:|---:|---:|---:|",
-    ]
-    for r in rows:
-        lines.append(
-            f"| {r['axis']} | {r['magnitude']:g} {r['unit']} | {r['controller']} | "
-            f"{100 * r['success_rate']:.0f} % ({100 * r['success_ci95_low']:.0f}-{100 * r['success_ci95_high']:.0f}) "
-            f"| {100 * r['contact_rate']:.0f} % | {100 * r['violation_rate']:.0f} % | "
-            f"{r['median_final_position_error_m']:.2f} |"
-        )
+    """The sweep as a markdown table, one line per axis and magnitude with the controllers side by side: each
+    one's success rate (95 % Wilson interval), contact and speed-violation rates [%] and median final
+    position error d_d [m]."""
+    controllers = list(dict.fromkeys(r["controller"] for r in rows))
+    header = ["axis", "magnitude"]
+    for name in controllers:
+        header += [f"{name} success (95 % CI)", f"{name} contact", f"{name} speeding", f"{name} median d_d [m]"]
+    lines = ["| " + " | ".join(header) + " |", "|---|---:|" + "---:|" * (4 * len(controllers))]
+    points = list(dict.fromkeys((r["axis"], r["magnitude"]) for r in rows))
+    for axis, magnitude in points:
+        same = {r["controller"]: r for r in rows if (r["axis"], r["magnitude"]) == (axis, magnitude)}
+        cells = [axis, f"{magnitude:g} {same[controllers[0]]['unit']}"]
+        for name in controllers:
+            r = same[name]
+            low, high = 100 * r["success_ci95_low"], 100 * r["success_ci95_high"]
+            cells += [
+                f"{100 * r['success_rate']:.0f} % ({low:.0f}-{high:.0f})",
+                f"{100 * r['contact_rate']:.0f} %",
+                f"{100 * r['violation_rate']:.0f} %",
+                f"{r['median_final_position_error_m']:.2f}",
+            ]
+        lines.append("| " + " | ".join(cells) + " |")
     return "\n".join(lines)
