@@ -63,7 +63,7 @@ GUST_INTENSITY = 0.15
 typical near the sea surface); the gusts keep the model's correlation time of 30 s."""
 PEAK_PERIOD_FACTOR = 4.0
 """[s / sqrt(m)] The peak period Tp = 4 sqrt(Hs) of a sea state of significant height Hs: inside the range
-3.6 <= Tp / sqrt(Hs) <= 5 where DNV-RP-C205 (sec. 3.5.5) finds the JONSWAP spectrum a reasonable model, the
+3.6 <= Tp / sqrt(Hs) <= 5 where DNV-RP-C205 finds the JONSWAP spectrum a reasonable model, the
 short, steep seas of a fetch-limited harbour. Recorded; the mean-drift model does not use Tp."""
 COMBINED = {"wind_speed_m_s": 10.0, "wave_height_m": 1.0, "current_speed_m_s": 0.25}
 """The issue's combined condition at scale 1 (gusts by :data:`GUST_INTENSITY`, Tp by :data:`PEAK_PERIOD_FACTOR`)."""
