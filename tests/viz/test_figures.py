@@ -15,6 +15,7 @@ from asvdock.viz.figures import (
     outcome,
     reward_map,
     reward_map_figure,
+    robustness_figure,
     summary_figure,
     trajectory_figure,
 )
@@ -86,3 +87,17 @@ def test_reward_map_of_a_variant_with_motion_terms_shows_its_static_terms(base, 
 def test_reward_map_figure(tmp_path):
     paths = save_figure(reward_map_figure("LP2-a", spacing=10.0), tmp_path / "reward-map")
     assert_image(paths[0], (456, 1296))  # 3 panels (r_obs, r_fa, sum) of 3.6 x 3.8 inch
+
+
+def test_robustness_figure_has_one_panel_per_axis_with_both_controllers():
+    rows = [
+        {"axis": axis, "unit": unit, "magnitude": m, "controller": c, "success_rate": 1 - m / 20, "contact_rate": 0.1}
+        for axis, unit in (("wind", "m/s"), ("current", "m/s"))
+        for m in (0.0, 10.0)
+        for c in ("LP4", "classical")
+    ]
+    figure = robustness_figure(rows, "title")
+    panels = [ax for ax in figure.axes if ax.get_title()]
+    assert [ax.get_title() for ax in panels] == ["wind", "current"]
+    assert panels[0].get_xlabel() == "mean wind speed V_w [m/s]"
+    assert all(len(ax.lines) == 4 for ax in panels)  # success and contact of two controllers
