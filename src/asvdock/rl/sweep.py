@@ -33,10 +33,13 @@ import tempfile
 import time
 from dataclasses import asdict, dataclass, field, fields
 from pathlib import Path
-from typing import Any
+from typing import Annotated, Any, Literal
 
-from asvdock.util.config import ConfigError, deep_merge, read_toml
+from pydantic import ConfigDict, Field, StrictFloat, StrictInt, StrictStr, model_validator, with_config
+
+from asvdock.util.config import ConfigError, closest_name, deep_merge, read_toml
 from asvdock.util.files import write_text_atomically
+from asvdock.util.schema import StrictModel, field_error, validated
 
 DISTRIBUTIONS = ("grid", "choice", "uniform", "loguniform", "randint")
 """Search distributions: grid and choice take a list; uniform, loguniform [low, high] (floats);
@@ -90,64 +93,97 @@ class SearchParam:
         return self.values[0]
 
 
+AtLeastOne = Annotated[StrictInt, Field(ge=1)]
+
+
+@with_config(ConfigDict(extra="forbid", allow_inf_nan=False))
 @dataclass
 class TuneSettings:
-    """The ``[tune]`` table."""
+    """The ``[tune]`` table; its schema is its fields' types and bounds (checked by pydantic)."""
 
-    metric: str = "success_rate"
+    metric: Literal[METRICS] = "success_rate"  # type: ignore[valid-type]
     """Reported metric the searcher and scheduler optimise (one of METRICS)."""
-    mode: str = "max"
+    mode: Literal["max", "min"] = "max"
     """max or min."""
-    num_samples: int = 1
+    num_samples: AtLeastOne = 1
     """Samples of the search space (with searcher grid: repeats of the whole grid)."""
-    searcher: str = "grid"
+    searcher: Literal[SEARCHERS] = "grid"  # type: ignore[valid-type]
     """grid (Ray's grid/random variant generator) or optuna (TPE; no grid distributions)."""
-    scheduler: str = "none"
+    scheduler: Literal[SCHEDULERS] = "none"  # type: ignore[valid-type]
     """asha, median (median stopping rule) or none."""
-    chunks: int = 4
+    chunks: AtLeastOne = 4
     """Training segments per trial; one evaluation and report after each."""
-    eval_episodes: int = 20
+    eval_episodes: AtLeastOne = 20
     """Seeded evaluation episodes per report."""
-    eval_seed: int = 12345
+    eval_seed: Annotated[StrictInt, Field(ge=0)] = 12345
     """Seed of the evaluation starts (the same for every trial and chunk)."""
-    eval_max_steps: int | None = None
+    eval_max_steps: AtLeastOne | None = None
     """Evaluation episode length [s]; None = the training's max_episode_steps or the phase's."""
-    grace_period: int = 1
+    grace_period: AtLeastOne = 1
     """Chunks before a trial may be stopped early."""
-    reduction_factor: int = 2
+    reduction_factor: Annotated[StrictInt, Field(ge=2)] = 2
     """ASHA's halving rate."""
-    min_samples_required: int = 3
+    min_samples_required: AtLeastOne = 3
     """Median stopping: trials needed before comparing."""
-    max_concurrent: int | None = None
+    max_concurrent: AtLeastOne | None = None
     """Trials running at once; None = as many as the CPUs allow."""
-    searcher_seed: int | None = 0
+    searcher_seed: StrictInt | None = 0
     """Seed of Optuna's sampler or the random variant generator."""
-    name: str = "sweep"
+    name: StrictStr = "sweep"
     """Ray experiment name (folder under storage_path)."""
-    storage_path: str | None = None
+    storage_path: StrictStr | None = None
     """Where Ray keeps results and experiment state: a shared folder or s3://... on a cluster;
     None = OUT/ray."""
 
     def validate(self, steps: int) -> None:
-        if self.metric not in METRICS:
-            raise ConfigError(f"tune.metric: '{self.metric}' is not one of {', '.join(METRICS)}")
-        if self.mode not in ("max", "min"):
-            raise ConfigError(f"tune.mode: must be max or min, got '{self.mode}'")
-        if self.searcher not in SEARCHERS:
-            raise ConfigError(f"tune.searcher: '{self.searcher}' is not one of {', '.join(SEARCHERS)}")
-        if self.scheduler not in SCHEDULERS:
-            raise ConfigError(f"tune.scheduler: '{self.scheduler}' is not one of {', '.join(SCHEDULERS)}")
-        for name in ("num_samples", "chunks", "eval_episodes", "grace_period", "min_samples_required"):
-            if getattr(self, name) < 1:
-                raise ConfigError(f"tune.{name}: must be at least 1, got {getattr(self, name)}")
-        if self.reduction_factor < 2:
-            raise ConfigError(f"tune.reduction_factor: must be at least 2, got {self.reduction_factor}")
+        """The rules between the settings and the training budget (the types and bounds are the schema's)."""
         if self.chunks > steps:
             raise ConfigError(f"tune.chunks: {self.chunks} chunks do not fit in train.steps = {steps}")
         if self.scheduler != "none" and self.grace_period > self.chunks:
             raise ConfigError(f"tune.grace_period: {self.grace_period} exceeds tune.chunks = {self.chunks}")
-        if self.max_concurrent is not None and self.max_concurrent < 1:
-            raise ConfigError(f"tune.max_concurrent: must be at least 1, got {self.max_concurrent}")
+
+
+Number = StrictInt | StrictFloat
+
+
+class Distribution(StrictModel):
+    """A searched value's distribution: exactly one of its keys (:data:`DISTRIBUTIONS`)."""
+
+    grid: list[Any] | None = Field(None, min_length=1)
+    choice: list[Any] | None = Field(None, min_length=1)
+    uniform: tuple[Number, Number] | None = None
+    loguniform: tuple[Annotated[Number, Field(gt=0)], Annotated[Number, Field(gt=0)]] | None = None
+    randint: tuple[StrictInt, StrictInt] | None = None
+
+    @model_validator(mode="after")
+    def _one_distribution(self) -> Distribution:
+        given = [kind for kind in DISTRIBUTIONS if getattr(self, kind) is not None]
+        if len(given) != 1:
+            raise ValueError(f"give exactly one of {', '.join(DISTRIBUTIONS)}, got {given}")
+        if given[0] in ("uniform", "loguniform", "randint"):
+            low, high = getattr(self, given[0])
+            if not low < high:
+                raise ValueError(f"{given[0]}: low must be below high, got {[low, high]}")
+        return self
+
+    @property
+    def kind(self) -> str:
+        return next(kind for kind in DISTRIBUTIONS if getattr(self, kind) is not None)
+
+    @property
+    def values(self) -> tuple[Any, ...]:
+        """The list of grid and choice; the floats [low, high] of uniform and loguniform; randint's ints."""
+        values = getattr(self, self.kind)
+        return tuple(float(v) for v in values) if self.kind in ("uniform", "loguniform") else tuple(values)
+
+
+class SweepFile(StrictModel):
+    """A sweep file's tables; ``[train]`` is checked as a :class:`~asvdock.rl.config.TrainConfig`, ``[search]``
+    leaf by leaf as :class:`Distribution`, ``[tune]`` as :class:`TuneSettings`."""
+
+    train: dict[str, Any]
+    search: dict[str, Any] = {}
+    tune: dict[str, Any] = {}
 
 
 @dataclass
@@ -179,93 +215,61 @@ class SweepConfig:
 
 
 def load_sweep_config(path: str | Path, trials: int | None = None) -> SweepConfig:
-    """Read and validate a sweep file; ``trials`` overrides ``tune.num_samples``."""
+    """Read and validate a sweep file; ``trials`` overrides ``tune.num_samples``. Errors name the file and
+    the dotted field."""
     path = Path(path)
-    table = read_toml(path)
-    unknown = set(table) - {"train", "search", "tune"}
-    if unknown:
-        raise ConfigError(f"{path}: unknown table(s) {sorted(unknown)}; a sweep file has [train], [search], [tune]")
-    if "train" not in table:
-        raise ConfigError(f"{path}: missing the [train] table (the base training config)")
-    train = _absolute_paths(dict(table["train"]), path.parent)
-    search = parse_search(table.get("search", {}))
-    tune_table = dict(table.get("tune", {}))
-    known = {f.name for f in fields(TuneSettings)}
-    bad = set(tune_table) - known
-    if bad:
-        raise ConfigError(f"{path}: unknown [tune] field(s) {sorted(bad)}; known: {sorted(known)}")
+    where = str(path)
+    file = validated(SweepFile, read_toml(path), where)
+    train = _absolute_paths(dict(file.train), path.parent)
+    search = parse_search(file.search, where=where)
+    tune_table = dict(file.tune)
     if trials is not None:
         tune_table["num_samples"] = trials
-    config = SweepConfig(train, search, TuneSettings(**tune_table))
-    validate_sweep(config)
+    config = SweepConfig(train, search, validated(TuneSettings, tune_table, where, at=("tune",)))
+    validate_sweep(config, where)
     return config
 
 
-def parse_search(table: dict[str, Any], prefix: tuple[str, ...] = ()) -> list[SearchParam]:
-    """Turn the nested ``[search]`` table into :class:`SearchParam` s (a table with one
-    distribution key is a leaf; any other table is descended)."""
+def parse_search(table: dict[str, Any], prefix: tuple[str, ...] = (), where: str = "") -> list[SearchParam]:
+    """Turn the nested ``[search]`` table into :class:`SearchParam` s (a table with a distribution key is a
+    leaf, checked as a :class:`Distribution`; any other table is descended)."""
     params = []
     for key, value in table.items():
         path = (*prefix, key)
-        where = "search." + ".".join(path)
         if not isinstance(value, dict):
-            raise ConfigError(f"{where}: expected a distribution table such as {{grid = [0, 1]}}, got {value!r}")
-        kinds = [k for k in value if k in DISTRIBUTIONS]
-        if not kinds:
-            params.extend(parse_search(value, path))
+            message = f"expected a distribution table such as {{grid = [0, 1]}}, got {value!r}"
+            raise field_error(where, ("search", *path), message)
+        if not any(kind in value for kind in DISTRIBUTIONS):
+            params.extend(parse_search(value, path, where))
             continue
-        if len(value) != 1:
-            raise ConfigError(f"{where}: give exactly one of {', '.join(DISTRIBUTIONS)}, got {sorted(value)}")
-        params.append(_search_param(path, kinds[0], value[kinds[0]], where))
+        distribution = validated(Distribution, value, where, at=("search", *path))
+        params.append(SearchParam(path, distribution.kind, distribution.values))
     return params
 
 
-def _search_param(path: tuple[str, ...], kind: str, values: Any, where: str) -> SearchParam:
-    if not isinstance(values, list) or not values:
-        raise ConfigError(f"{where}.{kind}: expected a non-empty list, got {values!r}")
-    if kind in ("uniform", "loguniform", "randint"):
-        if len(values) != 2 or not all(isinstance(v, int | float) and not isinstance(v, bool) for v in values):
-            raise ConfigError(f"{where}.{kind}: expected [low, high] numbers, got {values!r}")
-        low, high = values
-        if not low < high:
-            raise ConfigError(f"{where}.{kind}: low must be below high, got {values!r}")
-        if kind == "loguniform" and low <= 0:
-            raise ConfigError(f"{where}.loguniform: bounds must be positive, got {values!r}")
-        if kind == "randint" and not all(isinstance(v, int) for v in values):
-            raise ConfigError(f"{where}.randint: bounds must be integers, got {values!r}")
-        if kind != "randint":
-            values = [float(low), float(high)]
-    return SearchParam(path, kind, tuple(values))
-
-
-def validate_sweep(config: SweepConfig) -> None:
+def validate_sweep(config: SweepConfig, where: str = "") -> None:
     """Check the search paths, the Tune settings and one example trial config (TrainConfig and its phase)."""
     from asvdock.rl.config import TrainConfig, config_phase, resolved_settings
 
+    validated(TrainConfig, config.train, where, at=("train",))
     known = {f.name for f in fields(TrainConfig)}
-    unknown = set(config.train) - known
-    if unknown:
-        raise ConfigError(f"train: unknown field(s) {sorted(unknown)}; known: {sorted(known)}")
     names = [p.name for p in config.search]
     for param in config.search:
+        loc = ("search", param.name)
         if param.path[0] not in known:
-            raise ConfigError(f"search.{param.name}: '{param.path[0]}' is not a TrainConfig field")
+            close = closest_name(param.path[0], known)
+            hint = f"; did you mean '{close}'?" if close else ""
+            raise field_error(where, loc, f"'{param.path[0]}' is not a TrainConfig field{hint}")
         if len(param.path) > 1 and param.path[0] not in TABLE_FIELDS:
-            raise ConfigError(f"search.{param.name}: only {', '.join(TABLE_FIELDS)} are tables")
+            raise field_error(where, loc, f"only {', '.join(TABLE_FIELDS)} are tables")
         if param.kind == "grid" and config.tune.searcher != "grid":
-            raise ConfigError(
-                f"search.{param.name}: grid needs tune.searcher = 'grid' (Optuna samples; use choice instead)"
-            )
+            raise field_error(where, loc, "grid needs tune.searcher = 'grid' (Optuna samples; use choice instead)")
         if any(other != param.name and other.startswith(param.name + ".") for other in names):
-            raise ConfigError(f"search.{param.name}: searched both as a value and as a table")
-    example = config.example_config()
-    try:
-        train_config = TrainConfig(**example)
-        train_config.validate()
-        resolved_settings(train_config)
-        config_phase(train_config)
-    except TypeError as error:
-        raise ConfigError(f"train: {error}") from error
+            raise field_error(where, loc, "searched both as a value and as a table")
+    train_config = validated(TrainConfig, config.example_config(), where, at=("train",))
+    train_config.validate()
+    resolved_settings(train_config)
+    config_phase(train_config)
     config.tune.validate(train_config.steps)
     if config.tune.metric == "mean_return" and any(p.path[:2] == ("phase_overrides", "reward") for p in config.search):
         raise ConfigError("tune.metric: mean_return is not comparable across reward weights; use success_rate")
