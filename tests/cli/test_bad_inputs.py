@@ -144,6 +144,16 @@ CASES = {
         _text("p.toml", 'extends = "LP4"\nshielded = "false"\n'),
         "shielded: must be true or false",
     ),
+    "phase-target-on-land": (
+        ["evaluate", "LP4", "--phase", "{tmp}/p.toml", *QUICK],
+        _text("p.toml", 'extends = "LP4"\nharbour = "basin"\n[target]\npose = [650.0, 100.0, 0.0]\n'),
+        r"p.toml: target.pose: the target \(650, 100\) is on land",
+    ),
+    "phase-range-reversed": (
+        ["evaluate", "LP4", "--phase", "{tmp}/p.toml", *QUICK],
+        _text("p.toml", 'extends = "LP4"\n[start]\nsurge = [2.0, 1.0]\n'),
+        "start.surge: lower bound 2.0 exceeds upper bound 1.0",
+    ),
     # harbours
     "harbour-misspelt-key": (
         HARBOUR_RUN,
@@ -211,6 +221,16 @@ CASES = {
         "start state 0 contains NaN or infinity",
     ),
     "compare-without-phase": (["compare", "classical", "--episodes", "2"], None, "needs a phase"),
+    "sweep-misspelt-tune-field": (
+        ["sweep", "{tmp}/s.toml", "--out", "{tmp}/s"],
+        _text("s.toml", '[train]\nphase = "LP1-eta"\nsteps = 2048\n[tune]\nchunkz = 2\n'),
+        "s.toml: tune.chunkz: unknown field; did you mean 'chunks'",
+    ),
+    "train-config-number-as-boolean": (
+        ["train", "--config", "{tmp}/c.toml", "--out", "{tmp}/run"],
+        _text("c.toml", 'phase = "LP1-eta"\nkeep_agents = 1\n'),
+        "c.toml: keep_agents: must be true or false, got 1",
+    ),
     "sweep-missing-file": (["sweep", "{tmp}/none.toml", "--out", "{tmp}/s"], None, "none.toml: no such file"),
     "explain-unknown-agent": (["explain", "LP9-v1"], None, "no shipped agent 'LP9-v1'"),
     "dock-phase-without-an-agent": (["dock", "--phase", "LP4-near-field"], None, "try --controller classical"),
