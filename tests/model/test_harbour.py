@@ -200,7 +200,7 @@ def test_a_harbour_needs_water_and_a_berth(tmp_path):
     with pytest.raises(ConfigError, match=r"dry.toml: missing field 'water' \(or its former name 'docking_area'\)"):
         load_harbour(path)
     path.write_text("berths = []\n" + GOOD.replace("[[berths]]\npose = [700.0, 529.5, -0.11635528346628864]", ""))
-    with pytest.raises(ConfigError, match=r"dry\.toml: berths: List should have at least 1 item"):
+    with pytest.raises(ConfigError, match=r"dry\.toml: berths: must hold at least 1 item, got 0"):
         load_harbour(path)
 
 

@@ -123,7 +123,8 @@ def _error_in_words(detail: dict[str, Any], where: str, loc: tuple) -> ConfigErr
     if kind in ("too_short", "too_long"):
         limit = detail["ctx"]["min_length" if kind == "too_short" else "max_length"]
         words = "at least" if kind == "too_short" else "at most"
-        return field_error(where, loc, f"must hold {words} {limit} items, got {detail['ctx']['actual_length']}")
+        items = "item" if limit == 1 else "items"
+        return field_error(where, loc, f"must hold {words} {limit} {items}, got {detail['ctx']['actual_length']}")
     if kind in BOUND_WORDS:
         (bound,) = detail["ctx"].values()
         return field_error(where, loc, f"must be {BOUND_WORDS[kind]} {bound}, got {detail['input']!r}")
