@@ -25,6 +25,22 @@ Waves = Annotated[
     typer.Option(help="Sea state: HS [m] TP [s] DIRECTION [deg, towards]; its mean wave drift"),
 ]
 """The --overwrite option of every command that writes results into --out (refused otherwise)."""
+Gnss = Annotated[
+    float | None,
+    typer.Option(help="GNSS position noise: SIGMA [m] per axis; puts the observer in the loop (docs/model.md)"),
+]
+GnssBias = Annotated[
+    tuple[float, float] | None,
+    typer.Option(help="GNSS bias, a Gauss-Markov drift: SIGMA [m] per axis, TIME_CONSTANT [s]"),
+]
+GnssDropout = Annotated[
+    tuple[float, float] | None,
+    typer.Option(help="GNSS dropouts: PROBABILITY per step [0-1], MEAN_DURATION [s]; the last fix is held"),
+]
+HeadingNoise = Annotated[float | None, typer.Option(help="Heading noise: SIGMA [deg] (degrees, not radians)")]
+HeadingBias = Annotated[
+    float | None, typer.Option(help="Compass offset drawn per episode: SIGMA [deg] (degrees, not radians)")
+]
 
 
 @app.callback()
@@ -197,6 +213,11 @@ def evaluate(
     wind: Wind = None,
     gust: Gust = 0.0,
     waves: Waves = None,
+    gnss: Gnss = None,
+    gnss_bias: GnssBias = None,
+    gnss_dropout: GnssDropout = None,
+    heading_noise: HeadingNoise = None,
+    heading_bias: HeadingBias = None,
     overwrite: Overwrite = False,
 ) -> None:
     """Evaluate a controller over seeded episodes (batched); write metrics.json and metrics.csv and print a table."""
@@ -220,6 +241,7 @@ def evaluate(
         ctrl, phase_obj = _controller_and_phase(controller, phase)
         options = {"current": current_rad, "max_steps": max_steps, "sse": compensation, "shield": shield}
         options["disturbances"] = _disturbances(wind, gust, waves)
+        options["sensing"] = _sensing(gnss, gnss_bias, gnss_dropout, heading_noise, heading_bias)
         options |= {"fender_speed": fender_speed, "criteria": criteria, "keep": 1}
         if thesis_states and starts_file:
             raise ValueError("--thesis-states and --starts-file each choose the starts: give one")
@@ -396,6 +418,28 @@ def _disturbances(wind, gust: float, waves) -> dict[str, float] | None:
     return settings or None
 
 
+def _sensing(gnss, gnss_bias, gnss_dropout, heading_noise, heading_bias) -> dict[str, float] | None:
+    """The --gnss, --gnss-bias, --gnss-dropout, --heading-noise and --heading-bias options as sensing settings
+    (:class:`asvdock.model.sensing.Sensing`: m, s, deg); None where none is given. A bad value is a one-line
+    error naming the option."""
+    from asvdock.model.sensing import sensing_from
+
+    given = {
+        "--gnss": {"gnss_sigma_m": gnss} if gnss is not None else {},
+        "--gnss-bias": dict(zip(("gnss_bias_sigma_m", "gnss_bias_time_constant_s"), gnss_bias or (), strict=False)),
+        "--gnss-dropout": dict(
+            zip(("gnss_dropout_probability", "gnss_dropout_duration_s"), gnss_dropout or (), strict=False)
+        ),
+        "--heading-noise": {"heading_sigma_deg": heading_noise} if heading_noise is not None else {},
+        "--heading-bias": {"heading_bias_sigma_deg": heading_bias} if heading_bias is not None else {},
+    }
+    settings: dict[str, float] = {}
+    for option, values in given.items():
+        sensing_from(values, where=option)  # ConfigError "--gnss: gnss_sigma_m: must be at least 0.0, got -1.0"
+        settings |= values
+    return settings or None
+
+
 FIGURE_FILES = ("summary.png", "summary.svg")
 """Figures an evaluation with --figures writes (beside the first episode's, named episode0-*)."""
 
@@ -492,6 +536,11 @@ def dock(
     wind: Wind = None,
     gust: Gust = 0.0,
     waves: Waves = None,
+    gnss: Gnss = None,
+    gnss_bias: GnssBias = None,
+    gnss_dropout: GnssDropout = None,
+    heading_noise: HeadingNoise = None,
+    heading_bias: HeadingBias = None,
     overwrite: Overwrite = False,
 ) -> None:
     """Dock the ship once (by default the bundled LP5 agent from the thesis's sea start); print its metrics and
@@ -520,6 +569,7 @@ def dock(
             shield=shield,
             keep=1,
             disturbances=_disturbances(wind, gust, waves),
+            sensing=_sensing(gnss, gnss_bias, gnss_dropout, heading_noise, heading_bias),
         )
     except ControllerError as error:
         hint = "" if controller else f"\nno bundled docking agent '{name}' is available yet; try --controller classical"

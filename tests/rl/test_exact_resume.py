@@ -129,8 +129,18 @@ def _crashed_after_middle(run: Path) -> None:
         "LP1-eta",
         {"shielded": True},  # LP3 with the contact shield (its own generator and per-vessel state)
         {"disturbances": {"wind_speed": 5.0, "gust_sigma": 1.0, "current_sigma": 0.1, "wave_height": 0.5}},
+        {  # the sensors, the observer and the estimate's f_a rate (LP3 observes no f_a: LP1-a's SV2 does)
+            "observations": ["SV2"],
+            "sensing": {
+                "gnss_sigma_m": 0.5,
+                "gnss_bias_sigma_m": 0.3,
+                "gnss_dropout_probability": 0.05,
+                "heading_sigma_deg": 0.5,
+                "heading_bias_sigma_deg": 0.2,
+            },
+        },
     ],
-    ids=["LP1-eta", "LP3-shielded", "LP3-disturbed"],
+    ids=["LP1-eta", "LP3-shielded", "LP3-disturbed", "LP3-sensing"],
 )
 def test_an_env_restored_from_its_state_steps_exactly_as_the_original(phase):
     if isinstance(phase, dict):

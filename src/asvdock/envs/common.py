@@ -10,6 +10,7 @@ from gymnasium import spaces
 
 from asvdock.model.disturbances import Disturbances, disturbances_from
 from asvdock.model.harbour import Harbour, load_harbour
+from asvdock.model.sensing import Sensing, sensing_from
 from asvdock.model.vessel import VesselParams, load_vessel
 from asvdock.safety import ContactShield
 from asvdock.sim.observations import FEATURES
@@ -31,12 +32,15 @@ def build_simulator(
     current: tuple[float, float] | None,
     vessel: str | Path | VesselParams | None,
     disturbances: Disturbances | dict | None = None,
+    sensing: Sensing | dict | None = None,
 ) -> DockingSimulator:
     """The batched core for a phase given by name, file or object, with scene overrides; ``harbour`` may
     be a list: then each episode is in one of them (``DockingSimulator(harbours=...)``), the phase in the
     first. A contact shield is attached where the phase needs one (as ``asvdock.safety.shielded_simulator``).
     ``disturbances``: wind, waves and a varying current (:class:`asvdock.model.disturbances.Disturbances` or a
-    mapping of its fields: m/s, s, m, rad), instead of the phase's ``[disturbances]``; ``None``: the phase's."""
+    mapping of its fields: m/s, s, m, rad), instead of the phase's ``[disturbances]``; ``None``: the phase's.
+    ``sensing``: GNSS and heading errors with the observer in the loop (:class:`asvdock.model.sensing.Sensing`
+    or a mapping of its fields: m, s, deg as the keys say), instead of the phase's ``[sensing]``."""
     if not isinstance(vessel, VesselParams):
         vessel = load_vessel(vessel)
     harbours = None
@@ -57,7 +61,10 @@ def build_simulator(
             )
         current = (speed, direction)
     disturbances = disturbances_from(disturbances)  # ValueError naming the key and its unit
-    simulator = DockingSimulator(phase, num_vessels, vessel, current, harbours=harbours, disturbances=disturbances)
+    sensing = sensing_from(sensing)  # a one-line ConfigError naming the key
+    simulator = DockingSimulator(
+        phase, num_vessels, vessel, current, harbours=harbours, disturbances=disturbances, sensing=sensing
+    )
     if simulator.needs_shield:
         simulator.attach_shield(ContactShield(simulator))
     return simulator

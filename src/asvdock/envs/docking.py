@@ -32,6 +32,14 @@ Every reward component (``r_obs``, ``r_dd`` ...), ``d_d``, ``d_d_dot``, ``psi_ti
 ``l``, ``h``, ``d_obs`` (and ``f_a`` where computed), the true pose ``eta`` [m, m, rad],
 body velocity over ground ``nu`` and the applied physical action ``action`` [kN, kN, kN, rad, rad].
 
+## Sensing
+``gymnasium.make(..., sensing={"gnss_sigma_m": 0.5, "heading_sigma_deg": 0.5})`` (keys of
+:class:`asvdock.model.sensing.Sensing`, or a phase's ``[sensing]`` table) puts noisy GNSS and heading
+sensors and a passive observer in the loop: the observation is then computed from the estimated pose and
+velocity, while the reward, the episode's end and ``info``'s ``eta`` and ``nu`` stay the truth's; ``info``
+adds ``estimate_eta``, ``estimate_nu``, ``estimate_error_m`` [m], ``estimate_heading_error`` [rad] and
+``gnss_dropout``. The reward uses the true state (it is a training signal; the agent never sees it).
+
 ## Version history
 - v0: the thesis model as restored in docs/model.md.
 """
@@ -46,6 +54,7 @@ import numpy as np
 from asvdock.envs.common import action_space, build_simulator, observation_space, reset_options
 from asvdock.model.disturbances import Disturbances
 from asvdock.model.harbour import Harbour
+from asvdock.model.sensing import Sensing
 from asvdock.model.vessel import VesselParams
 from asvdock.sim.phase import Phase
 
@@ -63,10 +72,11 @@ class DockingEnv(gym.Env):
         vessel: str | Path | VesselParams | None = None,
         render_mode: str | None = None,
         disturbances: Disturbances | dict | None = None,
+        sensing: Sensing | dict | None = None,
     ) -> None:
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise ValueError(f"render_mode must be one of {self.metadata['render_modes']} or None")
-        self.simulator = build_simulator(phase, 1, harbour, current, vessel, disturbances)
+        self.simulator = build_simulator(phase, 1, harbour, current, vessel, disturbances, sensing)
         self.phase = self.simulator.phase
         self.observation_space = observation_space(self.phase.observation_names)
         self.action_space = action_space(self.phase)

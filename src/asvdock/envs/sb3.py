@@ -8,7 +8,8 @@ Only ended episodes get entries, so the per-step cost stays small.
 :meth:`SB3VecEnv.get_state` and :meth:`SB3VecEnv.set_state` capture and restore everything that
 changes as the batch is stepped (vessel states, targets, currents, step counters, last actions, the
 measurements, the reset generators, a contact shield's state and generator, the disturbance
-processes where the simulator has them), as arrays and JSON, so that a restored env steps exactly as
+processes, and the sensors, the observer and the estimate's rates where the simulator has them (their
+measurements are recomputed from the restored estimate), as arrays and JSON, so that a restored env steps exactly as
 the one it was captured from.
 """
 
@@ -83,6 +84,8 @@ class SB3VecEnv(VecEnv):
             "simulator": simulator,
             "measurements": simulator.measurements,
             "shield": getattr(simulator, "_shield", None),
+            "navigation": simulator.navigation,
+            "estimate": simulator.estimate,
         }
 
     def get_state(self) -> tuple[dict[str, np.ndarray], dict[str, Any]]:
@@ -118,11 +121,13 @@ class SB3VecEnv(VecEnv):
             simulator.measurements = kind(**{name: values.get(name) for name in fields})
         for name, part in self._state_parts().items():
             if name == "measurements" or part is None or parts.get(name) is None:
-                if name == "shield" and (part is None) != (parts.get(name) is None):
-                    raise ValueError("env state: a shield's state for an env without one, or none for one with")
+                if name in ("shield", "navigation") and (part is None) != (parts.get(name) is None):
+                    raise ValueError(f"env state: a {name}'s state for an env without one, or none for one with")
                 continue
             for attribute, value in _restored_values(parts[name], name, arrays, None, part).items():
                 setattr(part, attribute, value)
+        if simulator.estimate is not None:
+            simulator.estimate.remeasure()
         self._seeds = list(meta["seeds"])
 
 

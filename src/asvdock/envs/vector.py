@@ -19,6 +19,7 @@ from gymnasium.vector.utils import batch_space
 from asvdock.envs.common import action_space, build_simulator, observation_space, reset_options
 from asvdock.model.disturbances import Disturbances
 from asvdock.model.harbour import Harbour
+from asvdock.model.sensing import Sensing
 from asvdock.model.vessel import VesselParams
 from asvdock.sim.phase import Phase
 
@@ -38,8 +39,9 @@ class DockingVectorEnv(VectorEnv):
         max_episode_steps: int | None = None,
         render_mode: str | None = None,
         disturbances: Disturbances | dict | None = None,
+        sensing: Sensing | dict | None = None,
     ) -> None:
-        self.simulator = build_simulator(phase, num_envs, harbour, current, vessel, disturbances)
+        self.simulator = build_simulator(phase, num_envs, harbour, current, vessel, disturbances, sensing)
         self.phase = self.simulator.phase
         self.num_envs = num_envs
         self.max_episode_steps = self.phase.episode_steps if max_episode_steps is None else int(max_episode_steps)

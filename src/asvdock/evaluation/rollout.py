@@ -52,7 +52,9 @@ def rollout(
     ``states`` ``(N, 6)`` and ``targets`` ``(N, 3)`` fix the starts (else drawn with ``rng``);
     ``compensator`` shifts the observations the controller sees (steady-state compensation,
     spec section 8); ``shield`` (built on ``simulator``) filters its actions (asvdock.safety.shield).
-    A vessel's recording stops at its first contact.
+    A vessel's recording stops at its first contact. The controller sees the observations and
+    :meth:`~asvdock.sim.simulator.DockingSimulator.seen_state` (the estimate where the simulator has sensing);
+    the recordings, and so the metrics, hold the true state.
     """
     sim, n = simulator, simulator.num_vessels
     obs = sim.reset(rng, states=states, targets=targets)
@@ -69,8 +71,8 @@ def rollout(
     num_actions = len(sim.action_indices)
     for t in range(steps):
         seen = compensator(obs) if compensator is not None else obs
-        m = sim.measurements
-        action = controller.act(seen.astype(np.float32), sim.eta.copy(), m.nu.copy(), sim.target.copy(), num_actions)
+        eta, nu = sim.seen_state()  # the estimate where the simulator has sensing
+        action = controller.act(seen.astype(np.float32), eta, nu, sim.target.copy(), num_actions)
         action = np.where(alive[:, None], action, 0.0)
         if shield is not None:
             action = shield(action, active=alive)
@@ -242,6 +244,7 @@ def evaluate(
     harbour: str | Path | Harbour | None = None,
     vessel: str | Path | VesselParams | None = None,
     disturbances: dict[str, float] | None = None,
+    sensing: dict[str, float] | None = None,
 ) -> Evaluation:
     """Run ``episodes`` seeded episodes of ``controller`` (batched) and measure them.
 
@@ -255,7 +258,9 @@ def evaluate(
     the contact shield and records its overrides per episode (``shield_steps``); ``fender_speed``
     [m/s] replaces the phase's (:attr:`Phase.fender_speed`; 0: every contact ends the episode);
     ``keep`` trajectories are returned; ``disturbances`` (wind, waves, a varying current:
-    :class:`asvdock.model.disturbances.Disturbances` fields, m/s, s, m, rad) replace the phase's.
+    :class:`asvdock.model.disturbances.Disturbances` fields, m/s, s, m, rad) replace the phase's, and so do
+    ``sensing`` (GNSS and heading errors, :class:`asvdock.model.sensing.Sensing` fields: m, s, deg as the keys
+    say): the controller then sees the observer's estimate, while the metrics use the true state.
     """
     phase_obj = with_fenders(phase if isinstance(phase, Phase) else load_phase(phase, harbour=harbour), fender_speed)
     ctrl = resolve_controller(controller, phase_obj)
@@ -278,7 +283,7 @@ def evaluate(
     for first in range(0, episodes, chunk_size):
         rows = slice(first, min(first + chunk_size, episodes))
         n = rows.stop - rows.start
-        sim = build_simulator(phase_obj, n, harbour, current, vessel, disturbances)
+        sim = build_simulator(phase_obj, n, harbour, current, vessel, disturbances, sensing)
         mode = sse if isinstance(sse, str) else "thesis"
         integrator = compensator(mode, n, sim.vessel.time_step, phase_obj.near_field_column) if sse else None
         safety = ContactShield(sim, **({} if shield is True else shield)) if shield else None
@@ -309,6 +314,7 @@ def evaluate(
         "criteria": vars(criteria or SuccessCriteria()),
         "chunk_size": chunk_size,
         **({"disturbances": dict(disturbances)} if disturbances else {}),
+        **({"sensing": dict(sensing)} if sensing else {}),
     }
     return Evaluation(phase_obj.name, ctrl.name, records, summarise(records), kept, settings)
 
@@ -326,11 +332,12 @@ def evaluate_thesis_starts(
     keep: int = 0,
     harbour: str | Path | Harbour | None = None,
     disturbances: dict[str, float] | None = None,
+    sensing: dict[str, float] | None = None,
 ) -> Evaluation:
     """Evaluate on the thesis's test starts of the phase, each with its current and length from the CSV.
 
     ``current`` (if given) replaces every row's current; ``max_steps`` replaces the CSV's durations;
-    ``fender_speed`` and ``disturbances`` as in :func:`evaluate`.
+    ``fender_speed``, ``disturbances`` and ``sensing`` as in :func:`evaluate`.
     """
     phase_obj = with_fenders(phase if isinstance(phase, Phase) else load_phase(phase, harbour=harbour), fender_speed)
     ctrl = resolve_controller(controller, phase_obj)
@@ -354,6 +361,7 @@ def evaluate_thesis_starts(
             keep=len(indices),
             harbour=harbour,
             disturbances=disturbances,
+            sensing=sensing,
         )
         for i, record, trajectory in zip(indices, result.records, result.trajectories, strict=True):
             records[i] = {"episode": i, "thesis_tables": " ".join(starts[i].tables), **record}
@@ -368,6 +376,7 @@ def evaluate_thesis_starts(
         "fender_speed": phase_obj.fender_speed,
         "criteria": vars(criteria or SuccessCriteria()),
         **({"disturbances": dict(disturbances)} if disturbances else {}),
+        **({"sensing": dict(sensing)} if sensing else {}),
     }
     kept = [t for t in trajectories[:keep] if t is not None]
     return Evaluation(phase_obj.name, ctrl.name, records, summarise(records), kept, settings)

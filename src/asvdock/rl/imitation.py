@@ -62,7 +62,7 @@ def controller_labels(phase: Phase) -> Labeller:
 
     def teacher_of(sim: DockingSimulator) -> Callable[[np.ndarray], np.ndarray]:
         controller = ClassicalController(phase, sim.vessel)
-        return lambda obs: controller.act_state(sim.eta, sim.measurements.nu, sim.target)
+        return lambda obs: controller.act_state(*sim.seen_state(), sim.target)  # the estimate with sensing
 
     return teacher_of
 

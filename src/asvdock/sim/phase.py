@@ -35,6 +35,7 @@ from pydantic import (
 from asvdock.model.disturbances import Disturbances, disturbances_from
 from asvdock.model.geometry import wrap_angle
 from asvdock.model.harbour import Harbour, load_harbour, resolve_harbour_path
+from asvdock.model.sensing import Sensing
 from asvdock.model.vessel import ACTION_NAMES
 from asvdock.sim.observations import expand, state_vector_of
 from asvdock.sim.rewards import RewardConfig, RewardTable, inputs_read, reward_config
@@ -209,6 +210,9 @@ class Phase:
     disturbances: Disturbances | None = None
     """The ``[disturbances]`` table (variants): wind with gusts, wave drift, a varying current
     (:class:`asvdock.model.disturbances.Disturbances`); None: none, as in the thesis phases."""
+    sensing: Sensing | None = None
+    """The ``[sensing]`` table (variants): GNSS and heading errors, the observer in the loop
+    (:class:`asvdock.model.sensing.Sensing`); None: the agent sees the true state, as in the thesis phases."""
     source: str = field(default="", compare=False)
     """Where the phase was read from."""
 
@@ -425,6 +429,8 @@ class PhaseFile(StrictModel):
     fender_speed: NonNegative = 0.0
     disturbances: dict[str, Any] | None = None
     """Checked by :class:`asvdock.model.disturbances.Disturbances`."""
+    sensing: Sensing | None = None
+    """GNSS and heading errors (m, s, deg: the keys say which)."""
 
 
 PHASE_KEYS = tuple(PhaseFile.model_fields)
@@ -453,6 +459,7 @@ def phase_from_table(table: dict[str, Any], where: str, harbour: str | Path | Ha
         shielded=file.shielded,
         fender_speed=file.fender_speed,
         disturbances=_disturbances(file.disturbances, f"{where}: disturbances"),
+        sensing=file.sensing if file.sensing is not None and file.sensing.active else None,
         source=where,
     )
 

@@ -31,6 +31,7 @@ from asvdock.model.disturbances import (
 from asvdock.model.geometry import body_to_world, wrap_angle
 from asvdock.model.harbour import Harbour
 from asvdock.model.scene import Measurements, Scene
+from asvdock.model.sensing import Navigation, Sensing, sensing_from
 from asvdock.model.vessel import (
     VesselParams,
     euler_step,
@@ -40,6 +41,7 @@ from asvdock.model.vessel import (
     thrust_of,
     velocity_over_ground,
 )
+from asvdock.sim.estimate import Estimate
 from asvdock.sim.observations import WALL_VERTICES, fill_observations
 from asvdock.sim.phase import Phase
 from asvdock.sim.rewards import PhaseReward
@@ -238,6 +240,12 @@ class DockingSimulator:
         Wind with gusts, mean wave drift and a slowly varying current
         (:class:`asvdock.model.disturbances.Disturbances` or a mapping of its fields); ``None`` uses the
         phase's ``[disturbances]`` (none for the thesis phases). Off: the plain, unchanged step.
+    sensing:
+        GNSS and heading errors with the observer in the loop (:class:`asvdock.model.sensing.Sensing` or a
+        mapping of its fields); ``None`` uses the phase's ``[sensing]`` (none for the thesis phases). On,
+        the observations (:meth:`observations`) and the state a controller reads (:meth:`seen_state`) are
+        the estimate's (:class:`asvdock.sim.estimate.Estimate`); rewards, contact, termination, ``info``'s
+        state and the metrics stay the truth's. Off: the true state is seen, the step unchanged.
     """
 
     def __init__(
@@ -248,6 +256,7 @@ class DockingSimulator:
         current: tuple[float, float] | None = None,
         harbours: Sequence[Harbour] | None = None,
         disturbances: Disturbances | dict | None = None,
+        sensing: Sensing | dict | None = None,
     ) -> None:
         if num_vessels < 1:
             raise ValueError(f"num_vessels must be at least 1, got {num_vessels}")
@@ -311,6 +320,14 @@ class DockingSimulator:
         )
         self._has_current = False
         self._setup_disturbances(disturbances_from(disturbances) or phase.disturbances)
+        self._setup_sensing(sensing_from(sensing) or phase.sensing)
+
+    def _setup_sensing(self, sensing: Sensing | None) -> None:
+        """Hold the sensors and the observer (:class:`~asvdock.model.sensing.Navigation`) and the
+        :class:`~asvdock.sim.estimate.Estimate` the vessels are seen by, where sensing is on."""
+        on = sensing is not None and sensing.active
+        self.navigation = Navigation(sensing, self.vessel, self.num_vessels) if on else None
+        self.estimate = Estimate(self) if on else None
 
     def _setup_disturbances(self, disturbances: Disturbances | None) -> None:
         """Hold the disturbance settings and, where on, their per-vessel states (docs/model.md)."""
@@ -386,6 +403,9 @@ class DockingSimulator:
         self.previous_d_d[indices] = m.d_d[indices]
         if m.f_a is not None:
             self.previous_f_a[indices] = m.f_a[indices]
+        if self.navigation is not None:
+            self.navigation.reset(rng, indices, self.eta[indices], m.nu[indices])
+            self.estimate.start(indices)
         return self.observations()[indices]
 
     def _reset_disturbances(self, rng: np.random.Generator, indices: np.ndarray) -> None:
@@ -729,6 +749,8 @@ class DockingSimulator:
             self._has_loads,
         )
         self._raise_if_bad(action, bad)
+        if self.navigation is not None:
+            self.navigation.step(physical, self.eta)
         self._update_measurements()
         m = self.measurements
         d_d_dot = (m.d_d - self.previous_d_d) / self.vessel.time_step
@@ -756,7 +778,30 @@ class DockingSimulator:
             info["f_a"] = m.f_a
         if m.fender is not None:
             info["fender"] = m.fender.copy()
+        if self.estimate is not None:
+            self.estimate.advance(self.vessel.time_step)
+            info.update(self._estimate_info())
         return self.observations(), reward, m.l > 0.5, self.elapsed.copy(), info
+
+    def _estimate_info(self) -> dict[str, np.ndarray]:
+        """``info``'s estimate entries: ``estimate_eta`` [m, m, rad], ``estimate_nu`` [m/s, m/s, rad/s] (N, 3),
+        ``estimate_error_m`` (N,) the distance [m] of the estimated position from the true one,
+        ``estimate_heading_error`` (N,) [rad] (estimate less truth, wrapped), ``gnss_dropout`` (N,) bool."""
+        nav = self.navigation
+        return {
+            "estimate_eta": nav.eta_hat.copy(),
+            "estimate_nu": nav.nu_hat.copy(),
+            "estimate_error_m": np.hypot(nav.eta_hat[:, 0] - self.eta[:, 0], nav.eta_hat[:, 1] - self.eta[:, 1]),
+            "estimate_heading_error": wrap_angle(nav.eta_hat[:, 2] - self.eta[:, 2]),
+            "gnss_dropout": nav.dropout.copy(),
+        }
+
+    def seen_state(self) -> tuple[np.ndarray, np.ndarray]:
+        """``(eta, nu)`` (N, 3) a state-based controller reads: the estimate with sensing on, else the true pose
+        and velocity over ground [m, m, rad, m/s, m/s, rad/s] (copies)."""
+        if self.estimate is not None:
+            return self.estimate.eta.copy(), self.estimate.nu.copy()
+        return self.eta.copy(), self.measurements.nu.copy()
 
     def _update_measurements(self, indices: np.ndarray | None = None) -> None:
         """Measure every vessel, or only ``indices`` (after a partial reset)."""
@@ -765,7 +810,7 @@ class DockingSimulator:
             current = (self.current_speed, self.current_direction) if self._has_current else (0.0, 0.0)
             nu = velocity_over_ground(self.nu_r, self.eta[:, 2], current)
             self.measurements = self.scene.measure(self.eta, nu, self.target, self.harbour_index)
-            self._soften_quay_contacts()
+            self.soften_quay_contacts(self.measurements, self.eta)
             return
         current = (self.current_speed[indices], self.current_direction[indices])
         nu = velocity_over_ground(self.nu_r[indices], self.eta[indices, 2], current)
@@ -780,22 +825,22 @@ class DockingSimulator:
         if m.fender is not None:  # a fresh start is never in contact (redrawn)
             m.fender[indices] = False
 
-    def _soften_quay_contacts(self) -> None:
-        """With fenders on the quay (:attr:`Phase.fender_speed`), clear ``l`` of the vessels whose contact
-        is a fender touch (:meth:`Scene.fender_touch`) and mark them in ``measurements.fender``."""
+    def soften_quay_contacts(self, m: Measurements, eta: np.ndarray) -> None:
+        """With fenders on the quay (:attr:`Phase.fender_speed`), clear ``l`` of the vessels at poses ``eta``
+        whose contact is a fender touch (:meth:`Scene.fender_touch`) and mark them in ``m.fender``."""
         if self.phase.fender_speed <= 0.0:
             return
-        m = self.measurements
         m.fender = np.zeros(self.num_vessels, dtype=bool)
         touching = np.flatnonzero(m.l > 0.5)
         if len(touching):
-            soft = touching[self.scene.fender_touch(self.eta[touching], m.nu[touching], self.phase.fender_speed)]
+            soft = touching[self.scene.fender_touch(eta[touching], m.nu[touching], self.phase.fender_speed)]
             m.l[soft] = 0.0
             m.fender[soft] = True
 
     def observations(self) -> np.ndarray:
-        """Raw observations ``(N, d)``: the phase's features (asvdock.sim.observations), in its order."""
-        return fill_observations(self, self.observation_names)
+        """Raw observations ``(N, d)``: the phase's features (asvdock.sim.observations), in its order, of the
+        true state or, with sensing on, of the estimate (:class:`~asvdock.sim.estimate.Estimate`)."""
+        return fill_observations(self.estimate or self, self.observation_names)
 
     def vertex_gaps(self) -> tuple[np.ndarray, np.ndarray]:
         """Each safety-hull vertex's signed distance [m] to its closest docking-area edge and its speed [m/s]
