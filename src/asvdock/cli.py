@@ -726,7 +726,7 @@ def robustness(
     ] = 100,
     axes: Annotated[
         str | None,
-        typer.Option(help="Comma-separated axes to sweep (default all: wind,waves,current,combined)"),
+        typer.Option(help="Comma-separated axes to sweep (default all: wind,waves,current,gnss,combined)"),
     ] = None,
     seed: Annotated[int, typer.Option(help="Seed of the start states")] = 0,
     max_steps: Annotated[int | None, typer.Option(help="Episode length [steps of 1 s] (default: the phase's)")] = None,

@@ -36,7 +36,7 @@ def sweep():
 def test_magnitude_zero_of_every_axis_is_calm_water(name):
     condition = AXES[name].condition(0.0, DIRECTION)
     assert condition == Condition()
-    assert condition.options() == {"current": None, "disturbances": None}
+    assert condition.options() == {"current": None, "disturbances": None, "sensing": None}
     assert AXES[name].magnitudes[0] == 0.0 and list(AXES[name].magnitudes) == sorted(AXES[name].magnitudes)
 
 
@@ -57,8 +57,16 @@ def test_each_magnitude_becomes_the_stated_settings():
         "wave_height_m": 0.5,
         "wave_period_s": d.wave_period,
         "current_speed_m_s": 0.125,
+        "gnss_sigma_m": 0.25,
+        "gnss_bias_sigma_m": 0.125,
+        "heading_sigma_deg": 0.25,
     }
-    assert AXES["combined"].missing and not AXES["wind"].missing
+    assert AXES["combined"].missing and not AXES["wind"].missing and not AXES["gnss"].missing
+    gnss = AXES["gnss"].condition(2.0, DIRECTION)
+    assert gnss.disturbances is None and gnss.current is None
+    s = gnss.sensing
+    assert (s.gnss_sigma_m, s.gnss_bias_sigma_m, s.gnss_bias_time_constant_s, s.heading_sigma_deg) == (2, 1, 300, 2)
+    assert AXES["gnss"].condition(0.0, DIRECTION) == AXES["wind"].condition(0.0, DIRECTION)  # calm: run once
 
 
 def test_the_disturbances_go_onto_the_quay_beam_on_to_the_berth():
@@ -75,8 +83,9 @@ def test_axes_are_chosen_by_name_with_clear_errors():
     assert [axis.name for axis in axes_named(" waves,wind,waves ")] == ["waves", "wind"]
     with pytest.raises(ValueError, match="unknown axis 'wnd'; did you mean 'wind'"):
         axes_named("wnd")
-    with pytest.raises(ValueError, match=r"'gnss' is not available yet: .*item 2"):
-        axes_named(["wind", "gnss"])
+    with pytest.raises(ValueError, match=r"'model_error' is not available yet: .*item 3"):
+        axes_named(["wind", "model_error"])
+    assert [axis.name for axis in axes_named("gnss")] == ["gnss"]
     with pytest.raises(ValueError, match="at least one"):
         axes_named(",")
 
@@ -132,7 +141,8 @@ def test_the_sweep_writes_its_table_figure_and_record(sweep, tmp_path):
     assert len(rows) == len(sweep.rows()) and rows[0]["axis"] == "wind" and rows[0]["controller"] == "LP4"
     record = json.loads((tmp_path / "robustness.json").read_text())
     assert record["settings"]["episodes"] == EPISODES and record["asvdock"]["git_commit"]
-    assert set(record["settings"]["axes"]) == {"wind", "current"} and "gnss" in record["settings"]["not_available"]
+    assert set(record["settings"]["axes"]) == {"wind", "current"}
+    assert "model_error" in record["settings"]["not_available"]
     assert (tmp_path / "robustness.png").stat().st_size > 0 and (tmp_path / "robustness.svg").stat().st_size > 0
     assert not list(tmp_path.glob(".*tmp*"))  # no temporary file left
 

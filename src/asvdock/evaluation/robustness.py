@@ -2,23 +2,27 @@
 growing disturbances, one named *axis* at a time (docs/robustness.md).
 
 An :class:`Axis` is a named part of the sweep: its unit, the magnitudes it sweeps and how a magnitude becomes
-a :class:`Condition` (what the episodes meet besides the phase: today a constant current and the disturbance
-settings of :class:`asvdock.model.disturbances.Disturbances`). :data:`AXES` holds the axes that exist:
+a :class:`Condition` (what the episodes meet besides the phase: a constant current, the disturbance
+settings of :class:`asvdock.model.disturbances.Disturbances` and the sensor errors of
+:class:`asvdock.model.sensing.Sensing`). :data:`AXES` holds the axes that exist:
 
 * ``wind``: mean wind speed V_w [m/s] with gusts of standard deviation :data:`GUST_INTENSITY` x V_w;
 * ``waves``: significant wave height Hs [m] with the peak period Tp = :data:`PEAK_PERIOD_FACTOR` sqrt(Hs);
 * ``current``: a constant current [m/s];
+* ``gnss``: the GNSS position noise sigma_p [m] with the observer in the loop, its bias and the heading noise
+  by :func:`gnss_sensing`;
 * ``combined``: the issue's combined condition scaled from 0 to 1 (:data:`COMBINED`: wind 10 m/s with its
-  gusts, Hs 1 m, current 0.25 m/s); its sensing and model-error parts do not exist yet (:attr:`Axis.missing`).
+  gusts, Hs 1 m, current 0.25 m/s, GNSS noise 0.5 m with its heading noise 0.5 deg); its model-error part
+  does not exist yet (:attr:`Axis.missing`).
 
 Every disturbance goes the same way, :func:`onshore_direction`: from the phase's target towards the nearest
 point of the water's outline, onto the quay beside the berth (the worst case of a berthing). Magnitude 0 of
 every axis is calm water, the phase as it is, so it gives exactly a plain evaluation's episodes.
 
-GNSS noise and model error (issue 30 items 2 and 3) are :data:`PLANNED_AXES`: named, refused with the reason.
-When they exist, each becomes one more :class:`Axis` whose condition fills a new field of
-:class:`Condition` (a sensing model, a perturbed vessel) that :meth:`Condition.options` passes to
-:func:`~asvdock.evaluation.rollout.evaluate`; :func:`robustness_sweep` and the command stay as they are.
+Model error (issue 30 item 3) is a :data:`PLANNED_AXES` entry: named, refused with the reason. When it
+exists, it becomes one more :class:`Axis` whose condition fills a new field of :class:`Condition` (a
+perturbed vessel) that :meth:`Condition.options` passes to :func:`~asvdock.evaluation.rollout.evaluate`;
+:func:`robustness_sweep` and the command stay as they are.
 
 :func:`robustness_sweep` evaluates every (axis, magnitude, controller) of the grid with the batched
 :func:`~asvdock.evaluation.rollout.evaluate` on one set of starts drawn with the seed
@@ -51,6 +55,7 @@ from asvdock.evaluation.metrics import SuccessCriteria
 from asvdock.evaluation.rollout import Evaluation, evaluate, json_ready, write_csv
 from asvdock.evaluation.scorecard import agent_record, draw_starts
 from asvdock.model.disturbances import Disturbances
+from asvdock.model.sensing import Sensing
 from asvdock.sim.phase import Phase
 from asvdock.util.config import closest_name
 from asvdock.util.files import write_text_atomically
@@ -65,8 +70,17 @@ PEAK_PERIOD_FACTOR = 4.0
 """[s / sqrt(m)] The peak period Tp = 4 sqrt(Hs) of a sea state of significant height Hs: inside the range
 3.6 <= Tp / sqrt(Hs) <= 5 where DNV-RP-C205 finds the JONSWAP spectrum a reasonable model, the
 short, steep seas of a fetch-limited harbour. Recorded; the mean-drift model does not use Tp."""
-COMBINED = {"wind_speed_m_s": 10.0, "wave_height_m": 1.0, "current_speed_m_s": 0.25}
-"""The issue's combined condition at scale 1 (gusts by :data:`GUST_INTENSITY`, Tp by :data:`PEAK_PERIOD_FACTOR`)."""
+HEADING_PER_GNSS = 1.0
+"""[deg/m] Heading noise per metre of GNSS noise on the ``gnss`` axis: sigma_psi = 1 deg/m x sigma_p (0.5 deg at
+0.5 m, a GNSS compass whose two antennas share the position's errors; 2 deg at 2 m, a poor one)."""
+GNSS_BIAS_SHARE = 0.5
+"""[-] GNSS bias per unit of GNSS noise on the ``gnss`` axis: sigma_b = 0.5 sigma_p, correlation time
+:data:`GNSS_BIAS_TIME` (the slow multipath and atmosphere part of a receiver's error)."""
+GNSS_BIAS_TIME = 300.0
+"""[s] Correlation time of the GNSS bias on the ``gnss`` axis (the model's default)."""
+COMBINED = {"wind_speed_m_s": 10.0, "wave_height_m": 1.0, "current_speed_m_s": 0.25, "gnss_sigma_m": 0.5}
+"""The issue's combined condition at scale 1 (gusts by :data:`GUST_INTENSITY`, Tp by :data:`PEAK_PERIOD_FACTOR`,
+the GNSS bias and the heading noise, 0.5 deg, by :func:`gnss_sensing`)."""
 
 
 @dataclass(frozen=True)
@@ -77,27 +91,52 @@ class Condition:
     """Constant current (speed [m/s], direction [rad, towards]); None: the phase's (none)."""
     disturbances: Disturbances | None = None
     """Wind, gusts and wave drift; None: the phase's (none)."""
+    sensing: Sensing | None = None
+    """GNSS and heading errors with the observer in the loop; None: the phase's (none: the true state)."""
 
     def options(self) -> dict[str, Any]:
         """Keyword arguments of :func:`~asvdock.evaluation.rollout.evaluate` for this condition."""
         settings = None if self.disturbances is None else asdict(self.disturbances)
-        return {"current": self.current, "disturbances": settings}
+        sensing = None if self.sensing is None else self.sensing.model_dump()
+        return {"current": self.current, "disturbances": settings, "sensing": sensing}
 
     def columns(self) -> dict[str, float]:
-        """The condition as CSV columns: wind, gust [m/s], Hs [m], Tp [s] (0 without waves), current [m/s]."""
+        """The condition as CSV columns: wind, gust [m/s], Hs [m], Tp [s] (0 without waves), current [m/s],
+        GNSS noise and bias [m], heading noise [deg]."""
         d = self.disturbances or Disturbances()
+        s = self.sensing or Sensing()
         return {
             "wind_speed_m_s": d.wind_speed,
             "gust_sigma_m_s": d.gust_sigma,
             "wave_height_m": d.wave_height,
             "wave_period_s": d.wave_period if d.wave_height > 0 else 0.0,
             "current_speed_m_s": self.current[0] if self.current else 0.0,
+            "gnss_sigma_m": s.gnss_sigma_m,
+            "gnss_bias_sigma_m": s.gnss_bias_sigma_m,
+            "heading_sigma_deg": s.heading_sigma_deg,
         }
 
 
-def disturbed(direction: float, wind: float = 0.0, wave_height: float = 0.0, current: float = 0.0) -> Condition:
+def gnss_sensing(sigma: float) -> Sensing | None:
+    """The sensor errors of GNSS noise ``sigma`` sigma_p [m]: a bias of :data:`GNSS_BIAS_SHARE` x sigma_p
+    (correlation time :data:`GNSS_BIAS_TIME`), heading noise :data:`HEADING_PER_GNSS` x sigma_p [deg], no
+    compass offset and no dropouts; None (the true state seen) at 0."""
+    if sigma <= 0:
+        return None
+    return Sensing(
+        gnss_sigma_m=sigma,
+        gnss_bias_sigma_m=GNSS_BIAS_SHARE * sigma,
+        gnss_bias_time_constant_s=GNSS_BIAS_TIME,
+        heading_sigma_deg=HEADING_PER_GNSS * sigma,
+    )
+
+
+def disturbed(
+    direction: float, wind: float = 0.0, wave_height: float = 0.0, current: float = 0.0, gnss: float = 0.0
+) -> Condition:
     """The condition of a mean ``wind`` [m/s] with its gusts, a sea state of ``wave_height`` Hs [m] and a
-    constant ``current`` [m/s], all towards ``direction`` [rad]; calm (the phase as it is) where all are 0."""
+    constant ``current`` [m/s], all towards ``direction`` [rad], and GNSS noise ``gnss`` [m] by
+    :func:`gnss_sensing`; calm (the phase as it is) where all are 0."""
     settings: dict[str, float] = {}
     if wind > 0:
         settings |= {"wind_speed": wind, "wind_direction": direction, "gust_sigma": GUST_INTENSITY * wind}
@@ -107,6 +146,7 @@ def disturbed(direction: float, wind: float = 0.0, wave_height: float = 0.0, cur
     return Condition(
         current=(float(current), float(direction)) if current > 0 else None,
         disturbances=Disturbances(**settings) if settings else None,
+        sensing=gnss_sensing(gnss),
     )
 
 
@@ -125,13 +165,20 @@ def current_condition(speed: float, direction: float) -> Condition:
     return disturbed(direction, current=speed)
 
 
+def gnss_condition(sigma: float, direction: float) -> Condition:
+    """GNSS noise ``sigma`` [m] by :func:`gnss_sensing`, in calm water (``direction`` unused)."""
+    return disturbed(direction, gnss=sigma)
+
+
 def combined_condition(scale: float, direction: float) -> Condition:
-    """:data:`COMBINED` times ``scale`` [-]: wind, waves and current together, towards ``direction`` [rad]."""
+    """:data:`COMBINED` times ``scale`` [-]: wind, waves and current together, towards ``direction`` [rad], and
+    GNSS noise with its heading noise (:func:`gnss_sensing`)."""
     return disturbed(
         direction,
         wind=scale * COMBINED["wind_speed_m_s"],
         wave_height=scale * COMBINED["wave_height_m"],
         current=scale * COMBINED["current_speed_m_s"],
+        gnss=scale * COMBINED["gnss_sigma_m"],
     )
 
 
@@ -191,19 +238,29 @@ AXES: dict[str, Axis] = {
             current_condition,
         ),
         Axis(
+            "gnss",
+            "GNSS position noise sigma_p",
+            "m",
+            (0.0, 0.25, 0.5, 1.0, 1.5, 2.0),
+            f"GNSS white noise sigma_p per axis with a Gauss-Markov bias of {GNSS_BIAS_SHARE:g} sigma_p "
+            f"({GNSS_BIAS_TIME:g} s) and heading noise {HEADING_PER_GNSS:g} deg/m x sigma_p, the passive observer in "
+            "the loop, calm water",
+            gnss_condition,
+        ),
+        Axis(
             "combined",
             "scale of the combined condition",
             "-",
             (0.0, 0.1, 0.2, 0.3, 0.5, 0.75, 1.0),
-            "scale s of wind 10 s m/s with its gusts, Hs 1 s m and current 0.25 s m/s, all onto the quay",
+            "scale s of wind 10 s m/s with its gusts, Hs 1 s m and current 0.25 s m/s, all onto the quay, and GNSS "
+            "noise 0.5 s m with the gnss axis' bias and heading noise (0.5 s deg)",
             combined_condition,
-            missing="the issue's combined condition also has GNSS noise and model error (items 2 and 3): not in it",
+            missing="the issue's combined condition also has model error (item 3): not in it",
         ),
     )
 }
 """The axes that exist, by name, in the order they are swept."""
 PLANNED_AXES = {
-    "gnss": "GNSS position and heading noise needs the sensing model and observer of issue 30 item 2",
     "model_error": "model error needs perturbed vessel parameters, issue 30 item 3",
 }
 """Axes named by issue 30 that do not exist yet, with why."""
