@@ -214,9 +214,9 @@ class Navigation:
         """True where the GNSS fix is lost now."""
         self.measured = np.zeros((n, 3))
         """The sensors' last output [north m, east m, psi_m rad]: the held fix in a dropout."""
-        self.eta_hat = np.zeros((n, 3))
+        self.eta_hat = np.zeros((n, 3), order="F")  # column-major, as the simulator's state
         """Estimated pose [m, m, rad]."""
-        self.nu_hat = np.zeros((n, 3))
+        self.nu_hat = np.zeros((n, 3), order="F")  # column-major, as the simulator's state
         """Estimated body velocity over ground [m/s, m/s, rad/s]."""
         self.bias_hat = np.zeros((n, 3))
         """Estimated bias: the unmodelled loads per unit mass, in NED [m/s^2, m/s^2, rad/s^2]."""
