@@ -608,3 +608,14 @@ def test_many_sigkills_at_seeded_moments_end_with_a_complete_run(tmp_path, algo)
     run, landed = _killed_and_resumed(tmp_path, algo, kills=24, steps=steps, seed=1, window=4.0, aimed=3)
     assert landed >= 20
     _assert_killed_run_is_complete(run, steps)
+
+
+def test_a_config_reads_its_phase_file_from_its_own_folder(tmp_path, monkeypatch):
+    folder = tmp_path / "project"
+    folder.mkdir()
+    (folder / "soft.toml").write_text('extends = "LP1-eta"\nname = "soft"\n')
+    (folder / "c.toml").write_text('phase = "soft.toml"\nsteps = 256\n')
+    monkeypatch.chdir(tmp_path)  # not the config's folder
+    config = load_train_config(folder / "c.toml")
+    assert config.phase == str(folder / "soft.toml")
+    config.validate()

@@ -19,10 +19,12 @@ from pydantic import ConfigDict, Field, StrictBool, StrictFloat, StrictInt, Stri
 
 from asvdock.rl.presets import ALGORITHMS, PRESETS, preset
 from asvdock.sim.phase import Phase, load_phase
-from asvdock.util.config import ConfigError, read_toml
+from asvdock.util.config import ConfigError, beside, read_toml
 from asvdock.util.schema import Share, validated
 
 CHECKPOINTS_KEPT = 2
+PATH_FIELDS = ("phase", "harbour", "init_from")
+"""The fields of a training config that may name a file or a run directory."""
 
 
 ACTIVATIONS = ("relu", "tanh")
@@ -179,9 +181,10 @@ class TrainConfig:
 def load_train_config(path: str | Path, **overrides: Any) -> TrainConfig:
     """Read a training config TOML (top-level keys are :class:`TrainConfig` fields); ``overrides`` win.
 
-    Unknown keys are refused here, with the closest field (or SB3 hyperparameter) suggested, and each value
-    is checked against its field's type and bounds, the error naming the file; the rules between fields,
-    the phase and the hyperparameters are checked by :meth:`TrainConfig.validate`."""
+    A relative path (:data:`PATH_FIELDS`) is found beside the config file where it is there, else read from
+    the working directory. Unknown keys are refused here, with the closest field (or SB3 hyperparameter)
+    suggested, and each value is checked against its field's type and bounds, the error naming the file;
+    the rules between fields, the phase and the hyperparameters are checked by :meth:`TrainConfig.validate`."""
     table = read_toml(path)
     known = {f.name for f in fields(TrainConfig)}
     unknown = sorted(set(table) - known)
@@ -191,6 +194,9 @@ def load_train_config(path: str | Path, **overrides: Any) -> TrainConfig:
         if len(hints) < len(unknown):
             hints.append(f"known: {', '.join(sorted(known))}")
         raise ConfigError(f"{path}: unknown field(s) {unknown}; {'; '.join(hints)}")
+    for key in PATH_FIELDS:
+        if isinstance(table.get(key), str):
+            table[key] = beside(table[key], Path(path).parent)
     table.update({k: v for k, v in overrides.items() if v is not None})
     return validated(TrainConfig, table, str(path))
 

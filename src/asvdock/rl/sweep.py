@@ -37,7 +37,7 @@ from typing import Annotated, Any, Literal
 
 from pydantic import ConfigDict, Field, StrictFloat, StrictInt, StrictStr, model_validator, with_config
 
-from asvdock.util.config import ConfigError, closest_name, deep_merge, read_toml
+from asvdock.util.config import ConfigError, beside, closest_name, deep_merge, read_toml
 from asvdock.util.files import write_text_atomically
 from asvdock.util.schema import StrictModel, field_error, validated
 
@@ -276,14 +276,14 @@ def validate_sweep(config: SweepConfig, where: str = "") -> None:
 
 
 def _absolute_paths(train: dict[str, Any], base: Path) -> dict[str, Any]:
-    """Make file paths of the training table absolute (trials run in other working directories)."""
-    for key in ("phase", "harbour", "init_from"):
+    """Make file paths of the training table absolute (trials run in other working directories), each found
+    beside the sweep file first, as a training config's are (:func:`asvdock.util.config.beside`)."""
+    from asvdock.rl.config import PATH_FIELDS
+
+    for key in PATH_FIELDS:
         value = train.get(key)
-        if isinstance(value, str):
-            for candidate in (Path(value), base / value):
-                if candidate.exists():
-                    train[key] = str(candidate.resolve())
-                    break
+        if isinstance(value, str) and Path(beside(value, base)).exists():
+            train[key] = str(Path(beside(value, base)).resolve())
     return train
 
 

@@ -41,6 +41,13 @@ def read_toml(path: str | Path) -> dict[str, Any]:
         raise ConfigError(f"{path}: a folder, not a TOML file") from error
 
 
+def beside(path_text: str, folder: Path) -> str:
+    """A relative path a file names, found beside that file (in ``folder``) where it is there, else as given
+    (from the working directory: a run directory that a later ``--out`` makes, a bundled name)."""
+    candidate = folder / path_text
+    return str(candidate) if candidate.exists() else path_text
+
+
 def require(table: Mapping[str, Any], key: str, where: str) -> Any:
     """``table[key]``, or a :class:`ConfigError` naming ``where.key``."""
     if key not in table:
