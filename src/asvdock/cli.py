@@ -15,6 +15,7 @@ app = typer.Typer(
 
 
 Overwrite = Annotated[bool, typer.Option(help="Replace the results an earlier run left in --out")]
+"""The --overwrite option of every command that writes results into --out (refused otherwise)."""
 Wind = Annotated[
     tuple[float, float] | None,
     typer.Option(help="Mean wind: SPEED [m/s] DIRECTION [deg, towards] (docs/model.md, disturbances)"),
@@ -24,7 +25,6 @@ Waves = Annotated[
     tuple[float, float, float] | None,
     typer.Option(help="Sea state: HS [m] TP [s] DIRECTION [deg, towards]; its mean wave drift"),
 ]
-"""The --overwrite option of every command that writes results into --out (refused otherwise)."""
 Gnss = Annotated[
     float | None,
     typer.Option(help="GNSS position noise: SIGMA [m] per axis; puts the observer in the loop (docs/model.md)"),
@@ -1147,6 +1147,52 @@ def harbour_show(
     figure = harbour_figure(layout, poses, title=f"{layout.name}: {len(poses)} {phase_obj.name} starts")
     for path in save_figure(figure, target.with_suffix(""), formats=("png",)):
         typer.echo(f"wrote {path}")
+
+
+@harbour_app.command("evaluate")
+def harbour_evaluate(
+    controller: Annotated[str, typer.Argument(help="Agent name or file, or 'classical'")],
+    harbours: Annotated[str, typer.Argument(help="Folder of harbours with its index.csv (asvdock harbour generate)")],
+    phase: Annotated[str | None, typer.Option(help="Phase (default: the agent's own)")] = None,
+    episodes: Annotated[int, typer.Option(min=1, help="Seeded starts per harbour (the berth drawn per episode)")] = 5,
+    seed: Annotated[int, typer.Option(help="Seed of the starts: the same for every controller")] = 0,
+    max_steps: Annotated[int | None, typer.Option(min=1, help="Episode length [s] (default: the phase's)")] = None,
+    out: Annotated[
+        str, typer.Option(help="Folder for metrics.csv, families.csv and metrics.json")
+    ] = "asvdock-harbours",
+    overwrite: Overwrite = False,
+) -> None:
+    """Evaluate a controller in every harbour of a set, with success, contact and violations per family."""
+    from asvdock.agents.controllers import ControllerError
+    from asvdock.evaluation.harbour_set import HARBOUR_SET_FILES, evaluate_harbour_set, harbour_index
+    from asvdock.util.config import ConfigError
+    from asvdock.util.files import OutputError, prepare_output
+
+    try:
+        prepare_output(out, HARBOUR_SET_FILES, overwrite)
+        harbour_index(harbours)
+        _, phase_obj = _controller_and_phase(controller, phase)
+        result = evaluate_harbour_set(
+            controller,
+            phase or phase_obj.name,
+            harbours,
+            episodes=episodes,
+            seed=seed,
+            max_steps=max_steps,
+            report=lambda line: typer.echo(line, err=True),
+        )
+    except (ConfigError, ControllerError, OutputError, FileNotFoundError, ValueError) as error:
+        typer.echo(f"error: {error}", err=True)
+        raise typer.Exit(2) from error
+    for path in result.write(out):
+        typer.echo(f"wrote {path}")
+    typer.echo("| family | harbours | episodes | success | contact | speeding |")
+    typer.echo("|---|---:|---:|---:|---:|---:|")
+    for name, summary in result.families().items():
+        typer.echo(
+            f"| {name} | {summary['harbours']} | {summary['episodes']} | {summary['success_rate']:.1%} "
+            f"| {summary['contact_rate']:.1%} | {summary['violation_rate']:.1%} |"
+        )
 
 
 def main() -> None:

@@ -231,6 +231,11 @@ CASES = {
         _text("c.toml", 'phase = "LP1-eta"\nkeep_agents = 1\n'),
         "c.toml: keep_agents: must be true or false, got 1",
     ),
+    "harbour-set-without-index": (
+        ["harbour", "evaluate", "LP4", "{tmp}", "--out", "{tmp}/out"],
+        None,
+        "no index.csv",
+    ),
     "sweep-missing-file": (["sweep", "{tmp}/none.toml", "--out", "{tmp}/s"], None, "none.toml: no such file"),
     "explain-unknown-agent": (["explain", "LP9-v1"], None, "no shipped agent 'LP9-v1'"),
     "dock-phase-without-an-agent": (["dock", "--phase", "LP4-near-field"], None, "try --controller classical"),
