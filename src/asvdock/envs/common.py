@@ -10,7 +10,9 @@ from gymnasium import spaces
 
 from asvdock.model.disturbances import Disturbances, disturbances_from
 from asvdock.model.harbour import Harbour, load_harbour
+from asvdock.model.plant import with_model_error
 from asvdock.model.vessel import VesselParams, load_vessel
+from asvdock.model.vessel_file import Uncertainty
 from asvdock.safety import ContactShield
 from asvdock.sim.observations import FEATURES
 from asvdock.sim.phase import Phase, load_phase
@@ -31,14 +33,19 @@ def build_simulator(
     current: tuple[float, float] | None,
     vessel: str | Path | VesselParams | None,
     disturbances: Disturbances | dict | None = None,
+    model_error: float | dict | Uncertainty | None = None,
 ) -> DockingSimulator:
     """The batched core for a phase given by name, file or object, with scene overrides; ``harbour`` may
     be a list: then each episode is in one of them (``DockingSimulator(harbours=...)``), the phase in the
     first. A contact shield is attached where the phase needs one (as ``asvdock.safety.shielded_simulator``).
     ``disturbances``: wind, waves and a varying current (:class:`asvdock.model.disturbances.Disturbances` or a
-    mapping of its fields: m/s, s, m, rad), instead of the phase's ``[disturbances]``; ``None``: the phase's."""
+    mapping of its fields: m/s, s, m, rad), instead of the phase's ``[disturbances]``; ``None``: the phase's.
+    ``vessel``: bundled default, a vessel file or parameters; ``model_error``: the plant's per-episode error
+    instead of the vessel file's ``[uncertainty]`` (a fraction f: mass, damping and force limits each by its
+    own U[1 - f, 1 + f]; a mapping of ``[uncertainty]`` keys; 0: none), :func:`asvdock.model.plant.uncertainty_from`."""
     if not isinstance(vessel, VesselParams):
         vessel = load_vessel(vessel)
+    vessel = with_model_error(vessel, model_error)
     harbours = None
     if isinstance(harbour, list | tuple):
         harbours = [h if isinstance(h, Harbour) else load_harbour(h, vessel) for h in harbour]

@@ -30,7 +30,13 @@ set by ``gymnasium.make(..., max_episode_steps=N)``.
 ## Info
 Every reward component (``r_obs``, ``r_dd`` ...), ``d_d``, ``d_d_dot``, ``psi_tilde``,
 ``l``, ``h``, ``d_obs`` (and ``f_a`` where computed), the true pose ``eta`` [m, m, rad],
-body velocity over ground ``nu`` and the applied physical action ``action`` [kN, kN, kN, rad, rad].
+body velocity over ground ``nu`` and the applied physical action ``action`` [kN, kN, kN, rad, rad]
+(as commanded; with model error the plant may deliver less force, later: docs/model.md "Model error").
+
+## Model error
+``vessel=`` (a vessel file, whose ``[uncertainty]`` table the plant draws from per episode) and
+``model_error=`` (a fraction f: mass, damping and force limits each by U[1 - f, 1 + f]; or a mapping of
+``[uncertainty]`` keys) make the simulated vessel differ from the nominal model the action map uses.
 
 ## Version history
 - v0: the thesis model as restored in docs/model.md.
@@ -47,6 +53,7 @@ from asvdock.envs.common import action_space, build_simulator, observation_space
 from asvdock.model.disturbances import Disturbances
 from asvdock.model.harbour import Harbour
 from asvdock.model.vessel import VesselParams
+from asvdock.model.vessel_file import Uncertainty
 from asvdock.sim.phase import Phase
 
 
@@ -63,10 +70,11 @@ class DockingEnv(gym.Env):
         vessel: str | Path | VesselParams | None = None,
         render_mode: str | None = None,
         disturbances: Disturbances | dict | None = None,
+        model_error: float | dict | Uncertainty | None = None,
     ) -> None:
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise ValueError(f"render_mode must be one of {self.metadata['render_modes']} or None")
-        self.simulator = build_simulator(phase, 1, harbour, current, vessel, disturbances)
+        self.simulator = build_simulator(phase, 1, harbour, current, vessel, disturbances, model_error)
         self.phase = self.simulator.phase
         self.observation_space = observation_space(self.phase.observation_names)
         self.action_space = action_space(self.phase)

@@ -8,7 +8,8 @@ Only ended episodes get entries, so the per-step cost stays small.
 :meth:`SB3VecEnv.get_state` and :meth:`SB3VecEnv.set_state` capture and restore everything that
 changes as the batch is stepped (vessel states, targets, currents, step counters, last actions, the
 measurements, the reset generators, a contact shield's state and generator, the disturbance
-processes where the simulator has them), as arrays and JSON, so that a restored env steps exactly as
+processes where the simulator has them, each vessel's drawn plant and delivered thrust, docs/model.md
+"Model error"), as arrays and JSON, so that a restored env steps exactly as
 the one it was captured from.
 """
 
@@ -204,7 +205,9 @@ def _restored_values(
         elif kind == "row":
             rows[name] = value
         elif kind == "arrays":
-            values[name] = tuple(np.array(arrays[f"{prefix}.{name}.{index}"], copy=True) for index in range(value))
+            items = tuple(np.array(arrays[f"{prefix}.{name}.{index}"], copy=True) for index in range(value))
+            current = getattr(part, name, None) if part is not None else None
+            values[name] = type(current)(*items) if hasattr(current, "_fields") else items  # a NamedTuple's kind
         elif kind == "generator":
             generator = np.random.Generator(getattr(np.random, value["bit_generator"])())
             generator.bit_generator.state = value

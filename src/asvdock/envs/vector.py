@@ -20,6 +20,7 @@ from asvdock.envs.common import action_space, build_simulator, observation_space
 from asvdock.model.disturbances import Disturbances
 from asvdock.model.harbour import Harbour
 from asvdock.model.vessel import VesselParams
+from asvdock.model.vessel_file import Uncertainty
 from asvdock.sim.phase import Phase
 
 
@@ -38,8 +39,9 @@ class DockingVectorEnv(VectorEnv):
         max_episode_steps: int | None = None,
         render_mode: str | None = None,
         disturbances: Disturbances | dict | None = None,
+        model_error: float | dict | Uncertainty | None = None,
     ) -> None:
-        self.simulator = build_simulator(phase, num_envs, harbour, current, vessel, disturbances)
+        self.simulator = build_simulator(phase, num_envs, harbour, current, vessel, disturbances, model_error)
         self.phase = self.simulator.phase
         self.num_envs = num_envs
         self.max_episode_steps = self.phase.episode_steps if max_episode_steps is None else int(max_episode_steps)

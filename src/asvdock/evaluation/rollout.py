@@ -10,6 +10,7 @@ starts come from the phase's distribution or from :mod:`asvdock.evaluation.start
 from __future__ import annotations
 
 import csv
+import hashlib
 import io
 import json
 import math
@@ -26,6 +27,7 @@ from asvdock.evaluation.metrics import SuccessCriteria, Trajectory, episode_metr
 from asvdock.evaluation.starts import closest_targets, thesis_starts
 from asvdock.model.harbour import Harbour
 from asvdock.model.vessel import VesselParams
+from asvdock.model.vessel_file import Uncertainty
 from asvdock.safety.shield import ContactShield
 from asvdock.sim.phase import Phase, load_phase, observing
 from asvdock.sim.simulator import DockingSimulator
@@ -242,6 +244,7 @@ def evaluate(
     harbour: str | Path | Harbour | None = None,
     vessel: str | Path | VesselParams | None = None,
     disturbances: dict[str, float] | None = None,
+    model_error: float | dict | Uncertainty | None = None,
 ) -> Evaluation:
     """Run ``episodes`` seeded episodes of ``controller`` (batched) and measure them.
 
@@ -256,6 +259,10 @@ def evaluate(
     [m/s] replaces the phase's (:attr:`Phase.fender_speed`; 0: every contact ends the episode);
     ``keep`` trajectories are returned; ``disturbances`` (wind, waves, a varying current:
     :class:`asvdock.model.disturbances.Disturbances` fields, m/s, s, m, rad) replace the phase's.
+    ``vessel`` (a vessel file or parameters; default the bundled one) is the nominal model, and its
+    ``[uncertainty]`` the plant's per-episode error unless ``model_error`` replaces it (a fraction f: mass,
+    damping and force limits each by U[1 - f, 1 + f]; or a mapping of ``[uncertainty]`` keys; docs/model.md
+    "Model error"); both are recorded in the settings (:func:`vessel_settings`).
     """
     phase_obj = with_fenders(phase if isinstance(phase, Phase) else load_phase(phase, harbour=harbour), fender_speed)
     ctrl = resolve_controller(controller, phase_obj)
@@ -278,7 +285,7 @@ def evaluate(
     for first in range(0, episodes, chunk_size):
         rows = slice(first, min(first + chunk_size, episodes))
         n = rows.stop - rows.start
-        sim = build_simulator(phase_obj, n, harbour, current, vessel, disturbances)
+        sim = build_simulator(phase_obj, n, harbour, current, vessel, disturbances, model_error)
         mode = sse if isinstance(sse, str) else "thesis"
         integrator = compensator(mode, n, sim.vessel.time_step, phase_obj.near_field_column) if sse else None
         safety = ContactShield(sim, **({} if shield is True else shield)) if shield else None
@@ -309,8 +316,24 @@ def evaluate(
         "criteria": vars(criteria or SuccessCriteria()),
         "chunk_size": chunk_size,
         **({"disturbances": dict(disturbances)} if disturbances else {}),
+        **vessel_settings(vessel, sim.vessel),
     }
     return Evaluation(phase_obj.name, ctrl.name, records, summarise(records), kept, settings)
+
+
+def vessel_settings(given: str | Path | VesselParams | None, simulated: VesselParams) -> dict[str, Any]:
+    """An evaluation's record of its vessel: ``vessel`` (the file given, with its SHA-256, or the parameters'
+    name; nothing for the bundled default) and ``model_error`` (the ``[uncertainty]`` table the plant drew
+    from, nothing without one)."""
+    settings: dict[str, Any] = {}
+    if isinstance(given, str | Path):
+        digest = hashlib.sha256(Path(given).read_bytes()).hexdigest()
+        settings["vessel"] = {"file": str(given), "name": simulated.name, "sha256": digest}
+    elif given is not None:
+        settings["vessel"] = {"name": simulated.name}
+    if simulated.uncertainty is not None:
+        settings["model_error"] = simulated.uncertainty.model_dump(exclude_none=True)
+    return settings
 
 
 def evaluate_thesis_starts(
@@ -326,11 +349,13 @@ def evaluate_thesis_starts(
     keep: int = 0,
     harbour: str | Path | Harbour | None = None,
     disturbances: dict[str, float] | None = None,
+    vessel: str | Path | VesselParams | None = None,
+    model_error: float | dict | Uncertainty | None = None,
 ) -> Evaluation:
     """Evaluate on the thesis's test starts of the phase, each with its current and length from the CSV.
 
     ``current`` (if given) replaces every row's current; ``max_steps`` replaces the CSV's durations;
-    ``fender_speed`` and ``disturbances`` as in :func:`evaluate`.
+    ``fender_speed``, ``disturbances``, ``vessel`` and ``model_error`` as in :func:`evaluate`.
     """
     phase_obj = with_fenders(phase if isinstance(phase, Phase) else load_phase(phase, harbour=harbour), fender_speed)
     ctrl = resolve_controller(controller, phase_obj)
@@ -354,6 +379,8 @@ def evaluate_thesis_starts(
             keep=len(indices),
             harbour=harbour,
             disturbances=disturbances,
+            vessel=vessel,
+            model_error=model_error,
         )
         for i, record, trajectory in zip(indices, result.records, result.trajectories, strict=True):
             records[i] = {"episode": i, "thesis_tables": " ".join(starts[i].tables), **record}
@@ -368,6 +395,7 @@ def evaluate_thesis_starts(
         "fender_speed": phase_obj.fender_speed,
         "criteria": vars(criteria or SuccessCriteria()),
         **({"disturbances": dict(disturbances)} if disturbances else {}),
+        **{key: result.settings[key] for key in ("vessel", "model_error") if key in result.settings},
     }
     kept = [t for t in trajectories[:keep] if t is not None]
     return Evaluation(phase_obj.name, ctrl.name, records, summarise(records), kept, settings)

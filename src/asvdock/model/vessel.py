@@ -15,7 +15,7 @@ import numpy as np
 from numba import njit
 
 from asvdock.model.geometry import counter_clockwise, halfspaces_from_vertices, wrap_scalar
-from asvdock.model.vessel_file import VesselFile
+from asvdock.model.vessel_file import Uncertainty, VesselFile
 from asvdock.util.config import data_path, read_toml
 from asvdock.util.schema import validated
 
@@ -46,6 +46,10 @@ class VesselParams:
     """Scale of the safety hull S_b about the origin (1.1 in the thesis)."""
     time_step: float
     """Euler step h [s]."""
+    uncertainty: Uncertainty | None = None
+    """The plant's per-episode model error (the file's ``[uncertainty]``, :mod:`asvdock.model.plant`); None:
+    the simulator steps this nominal model. Everything else here is the nominal model, the controller's
+    belief."""
     mass_inverse: np.ndarray = field(init=False, repr=False)
     safety_hull: np.ndarray = field(init=False, repr=False)
     """(K, 2): the safety hull S_b, used by every observation and reward."""
@@ -100,6 +104,7 @@ def load_vessel(path: str | Path | None = None) -> VesselParams:
         hull=np.array(file.hull),
         safety_factor=file.safety_factor,
         time_step=file.time_step,
+        uncertainty=file.uncertainty,
     )
 
 

@@ -3,6 +3,11 @@
 Units as the file gives them: tonnes, kN, kNm, metres, seconds, and degrees where the key says so
 (``azimuth_angle_deg``). :func:`asvdock.model.vessel.load_vessel` turns a checked file into
 :class:`~asvdock.model.vessel.VesselParams`.
+
+The optional ``[uncertainty]`` table (:class:`Uncertainty`, docs/model.md "Model error") gives the
+distributions the simulator draws the plant's parameters from at each episode's reset: relative factors
+[-] on the mass, the damping and the thrusters' force limits, and the thrusters' first-order response time
+[s]. Without it the plant is the nominal model.
 """
 
 from __future__ import annotations
@@ -16,6 +21,82 @@ from asvdock.util.schema import Range, StrictModel
 Row3 = tuple[StrictFloat, StrictFloat, StrictFloat]
 Matrix3 = tuple[Row3, Row3, Row3]
 Point = tuple[StrictFloat, StrictFloat]
+
+MAX_NORMAL_SIGMA = 1.0 / 3.0
+"""Largest ``normal_sigma`` of a :class:`Distribution`: its factor, clipped to 1 +- 3 sigma, stays positive."""
+
+
+class Distribution(StrictModel):
+    """The distribution of one relative factor k [-] (1: the nominal value), drawn once per episode and vessel.
+
+    Give one of ``uniform = [low, high]``: k ~ U[low, high] with 0 < low <= high; or ``normal_sigma = s``:
+    k = 1 + s z with z ~ N(0, 1) clipped to [-3, 3], 0 < s <= 1/3 (so that k > 0).
+    """
+
+    uniform: Range | None = None
+    """[low, high] of a uniform factor [-], 0 < low <= high."""
+    normal_sigma: StrictFloat | None = Field(None, gt=0.0, le=MAX_NORMAL_SIGMA)
+    """Standard deviation s [-] of a normal factor about 1, clipped to 1 +- 3 s."""
+
+    @field_validator("uniform")
+    @classmethod
+    def _positive(cls, value: tuple[float, float] | None) -> tuple[float, float] | None:
+        if value is not None and value[0] <= 0:
+            raise ValueError(f"a factor must be positive, got low {value[0]}")
+        return value
+
+    @model_validator(mode="after")
+    def _one_kind(self) -> Distribution:
+        if (self.uniform is None) == (self.normal_sigma is None):
+            raise ValueError("give one of uniform = [low, high] or normal_sigma")
+        return self
+
+
+Factors3 = tuple[Distribution, Distribution, Distribution]
+
+
+class Uncertainty(StrictModel):
+    """The ``[uncertainty]`` table: how far the plant may be from the nominal model, drawn per episode.
+
+    Every key is optional (absent: that part of the plant is nominal). For each part, give either the whole
+    (one factor) or its ``_diagonal``/``_each`` form (three factors), not both.
+    """
+
+    mass: Distribution | None = None
+    """Factor k of the whole mass matrix: M_plant = k M (rigid-body plus added mass)."""
+    mass_diagonal: Factors3 | None = None
+    """Factors (k_u, k_v, k_r) of surge, sway, yaw: M_plant = S M S, S = diag(sqrt k): M_ii scaled by k_i,
+    M_ij by sqrt(k_i k_j) (symmetric positive definite stays so)."""
+    damping: Distribution | None = None
+    """Factor k of the whole damping matrix: D_plant = k D."""
+    damping_diagonal: Factors3 | None = None
+    """Factors (k_u, k_v, k_r): D_plant = S D S, S = diag(sqrt k)."""
+    force_limits: Distribution | None = None
+    """Factor k of all three thrusters' force limits: each delivers its commanded force saturated to
+    k [low, high] [kN] (the commands themselves stay within the nominal limits, so k > 1 changes nothing)."""
+    force_limits_each: Factors3 | None = None
+    """Factors (k_1, k_2, k_3) of azimuth 1, azimuth 2 and the tunnel thruster, drawn independently."""
+    thrust_time_constant: Range | None = None
+    """[low, high] [s], 0 <= low: the thrusters' first-order time constant T, drawn uniformly; the
+    delivered force f follows the command f_c as f' = (f_c - f) / T (nominal: T = 0, instantaneous)."""
+
+    @field_validator("thrust_time_constant")
+    @classmethod
+    def _not_negative(cls, value: tuple[float, float] | None) -> tuple[float, float] | None:
+        if value is not None and value[0] < 0:
+            raise ValueError(f"a time constant is at least 0 s, got low {value[0]}")
+        return value
+
+    @model_validator(mode="after")
+    def _whole_or_parts(self) -> Uncertainty:
+        for whole, parts in WHOLE_OR_PARTS:
+            if getattr(self, whole) is not None and getattr(self, parts) is not None:
+                raise ValueError(f"give {whole} or {parts}, not both")
+        return self
+
+
+WHOLE_OR_PARTS = (("mass", "mass_diagonal"), ("damping", "damping_diagonal"), ("force_limits", "force_limits_each"))
+"""The parts of :class:`Uncertainty` given as one factor or as three."""
 
 
 class VesselFile(StrictModel):
@@ -42,6 +123,8 @@ class VesselFile(StrictModel):
     """Scale of the safety hull S_b about the origin."""
     time_step: StrictFloat = Field(1.0, ge=1e-3, le=10.0)
     """Euler step h [s]."""
+    uncertainty: Uncertainty | None = None
+    """The plant's per-episode model error (:class:`Uncertainty`); None: the plant is this nominal model."""
 
     @field_validator("mass")
     @classmethod

@@ -30,6 +30,7 @@ from asvdock.model.disturbances import (
 )
 from asvdock.model.geometry import body_to_world, wrap_angle
 from asvdock.model.harbour import Harbour
+from asvdock.model.plant import delivered_forces_of, draw_factors, nominal_factors, nominal_plant, plant_of
 from asvdock.model.scene import Measurements, Scene
 from asvdock.model.vessel import (
     VesselParams,
@@ -81,21 +82,26 @@ def _map_actions(action, columns, mean, scale, physical) -> int:
 
 
 @njit(cache=True)
-def _advance(action, columns, vessel, current, state, last_action, action_change, physical, loads, has_loads) -> int:
-    """One step of every vessel in place: map the actions, record their change, thrust, Euler step.
+def _advance(
+    action, columns, vessel, plant, current, state, last_action, action_change, physical, loads, has_loads
+) -> int:
+    """One step of every vessel in place: map the actions, record their change, the delivered thrust, Euler step.
 
     With ``has_loads``, ``loads[i]`` (N, 3) = tau_env [kN, kN, kNm] is added to the thrust of vessel i
     (environmental disturbances); without, ``loads`` is not read and the step is the plain one.
 
-    ``vessel`` = (mean, scale, thrust_matrix, velocity_matrix, force_matrix, h); ``current`` =
-    (speed, direction) ``(N,)``; ``state`` = (eta, nu_r, elapsed). ``last_action`` and ``action_change``
-    (N, 5) are normalised to [-1, 1] per actuator; the change is 0 on an episode's first step.
+    ``vessel`` = (mean, scale, thrust_matrix, h) of the nominal model (the action map and the thrusters'
+    geometry); ``plant`` = (:class:`~asvdock.model.plant.Plant`, thrust_force): each vessel's own dynamics
+    and delivered forces (:func:`~asvdock.model.plant.delivered_forces_of`); ``current`` = (speed, direction)
+    ``(N,)``; ``state`` = (eta, nu_r, elapsed). ``last_action`` and ``action_change`` (N, 5) are the
+    commanded actions normalised to [-1, 1] per actuator; the change is 0 on an episode's first step.
     Returns :func:`_first_non_finite` of ``action``; nothing is changed if it is >= 0.
     """
     bad = _first_non_finite(action)
     if bad >= 0:
         return bad
-    mean, scale, thrust_matrix, velocity_matrix, force_matrix, h = vessel
+    mean, scale, thrust_matrix, h = vessel
+    dynamics, thrust_force = plant
     eta, nu_r, elapsed = state
     for i in range(action.shape[0]):
         _map_action_of(action, i, columns, mean, scale, physical)
@@ -103,8 +109,8 @@ def _advance(action, columns, vessel, current, state, last_action, action_change
             normalised = (physical[i, a] - mean[a]) / scale[a]
             action_change[i, a] = normalised - last_action[i, a] if elapsed[i] > 0 else 0.0
             last_action[i, a] = normalised
-        f1, f2, f3, a1, a2 = physical[i, 0], physical[i, 1], physical[i, 2], physical[i, 3], physical[i, 4]
-        tau = thrust_of(f1, f2, f3, a1, a2, thrust_matrix)
+        f1, f2, f3 = delivered_forces_of(physical, i, dynamics, thrust_force)
+        tau = thrust_of(f1, f2, f3, physical[i, 3], physical[i, 4], thrust_matrix)
         if has_loads:
             tau = (tau[0] + loads[i, 0], tau[1] + loads[i, 1], tau[2] + loads[i, 2])
         pose, velocity = euler_step_of(
@@ -113,8 +119,8 @@ def _advance(action, columns, vessel, current, state, last_action, action_change
             tau,
             current[0][i],
             current[1][i],
-            velocity_matrix,
-            force_matrix,
+            dynamics.velocity_matrix[i],
+            dynamics.force_matrix[i],
             h,
         )
         eta[i, 0], eta[i, 1], eta[i, 2] = pose
@@ -301,14 +307,14 @@ class DockingSimulator:
         self._replay_currents = np.asarray(phase.start.replay_currents).reshape(-1, 2)
         self._replay_targets = np.asarray(phase.start.replay_targets).reshape(-1, 3)
         v = self.vessel
-        self._vessel_arrays = (
-            v.action_mean,
-            v.action_scale,
-            v.thrust_matrix,
-            v.velocity_matrix,
-            v.force_matrix,
-            float(v.time_step),
-        )
+        self._vessel_arrays = (v.action_mean, v.action_scale, v.thrust_matrix, float(v.time_step))
+        self.plant_factors = nominal_factors(n)
+        """Each vessel's drawn model error (:class:`~asvdock.model.plant.PlantFactors`; nominal without the
+        vessel's ``uncertainty``)."""
+        self.plant = nominal_plant(v, n)
+        """Each vessel's dynamics (:class:`~asvdock.model.plant.Plant`), drawn at its episode's reset."""
+        self.thrust_force = np.zeros((n, 3))
+        """Forces f1, f2, f3 [kN] each vessel's thrusters delivered last step (0 at an episode's start)."""
         self._has_current = False
         self._setup_disturbances(disturbances_from(disturbances) or phase.disturbances)
 
@@ -380,6 +386,9 @@ class DockingSimulator:
             self._shield.reset(indices)
         if self.disturbances is not None:
             self._reset_disturbances(rng, indices)
+        self.thrust_force[indices] = 0.0
+        if self.vessel.uncertainty is not None:
+            self._draw_plant(rng, indices)
         self._has_current = bool(np.any(self.current_speed))
         self._update_measurements(indices if n < self.num_vessels else None)
         m = self.measurements
@@ -401,6 +410,15 @@ class DockingSimulator:
         if d.current_sigma > 0:
             self.current_drift[indices] = d.current_sigma * rng.standard_normal(n)
             self.current_speed[indices] = np.maximum(self.current_mean[indices] + self.current_drift[indices], 0.0)
+
+    def _draw_plant(self, rng: np.random.Generator, indices: np.ndarray) -> None:
+        """New episodes ``indices``: their plant drawn from the vessel's ``uncertainty`` with ``rng``, after
+        every other draw of the reset (so that the starts and disturbances are those of the nominal plant)."""
+        factors = draw_factors(self.vessel.uncertainty, rng, len(indices))
+        for held, drawn in zip(self.plant_factors, factors, strict=True):
+            held[indices] = drawn
+        for held, drawn in zip(self.plant, plant_of(self.vessel, factors), strict=True):
+            held[indices] = drawn
 
     def _disturb(self) -> np.ndarray:
         """Advance the gust and current processes one step and return tau_env ``(N, 3)`` of the present state."""
@@ -720,6 +738,7 @@ class DockingSimulator:
             action,
             self.action_indices,
             self._vessel_arrays,
+            (self.plant, self.thrust_force),
             current,
             state,
             self.last_action,
