@@ -25,6 +25,21 @@ Waves = Annotated[
     typer.Option(help="Sea state: HS [m] TP [s] DIRECTION [deg, towards]; its mean wave drift"),
 ]
 """The --overwrite option of every command that writes results into --out (refused otherwise)."""
+Vessel = Annotated[
+    str | None,
+    typer.Option(
+        help="Vessel file (TOML, docs/model.md section 2; default the bundled one); its [uncertainty] table, "
+        "if any, draws the simulated vessel's parameters per episode"
+    ),
+]
+ModelError = Annotated[
+    float | None,
+    typer.Option(
+        help="Model error F in [0, 0.9]: the simulated vessel's mass, damping and thruster force limits each "
+        "scaled by its own factor drawn per episode from U[1-F, 1+F] (instead of the vessel file's "
+        "[uncertainty]; 0: none); controllers keep the nominal model (docs/model.md, model error)"
+    ),
+]
 
 
 @app.callback()
@@ -197,6 +212,8 @@ def evaluate(
     wind: Wind = None,
     gust: Gust = 0.0,
     waves: Waves = None,
+    vessel: Vessel = None,
+    model_error: ModelError = None,
     overwrite: Overwrite = False,
 ) -> None:
     """Evaluate a controller over seeded episodes (batched); write metrics.json and metrics.csv and print a table."""
@@ -220,6 +237,7 @@ def evaluate(
         ctrl, phase_obj = _controller_and_phase(controller, phase)
         options = {"current": current_rad, "max_steps": max_steps, "sse": compensation, "shield": shield}
         options["disturbances"] = _disturbances(wind, gust, waves)
+        options |= {"vessel": vessel, "model_error": model_error}
         options |= {"fender_speed": fender_speed, "criteria": criteria, "keep": 1}
         if thesis_states and starts_file:
             raise ValueError("--thesis-states and --starts-file each choose the starts: give one")
@@ -492,6 +510,8 @@ def dock(
     wind: Wind = None,
     gust: Gust = 0.0,
     waves: Waves = None,
+    vessel: Vessel = None,
+    model_error: ModelError = None,
     overwrite: Overwrite = False,
 ) -> None:
     """Dock the ship once (by default the bundled LP5 agent from the thesis's sea start); print its metrics and
@@ -520,6 +540,8 @@ def dock(
             shield=shield,
             keep=1,
             disturbances=_disturbances(wind, gust, waves),
+            vessel=vessel,
+            model_error=model_error,
         )
     except ControllerError as error:
         hint = "" if controller else f"\nno bundled docking agent '{name}' is available yet; try --controller classical"
@@ -676,7 +698,7 @@ def robustness(
     ] = 100,
     axes: Annotated[
         str | None,
-        typer.Option(help="Comma-separated axes to sweep (default all: wind,waves,current,combined)"),
+        typer.Option(help="Comma-separated axes to sweep (default all: wind,waves,current,model_error,combined)"),
     ] = None,
     seed: Annotated[int, typer.Option(help="Seed of the start states")] = 0,
     max_steps: Annotated[int | None, typer.Option(help="Episode length [steps of 1 s] (default: the phase's)")] = None,
@@ -686,9 +708,10 @@ def robustness(
     progress: Annotated[bool, typer.Option(help="Show a progress bar")] = True,
     overwrite: Overwrite = False,
 ) -> None:
-    """The agent and the classical controller on the same seeded starts under growing wind, waves, current and
-    all three combined, each onto the quay (docs/robustness.md): success, contact, speed violations and final
-    errors per axis and magnitude, in robustness.csv, robustness.json and robustness.png/svg."""
+    """The agent and the classical controller on the same seeded starts under growing wind, waves, current
+    (each onto the quay), model error of the simulated vessel and all of them combined (docs/robustness.md):
+    success, contact, speed violations and final errors per axis and magnitude, in robustness.csv,
+    robustness.json and robustness.png/svg."""
     from asvdock.agents.controllers import ControllerError
     from asvdock.agents.files import AgentFileError
     from asvdock.evaluation.robustness import ROBUSTNESS_FILES, markdown_table, robustness_sweep

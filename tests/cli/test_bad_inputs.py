@@ -94,6 +94,15 @@ def _harbour_case(old: str, new: str):
 HARBOUR_RUN = ["evaluate", "classical", "--phase", "{tmp}/p.toml", *QUICK]
 
 
+def _vessel_with(table: str):
+    """Writer of ``vessel.toml``: the bundled vessel file with ``table`` appended (an ``[uncertainty]``)."""
+    return _text("vessel.toml", data_path("vessel.toml").read_text() + "\n" + table + "\n")
+
+
+VESSEL_RUN = ["evaluate", "classical", "--phase", "LP4", *QUICK, "--vessel", "{tmp}/vessel.toml"]
+DOCK_RUN = ["dock", "--controller", "classical", "--phase", "LP4", "--steps", "3", "--vessel", "{tmp}/vessel.toml"]
+
+
 CASES = {
     # phases by name
     "phase-typo": (["evaluate", "LP4", "--phase", "LP44", *QUICK], None, r"unknown phase 'LP44': did you mean"),
@@ -299,7 +308,39 @@ CASES = {
     "robustness-bad-phase": (["robustness", "LP4", "--phase", "LP44"], None, "unknown phase 'LP44': did you mean"),
     "robustness-no-episodes": (["robustness", "LP4", "--episodes", "0"], None, "--episodes must be at least 1"),
     "robustness-unknown-axis": (["robustness", "LP4", "--axes", "wind,wavs"], None, "did you mean 'waves'"),
-    "robustness-planned-axis": (["robustness", "LP4", "--axes", "model_error"], None, "not available yet"),
+    # vessel files and model error (docs/model.md, "Model error")
+    "vessel-missing": ([*VESSEL_RUN], None, r"vessel.toml: no such file"),
+    "vessel-uncertainty-typo": (
+        VESSEL_RUN,
+        _vessel_with("[uncertainty]\nmas = { uniform = [0.9, 1.1] }"),
+        r"vessel.toml: uncertainty.mas: unknown field; did you mean 'mass'\?",
+    ),
+    "vessel-negative-factor": (
+        VESSEL_RUN,
+        _vessel_with("[uncertainty]\ndamping = { uniform = [-0.5, 1.1] }"),
+        r"vessel.toml: uncertainty.damping.uniform: a factor must be positive",
+    ),
+    "vessel-nan-factor": (
+        VESSEL_RUN,
+        _vessel_with("[uncertainty]\nmass = { normal_sigma = nan }"),
+        r"vessel.toml: uncertainty.mass.normal_sigma: must be a finite number",
+    ),
+    "vessel-low-above-high": (
+        DOCK_RUN,
+        _vessel_with("[uncertainty]\nforce_limits = { uniform = [1.1, 0.9] }"),
+        r"vessel.toml: uncertainty.force_limits.uniform: lower bound 1.1 exceeds upper bound 0.9",
+    ),
+    "vessel-negative-time-constant": (
+        DOCK_RUN,
+        _vessel_with("[uncertainty]\nthrust_time_constant = [-1.0, 2.0]"),
+        r"uncertainty.thrust_time_constant: a time constant is at least 0 s",
+    ),
+    "model-error-too-large": (
+        ["evaluate", "classical", "--phase", "LP4", *QUICK, "--model-error", "1.5"],
+        None,
+        r"model_error: a fraction in \[0, 0.9\], got 1.5",
+    ),
+    "robustness-planned-axis": (["robustness", "LP4", "--axes", "gnss"], None, "not available yet"),
     "robustness-classical-as-agent": (["robustness", "classical", "--phase", "LP4"], None, "give an agent"),
     "robustness-out-holds-a-result": (
         ["robustness", "LP4", "--out", "{tmp}/out"],
