@@ -36,7 +36,7 @@ def sweep():
 def test_magnitude_zero_of_every_axis_is_calm_water(name):
     condition = AXES[name].condition(0.0, DIRECTION)
     assert condition == Condition()
-    assert condition.options() == {"current": None, "disturbances": None}
+    assert condition.options() == {"current": None, "disturbances": None, "model_error": None}
     assert AXES[name].magnitudes[0] == 0.0 and list(AXES[name].magnitudes) == sorted(AXES[name].magnitudes)
 
 
@@ -57,8 +57,13 @@ def test_each_magnitude_becomes_the_stated_settings():
         "wave_height_m": 0.5,
         "wave_period_s": d.wave_period,
         "current_speed_m_s": 0.125,
+        "model_error": 0.1,
     }
-    assert AXES["combined"].missing and not AXES["wind"].missing
+    assert half.options()["model_error"] == 0.1 and AXES["combined"].condition(1.0, DIRECTION).model_error == 0.2
+    model_error = AXES["model_error"].condition(0.4, DIRECTION)
+    assert model_error == Condition(model_error=0.4) and model_error.options()["model_error"] == 0.4
+    assert AXES["model_error"].magnitudes[-1] == 0.4
+    assert AXES["combined"].missing and not AXES["wind"].missing and not AXES["model_error"].missing
 
 
 def test_the_disturbances_go_onto_the_quay_beam_on_to_the_berth():

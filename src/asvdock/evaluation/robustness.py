@@ -2,23 +2,27 @@
 growing disturbances, one named *axis* at a time (docs/robustness.md).
 
 An :class:`Axis` is a named part of the sweep: its unit, the magnitudes it sweeps and how a magnitude becomes
-a :class:`Condition` (what the episodes meet besides the phase: today a constant current and the disturbance
-settings of :class:`asvdock.model.disturbances.Disturbances`). :data:`AXES` holds the axes that exist:
+a :class:`Condition` (what the episodes meet besides the phase: a constant current, the disturbance
+settings of :class:`asvdock.model.disturbances.Disturbances` and a model error of the simulated vessel).
+:data:`AXES` holds the axes that exist:
 
 * ``wind``: mean wind speed V_w [m/s] with gusts of standard deviation :data:`GUST_INTENSITY` x V_w;
 * ``waves``: significant wave height Hs [m] with the peak period Tp = :data:`PEAK_PERIOD_FACTOR` sqrt(Hs);
 * ``current``: a constant current [m/s];
+* ``model_error``: a fraction f [-]: the simulated vessel's mass, damping and thruster force limits each
+  scaled by its own factor drawn per episode from U[1 - f, 1 + f] (:func:`asvdock.model.plant.shorthand`),
+  the controllers keeping the nominal model;
 * ``combined``: the issue's combined condition scaled from 0 to 1 (:data:`COMBINED`: wind 10 m/s with its
-  gusts, Hs 1 m, current 0.25 m/s); its sensing and model-error parts do not exist yet (:attr:`Axis.missing`).
+  gusts, Hs 1 m, current 0.25 m/s, model error 0.2); its sensing part does not exist yet (:attr:`Axis.missing`).
 
 Every disturbance goes the same way, :func:`onshore_direction`: from the phase's target towards the nearest
 point of the water's outline, onto the quay beside the berth (the worst case of a berthing). Magnitude 0 of
 every axis is calm water, the phase as it is, so it gives exactly a plain evaluation's episodes.
 
-GNSS noise and model error (issue 30 items 2 and 3) are :data:`PLANNED_AXES`: named, refused with the reason.
-When they exist, each becomes one more :class:`Axis` whose condition fills a new field of
-:class:`Condition` (a sensing model, a perturbed vessel) that :meth:`Condition.options` passes to
-:func:`~asvdock.evaluation.rollout.evaluate`; :func:`robustness_sweep` and the command stay as they are.
+GNSS noise (issue 30 item 2) is a :data:`PLANNED_AXES`: named, refused with the reason. When it exists, it
+becomes one more :class:`Axis` whose condition fills a new field of :class:`Condition` (a sensing model) that
+:meth:`Condition.options` passes to :func:`~asvdock.evaluation.rollout.evaluate`, as ``model_error`` does;
+:func:`robustness_sweep` and the command stay as they are.
 
 :func:`robustness_sweep` evaluates every (axis, magnitude, controller) of the grid with the batched
 :func:`~asvdock.evaluation.rollout.evaluate` on one set of starts drawn with the seed
@@ -65,7 +69,7 @@ PEAK_PERIOD_FACTOR = 4.0
 """[s / sqrt(m)] The peak period Tp = 4 sqrt(Hs) of a sea state of significant height Hs: inside the range
 3.6 <= Tp / sqrt(Hs) <= 5 where DNV-RP-C205 finds the JONSWAP spectrum a reasonable model, the
 short, steep seas of a fetch-limited harbour. Recorded; the mean-drift model does not use Tp."""
-COMBINED = {"wind_speed_m_s": 10.0, "wave_height_m": 1.0, "current_speed_m_s": 0.25}
+COMBINED = {"wind_speed_m_s": 10.0, "wave_height_m": 1.0, "current_speed_m_s": 0.25, "model_error": 0.2}
 """The issue's combined condition at scale 1 (gusts by :data:`GUST_INTENSITY`, Tp by :data:`PEAK_PERIOD_FACTOR`)."""
 
 
@@ -77,14 +81,18 @@ class Condition:
     """Constant current (speed [m/s], direction [rad, towards]); None: the phase's (none)."""
     disturbances: Disturbances | None = None
     """Wind, gusts and wave drift; None: the phase's (none)."""
+    model_error: float = 0.0
+    """Fraction f [-] of the simulated vessel's model error (:func:`asvdock.model.plant.shorthand`); 0: the
+    vessel file's own (the bundled vessel has none)."""
 
     def options(self) -> dict[str, Any]:
         """Keyword arguments of :func:`~asvdock.evaluation.rollout.evaluate` for this condition."""
         settings = None if self.disturbances is None else asdict(self.disturbances)
-        return {"current": self.current, "disturbances": settings}
+        return {"current": self.current, "disturbances": settings, "model_error": self.model_error or None}
 
     def columns(self) -> dict[str, float]:
-        """The condition as CSV columns: wind, gust [m/s], Hs [m], Tp [s] (0 without waves), current [m/s]."""
+        """The condition as CSV columns: wind, gust [m/s], Hs [m], Tp [s] (0 without waves), current [m/s],
+        model error fraction [-]."""
         d = self.disturbances or Disturbances()
         return {
             "wind_speed_m_s": d.wind_speed,
@@ -92,12 +100,16 @@ class Condition:
             "wave_height_m": d.wave_height,
             "wave_period_s": d.wave_period if d.wave_height > 0 else 0.0,
             "current_speed_m_s": self.current[0] if self.current else 0.0,
+            "model_error": self.model_error,
         }
 
 
-def disturbed(direction: float, wind: float = 0.0, wave_height: float = 0.0, current: float = 0.0) -> Condition:
+def disturbed(
+    direction: float, wind: float = 0.0, wave_height: float = 0.0, current: float = 0.0, model_error: float = 0.0
+) -> Condition:
     """The condition of a mean ``wind`` [m/s] with its gusts, a sea state of ``wave_height`` Hs [m] and a
-    constant ``current`` [m/s], all towards ``direction`` [rad]; calm (the phase as it is) where all are 0."""
+    constant ``current`` [m/s], all towards ``direction`` [rad], and a ``model_error`` fraction [-]; calm (the
+    phase as it is) where all are 0."""
     settings: dict[str, float] = {}
     if wind > 0:
         settings |= {"wind_speed": wind, "wind_direction": direction, "gust_sigma": GUST_INTENSITY * wind}
@@ -107,6 +119,7 @@ def disturbed(direction: float, wind: float = 0.0, wave_height: float = 0.0, cur
     return Condition(
         current=(float(current), float(direction)) if current > 0 else None,
         disturbances=Disturbances(**settings) if settings else None,
+        model_error=float(model_error),
     )
 
 
@@ -125,13 +138,20 @@ def current_condition(speed: float, direction: float) -> Condition:
     return disturbed(direction, current=speed)
 
 
+def model_error_condition(fraction: float, direction: float) -> Condition:
+    """Model error of ``fraction`` f [-] (mass, damping, force limits by U[1 - f, 1 + f]); ``direction`` unused."""
+    return disturbed(direction, model_error=fraction)
+
+
 def combined_condition(scale: float, direction: float) -> Condition:
-    """:data:`COMBINED` times ``scale`` [-]: wind, waves and current together, towards ``direction`` [rad]."""
+    """:data:`COMBINED` times ``scale`` [-]: wind, waves and current together, towards ``direction`` [rad],
+    with model error."""
     return disturbed(
         direction,
         wind=scale * COMBINED["wind_speed_m_s"],
         wave_height=scale * COMBINED["wave_height_m"],
         current=scale * COMBINED["current_speed_m_s"],
+        model_error=scale * COMBINED["model_error"],
     )
 
 
@@ -191,20 +211,30 @@ AXES: dict[str, Axis] = {
             current_condition,
         ),
         Axis(
+            "model_error",
+            "model error fraction f",
+            "-",
+            (0.0, 0.05, 0.1, 0.2, 0.3, 0.4),
+            "the simulated vessel's mass, damping and thruster force limits each scaled by its own factor drawn "
+            "per episode from U[1 - f, 1 + f]; the controllers, the action map and the shield keep the nominal "
+            "model",
+            model_error_condition,
+        ),
+        Axis(
             "combined",
             "scale of the combined condition",
             "-",
             (0.0, 0.1, 0.2, 0.3, 0.5, 0.75, 1.0),
-            "scale s of wind 10 s m/s with its gusts, Hs 1 s m and current 0.25 s m/s, all onto the quay",
+            "scale s of wind 10 s m/s with its gusts, Hs 1 s m and current 0.25 s m/s, all onto the quay, and "
+            "model error 0.2 s",
             combined_condition,
-            missing="the issue's combined condition also has GNSS noise and model error (items 2 and 3): not in it",
+            missing="the issue's combined condition also has GNSS noise (item 2): not in it",
         ),
     )
 }
 """The axes that exist, by name, in the order they are swept."""
 PLANNED_AXES = {
     "gnss": "GNSS position and heading noise needs the sensing model and observer of issue 30 item 2",
-    "model_error": "model error needs perturbed vessel parameters, issue 30 item 3",
 }
 """Axes named by issue 30 that do not exist yet, with why."""
 
