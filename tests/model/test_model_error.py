@@ -7,9 +7,11 @@ import io
 import json
 import math
 
+import gymnasium as gym
 import numpy as np
 import pytest
 
+import asvdock  # noqa: F401 - registers the ids
 from asvdock.control.controller import ClassicalController
 from asvdock.envs.common import build_simulator
 from asvdock.envs.sb3 import SB3VecEnv
@@ -264,3 +266,13 @@ def test_an_env_with_model_error_restores_its_plant_exactly():
         np.testing.assert_array_equal(reward_a, reward_b)
         np.testing.assert_array_equal(done_a, done_b)
     np.testing.assert_array_equal(original.env.simulator.plant.force_matrix, restored.env.simulator.plant.force_matrix)
+
+
+def test_gym_make_takes_a_vessel_file_and_a_model_error(tmp_path):
+    path = _vessel_file(tmp_path, "thrust_time_constant = [2.0, 2.0]")
+    env = gym.make("asvdock/LP3-v0", vessel=str(path))
+    env.reset(seed=0)
+    env.step(np.ones(4, dtype=np.float32))
+    assert env.unwrapped.simulator.thrust_force[0, 0] == pytest.approx(100.0 * (1.0 - math.exp(-0.5)), rel=1e-12)
+    shorthand_env = gym.make("asvdock/LP3-v0", vessel=str(path), model_error=0.2)
+    assert shorthand_env.unwrapped.simulator.vessel.uncertainty == shorthand(0.2)  # replaces the file's table

@@ -3,7 +3,7 @@
 This is the single physics core behind every environment (the single
 ``DockingEnv`` is this core with N = 1). All arrays have the vessel as their
 first axis; nothing loops over vessels in Python: a step is three compiled
-(numba) loops over the vessels, ``_advance`` (actions, thrust, Euler step),
+(numba) loops over the vessels, ``_advance`` (actions, delivered thrust, Euler step of each vessel's plant),
 ``_measure_vessels`` (spec 4) and the reward pass of :class:`asvdock.sim.rewards.PhaseReward`,
 so that one vessel costs microseconds and N vessels stay one call.
 
@@ -231,7 +231,9 @@ class DockingSimulator:
     num_vessels:
         N, the batch size.
     vessel:
-        Vessel parameters (default: the thesis vessel).
+        Vessel parameters (default: the thesis vessel): the nominal model of the action map, the shield and
+        the start rules. With its ``uncertainty`` the plant (:attr:`plant`) is drawn per episode and vessel
+        at each reset, after every other draw (:mod:`asvdock.model.plant`, docs/model.md "Model error").
     current:
         Constant ocean current (speed [m/s], direction [rad] the water moves towards).
         ``None`` uses the phase's per-episode current range (none for the thesis phases).
