@@ -41,6 +41,21 @@ HeadingNoise = Annotated[float | None, typer.Option(help="Heading noise: SIGMA [
 HeadingBias = Annotated[
     float | None, typer.Option(help="Compass offset drawn per episode: SIGMA [deg] (degrees, not radians)")
 ]
+Vessel = Annotated[
+    str | None,
+    typer.Option(
+        help="Vessel file (TOML, docs/model.md section 2; default the bundled one); its [uncertainty] table, "
+        "if any, draws the simulated vessel's parameters per episode"
+    ),
+]
+ModelError = Annotated[
+    float | None,
+    typer.Option(
+        help="Model error F in [0, 0.9]: the simulated vessel's mass, damping and thruster force limits each "
+        "scaled by its own factor drawn per episode from U[1-F, 1+F] (instead of the vessel file's "
+        "[uncertainty]; 0: none); controllers keep the nominal model (docs/model.md, model error)"
+    ),
+]
 
 
 @app.callback()
@@ -218,6 +233,8 @@ def evaluate(
     gnss_dropout: GnssDropout = None,
     heading_noise: HeadingNoise = None,
     heading_bias: HeadingBias = None,
+    vessel: Vessel = None,
+    model_error: ModelError = None,
     overwrite: Overwrite = False,
 ) -> None:
     """Evaluate a controller over seeded episodes (batched); write metrics.json and metrics.csv and print a table."""
@@ -242,6 +259,7 @@ def evaluate(
         options = {"current": current_rad, "max_steps": max_steps, "sse": compensation, "shield": shield}
         options["disturbances"] = _disturbances(wind, gust, waves)
         options["sensing"] = _sensing(gnss, gnss_bias, gnss_dropout, heading_noise, heading_bias)
+        options |= {"vessel": vessel, "model_error": model_error}
         options |= {"fender_speed": fender_speed, "criteria": criteria, "keep": 1}
         if thesis_states and starts_file:
             raise ValueError("--thesis-states and --starts-file each choose the starts: give one")
@@ -541,6 +559,8 @@ def dock(
     gnss_dropout: GnssDropout = None,
     heading_noise: HeadingNoise = None,
     heading_bias: HeadingBias = None,
+    vessel: Vessel = None,
+    model_error: ModelError = None,
     overwrite: Overwrite = False,
 ) -> None:
     """Dock the ship once (by default the bundled LP5 agent from the thesis's sea start); print its metrics and
@@ -570,6 +590,8 @@ def dock(
             keep=1,
             disturbances=_disturbances(wind, gust, waves),
             sensing=_sensing(gnss, gnss_bias, gnss_dropout, heading_noise, heading_bias),
+            vessel=vessel,
+            model_error=model_error,
         )
     except ControllerError as error:
         hint = "" if controller else f"\nno bundled docking agent '{name}' is available yet; try --controller classical"
@@ -726,7 +748,7 @@ def robustness(
     ] = 100,
     axes: Annotated[
         str | None,
-        typer.Option(help="Comma-separated axes to sweep (default all: wind,waves,current,gnss,combined)"),
+        typer.Option(help="Comma-separated axes to sweep (default all: wind,waves,current,gnss,model_error,combined)"),
     ] = None,
     seed: Annotated[int, typer.Option(help="Seed of the start states")] = 0,
     max_steps: Annotated[int | None, typer.Option(help="Episode length [steps of 1 s] (default: the phase's)")] = None,
@@ -736,9 +758,10 @@ def robustness(
     progress: Annotated[bool, typer.Option(help="Show a progress bar")] = True,
     overwrite: Overwrite = False,
 ) -> None:
-    """The agent and the classical controller on the same seeded starts under growing wind, waves, current and
-    all three combined, each onto the quay (docs/robustness.md): success, contact, speed violations and final
-    errors per axis and magnitude, in robustness.csv, robustness.json and robustness.png/svg."""
+    """The agent and the classical controller on the same seeded starts under growing wind, waves, current
+    (each onto the quay), model error of the simulated vessel and all of them combined (docs/robustness.md):
+    success, contact, speed violations and final errors per axis and magnitude, in robustness.csv,
+    robustness.json and robustness.png/svg."""
     from asvdock.agents.controllers import ControllerError
     from asvdock.agents.files import AgentFileError
     from asvdock.evaluation.robustness import ROBUSTNESS_FILES, markdown_table, robustness_sweep
@@ -758,9 +781,6 @@ def robustness(
     title = f"{agent} and classical on {result.phase}: {episodes} starts (seed {seed}), disturbances onto the quay"
     paths = result.write(out, robustness_figure(rows, title))
     typer.echo(markdown_table(rows))
-    for name, axis in result.settings["axes"].items():
-        if axis["missing"]:
-            typer.echo(f"note: {name}: {axis['missing']}")
     for path in paths:
         typer.echo(f"wrote {path}")
 

@@ -36,7 +36,7 @@ def sweep():
 def test_magnitude_zero_of_every_axis_is_calm_water(name):
     condition = AXES[name].condition(0.0, DIRECTION)
     assert condition == Condition()
-    assert condition.options() == {"current": None, "disturbances": None, "sensing": None}
+    assert condition.options() == {"current": None, "disturbances": None, "sensing": None, "model_error": None}
     assert AXES[name].magnitudes[0] == 0.0 and list(AXES[name].magnitudes) == sorted(AXES[name].magnitudes)
 
 
@@ -60,13 +60,17 @@ def test_each_magnitude_becomes_the_stated_settings():
         "gnss_sigma_m": 0.25,
         "gnss_bias_sigma_m": 0.125,
         "heading_sigma_deg": 0.25,
+        "model_error": 0.1,
     }
-    assert AXES["combined"].missing and not AXES["wind"].missing and not AXES["gnss"].missing
     gnss = AXES["gnss"].condition(2.0, DIRECTION)
     assert gnss.disturbances is None and gnss.current is None
     s = gnss.sensing
     assert (s.gnss_sigma_m, s.gnss_bias_sigma_m, s.gnss_bias_time_constant_s, s.heading_sigma_deg) == (2, 1, 300, 2)
     assert AXES["gnss"].condition(0.0, DIRECTION) == AXES["wind"].condition(0.0, DIRECTION)  # calm: run once
+    assert half.options()["model_error"] == 0.1 and AXES["combined"].condition(1.0, DIRECTION).model_error == 0.2
+    model_error = AXES["model_error"].condition(0.4, DIRECTION)
+    assert model_error == Condition(model_error=0.4) and model_error.options()["model_error"] == 0.4
+    assert AXES["model_error"].magnitudes[-1] == 0.4
 
 
 def test_the_disturbances_go_onto_the_quay_beam_on_to_the_berth():
@@ -83,9 +87,7 @@ def test_axes_are_chosen_by_name_with_clear_errors():
     assert [axis.name for axis in axes_named(" waves,wind,waves ")] == ["waves", "wind"]
     with pytest.raises(ValueError, match="unknown axis 'wnd'; did you mean 'wind'"):
         axes_named("wnd")
-    with pytest.raises(ValueError, match=r"'model_error' is not available yet: .*item 3"):
-        axes_named(["wind", "model_error"])
-    assert [axis.name for axis in axes_named("gnss")] == ["gnss"]
+    assert [axis.name for axis in axes_named(["gnss", "model_error"])] == ["gnss", "model_error"]
     with pytest.raises(ValueError, match="at least one"):
         axes_named(",")
 
@@ -142,7 +144,6 @@ def test_the_sweep_writes_its_table_figure_and_record(sweep, tmp_path):
     record = json.loads((tmp_path / "robustness.json").read_text())
     assert record["settings"]["episodes"] == EPISODES and record["asvdock"]["git_commit"]
     assert set(record["settings"]["axes"]) == {"wind", "current"}
-    assert "model_error" in record["settings"]["not_available"]
     assert (tmp_path / "robustness.png").stat().st_size > 0 and (tmp_path / "robustness.svg").stat().st_size > 0
     assert not list(tmp_path.glob(".*tmp*"))  # no temporary file left
 

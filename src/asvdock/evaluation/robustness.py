@@ -3,26 +3,23 @@ growing disturbances, one named *axis* at a time (docs/robustness.md).
 
 An :class:`Axis` is a named part of the sweep: its unit, the magnitudes it sweeps and how a magnitude becomes
 a :class:`Condition` (what the episodes meet besides the phase: a constant current, the disturbance
-settings of :class:`asvdock.model.disturbances.Disturbances` and the sensor errors of
-:class:`asvdock.model.sensing.Sensing`). :data:`AXES` holds the axes that exist:
+settings of :class:`asvdock.model.disturbances.Disturbances`, the sensor errors of
+:class:`asvdock.model.sensing.Sensing` and a model error of the simulated vessel). :data:`AXES` holds them:
 
 * ``wind``: mean wind speed V_w [m/s] with gusts of standard deviation :data:`GUST_INTENSITY` x V_w;
 * ``waves``: significant wave height Hs [m] with the peak period Tp = :data:`PEAK_PERIOD_FACTOR` sqrt(Hs);
 * ``current``: a constant current [m/s];
 * ``gnss``: the GNSS position noise sigma_p [m] with the observer in the loop, its bias and the heading noise
   by :func:`gnss_sensing`;
+* ``model_error``: a fraction f [-]: the simulated vessel's mass, damping and thruster force limits each
+  scaled by its own factor drawn per episode from U[1 - f, 1 + f] (:func:`asvdock.model.plant.shorthand`),
+  the controllers keeping the nominal model;
 * ``combined``: the issue's combined condition scaled from 0 to 1 (:data:`COMBINED`: wind 10 m/s with its
-  gusts, Hs 1 m, current 0.25 m/s, GNSS noise 0.5 m with its heading noise 0.5 deg); its model-error part
-  does not exist yet (:attr:`Axis.missing`).
+  gusts, Hs 1 m, current 0.25 m/s, GNSS noise 0.5 m with its heading noise 0.5 deg, model error 0.2).
 
 Every disturbance goes the same way, :func:`onshore_direction`: from the phase's target towards the nearest
 point of the water's outline, onto the quay beside the berth (the worst case of a berthing). Magnitude 0 of
 every axis is calm water, the phase as it is, so it gives exactly a plain evaluation's episodes.
-
-Model error (issue 30 item 3) is a :data:`PLANNED_AXES` entry: named, refused with the reason. When it
-exists, it becomes one more :class:`Axis` whose condition fills a new field of :class:`Condition` (a
-perturbed vessel) that :meth:`Condition.options` passes to :func:`~asvdock.evaluation.rollout.evaluate`;
-:func:`robustness_sweep` and the command stay as they are.
 
 :func:`robustness_sweep` evaluates every (axis, magnitude, controller) of the grid with the batched
 :func:`~asvdock.evaluation.rollout.evaluate` on one set of starts drawn with the seed
@@ -78,7 +75,13 @@ GNSS_BIAS_SHARE = 0.5
 :data:`GNSS_BIAS_TIME` (the slow multipath and atmosphere part of a receiver's error)."""
 GNSS_BIAS_TIME = 300.0
 """[s] Correlation time of the GNSS bias on the ``gnss`` axis (the model's default)."""
-COMBINED = {"wind_speed_m_s": 10.0, "wave_height_m": 1.0, "current_speed_m_s": 0.25, "gnss_sigma_m": 0.5}
+COMBINED = {
+    "wind_speed_m_s": 10.0,
+    "wave_height_m": 1.0,
+    "current_speed_m_s": 0.25,
+    "gnss_sigma_m": 0.5,
+    "model_error": 0.2,
+}
 """The issue's combined condition at scale 1 (gusts by :data:`GUST_INTENSITY`, Tp by :data:`PEAK_PERIOD_FACTOR`,
 the GNSS bias and the heading noise, 0.5 deg, by :func:`gnss_sensing`)."""
 
@@ -93,16 +96,24 @@ class Condition:
     """Wind, gusts and wave drift; None: the phase's (none)."""
     sensing: Sensing | None = None
     """GNSS and heading errors with the observer in the loop; None: the phase's (none: the true state)."""
+    model_error: float = 0.0
+    """Fraction f [-] of the simulated vessel's model error (:func:`asvdock.model.plant.shorthand`); 0: the
+    vessel file's own (the bundled vessel has none)."""
 
     def options(self) -> dict[str, Any]:
         """Keyword arguments of :func:`~asvdock.evaluation.rollout.evaluate` for this condition."""
         settings = None if self.disturbances is None else asdict(self.disturbances)
         sensing = None if self.sensing is None else self.sensing.model_dump()
-        return {"current": self.current, "disturbances": settings, "sensing": sensing}
+        return {
+            "current": self.current,
+            "disturbances": settings,
+            "sensing": sensing,
+            "model_error": self.model_error or None,
+        }
 
     def columns(self) -> dict[str, float]:
         """The condition as CSV columns: wind, gust [m/s], Hs [m], Tp [s] (0 without waves), current [m/s],
-        GNSS noise and bias [m], heading noise [deg]."""
+        GNSS noise and bias [m], heading noise [deg], model error fraction [-]."""
         d = self.disturbances or Disturbances()
         s = self.sensing or Sensing()
         return {
@@ -114,6 +125,7 @@ class Condition:
             "gnss_sigma_m": s.gnss_sigma_m,
             "gnss_bias_sigma_m": s.gnss_bias_sigma_m,
             "heading_sigma_deg": s.heading_sigma_deg,
+            "model_error": self.model_error,
         }
 
 
@@ -132,11 +144,16 @@ def gnss_sensing(sigma: float) -> Sensing | None:
 
 
 def disturbed(
-    direction: float, wind: float = 0.0, wave_height: float = 0.0, current: float = 0.0, gnss: float = 0.0
+    direction: float,
+    wind: float = 0.0,
+    wave_height: float = 0.0,
+    current: float = 0.0,
+    gnss: float = 0.0,
+    model_error: float = 0.0,
 ) -> Condition:
     """The condition of a mean ``wind`` [m/s] with its gusts, a sea state of ``wave_height`` Hs [m] and a
-    constant ``current`` [m/s], all towards ``direction`` [rad], and GNSS noise ``gnss`` [m] by
-    :func:`gnss_sensing`; calm (the phase as it is) where all are 0."""
+    constant ``current`` [m/s], all towards ``direction`` [rad], GNSS noise ``gnss`` [m] by
+    :func:`gnss_sensing` and a ``model_error`` fraction [-]; calm (the phase as it is) where all are 0."""
     settings: dict[str, float] = {}
     if wind > 0:
         settings |= {"wind_speed": wind, "wind_direction": direction, "gust_sigma": GUST_INTENSITY * wind}
@@ -147,6 +164,7 @@ def disturbed(
         current=(float(current), float(direction)) if current > 0 else None,
         disturbances=Disturbances(**settings) if settings else None,
         sensing=gnss_sensing(gnss),
+        model_error=float(model_error),
     )
 
 
@@ -170,15 +188,21 @@ def gnss_condition(sigma: float, direction: float) -> Condition:
     return disturbed(direction, gnss=sigma)
 
 
+def model_error_condition(fraction: float, direction: float) -> Condition:
+    """Model error of ``fraction`` f [-] (mass, damping, force limits by U[1 - f, 1 + f]); ``direction`` unused."""
+    return disturbed(direction, model_error=fraction)
+
+
 def combined_condition(scale: float, direction: float) -> Condition:
-    """:data:`COMBINED` times ``scale`` [-]: wind, waves and current together, towards ``direction`` [rad], and
-    GNSS noise with its heading noise (:func:`gnss_sensing`)."""
+    """:data:`COMBINED` times ``scale`` [-]: wind, waves and current together, towards ``direction`` [rad],
+    GNSS noise with its heading noise (:func:`gnss_sensing`) and model error."""
     return disturbed(
         direction,
         wind=scale * COMBINED["wind_speed_m_s"],
         wave_height=scale * COMBINED["wave_height_m"],
         current=scale * COMBINED["current_speed_m_s"],
         gnss=scale * COMBINED["gnss_sigma_m"],
+        model_error=scale * COMBINED["model_error"],
     )
 
 
@@ -196,8 +220,6 @@ class Axis:
     """How a magnitude becomes the condition, in words (robustness.json, docs/robustness.md)."""
     condition: Callable[[float, float], Condition]
     """(magnitude, direction [rad, towards]) -> the condition."""
-    missing: str = ""
-    """What of the axis is not modelled yet (empty: nothing)."""
 
     def describe(self) -> dict[str, Any]:
         """The axis as robustness.json records it."""
@@ -206,7 +228,6 @@ class Axis:
             "unit": self.unit,
             "magnitudes": list(self.magnitudes),
             "rule": self.rule,
-            "missing": self.missing,
         }
 
 
@@ -248,27 +269,32 @@ AXES: dict[str, Axis] = {
             gnss_condition,
         ),
         Axis(
+            "model_error",
+            "model error fraction f",
+            "-",
+            (0.0, 0.05, 0.1, 0.2, 0.3, 0.4),
+            "the simulated vessel's mass, damping and thruster force limits each scaled by its own factor drawn "
+            "per episode from U[1 - f, 1 + f]; the controllers, the action map and the shield keep the nominal "
+            "model",
+            model_error_condition,
+        ),
+        Axis(
             "combined",
             "scale of the combined condition",
             "-",
             (0.0, 0.1, 0.2, 0.3, 0.5, 0.75, 1.0),
-            "scale s of wind 10 s m/s with its gusts, Hs 1 s m and current 0.25 s m/s, all onto the quay, and GNSS "
-            "noise 0.5 s m with the gnss axis' bias and heading noise (0.5 s deg)",
+            "scale s of wind 10 s m/s with its gusts, Hs 1 s m and current 0.25 s m/s, all onto the quay, GNSS "
+            "noise 0.5 s m with the gnss axis' bias and heading noise (0.5 s deg), and model error 0.2 s",
             combined_condition,
-            missing="the issue's combined condition also has model error (item 3): not in it",
         ),
     )
 }
 """The axes that exist, by name, in the order they are swept."""
-PLANNED_AXES = {
-    "model_error": "model error needs perturbed vessel parameters, issue 30 item 3",
-}
-"""Axes named by issue 30 that do not exist yet, with why."""
 
 
 def axes_named(names: str | Sequence[str] | None) -> list[Axis]:
     """The axes of a comma-separated string or a list of names (None: all of :data:`AXES`), each once, in
-    the order given; ``ValueError`` naming an unknown axis (with the closest name) or a planned one."""
+    the order given; ``ValueError`` naming an unknown axis (with the closest name)."""
     if names is None:
         return list(AXES.values())
     listed = names.split(",") if isinstance(names, str) else list(names)
@@ -276,10 +302,8 @@ def axes_named(names: str | Sequence[str] | None) -> list[Axis]:
     if not chosen:
         raise ValueError(f"--axes: give at least one of {', '.join(AXES)}")
     for name in chosen:
-        if name in PLANNED_AXES:
-            raise ValueError(f"--axes: '{name}' is not available yet: {PLANNED_AXES[name]}")
         if name not in AXES:
-            close = closest_name(name, [*AXES, *PLANNED_AXES])
+            close = closest_name(name, list(AXES))
             hint = f"did you mean '{close}'?" if close else f"known: {', '.join(AXES)}"
             raise ValueError(f"--axes: unknown axis '{name}'; {hint}")
     return [AXES[name] for name in chosen]
@@ -439,7 +463,6 @@ def robustness_sweep(
         "direction_deg": math.degrees(direction),
         "direction_rule": "every disturbance towards the nearest point of the water's outline from the target",
         "axes": {axis.name: axis.describe() for axis in chosen},
-        "not_available": PLANNED_AXES,
         "evaluations": len(done),
         "wall_seconds": time.perf_counter() - began,
     }

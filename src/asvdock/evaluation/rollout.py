@@ -10,6 +10,7 @@ starts come from the phase's distribution or from :mod:`asvdock.evaluation.start
 from __future__ import annotations
 
 import csv
+import hashlib
 import io
 import json
 import math
@@ -26,6 +27,7 @@ from asvdock.evaluation.metrics import SuccessCriteria, Trajectory, episode_metr
 from asvdock.evaluation.starts import closest_targets, thesis_starts
 from asvdock.model.harbour import Harbour
 from asvdock.model.vessel import VesselParams
+from asvdock.model.vessel_file import Uncertainty
 from asvdock.safety.shield import ContactShield
 from asvdock.sim.phase import Phase, load_phase, observing
 from asvdock.sim.simulator import DockingSimulator
@@ -245,6 +247,7 @@ def evaluate(
     vessel: str | Path | VesselParams | None = None,
     disturbances: dict[str, float] | None = None,
     sensing: dict[str, float] | None = None,
+    model_error: float | dict | Uncertainty | None = None,
 ) -> Evaluation:
     """Run ``episodes`` seeded episodes of ``controller`` (batched) and measure them.
 
@@ -261,6 +264,10 @@ def evaluate(
     :class:`asvdock.model.disturbances.Disturbances` fields, m/s, s, m, rad) replace the phase's, and so do
     ``sensing`` (GNSS and heading errors, :class:`asvdock.model.sensing.Sensing` fields: m, s, deg as the keys
     say): the controller then sees the observer's estimate, while the metrics use the true state.
+    ``vessel`` (a vessel file or parameters; default the bundled one) is the nominal model, and its
+    ``[uncertainty]`` the plant's per-episode error unless ``model_error`` replaces it (a fraction f: mass,
+    damping and force limits each by U[1 - f, 1 + f]; or a mapping of ``[uncertainty]`` keys; docs/model.md
+    "Model error"); both are recorded in the settings (:func:`vessel_settings`).
     """
     phase_obj = with_fenders(phase if isinstance(phase, Phase) else load_phase(phase, harbour=harbour), fender_speed)
     ctrl = resolve_controller(controller, phase_obj)
@@ -283,7 +290,7 @@ def evaluate(
     for first in range(0, episodes, chunk_size):
         rows = slice(first, min(first + chunk_size, episodes))
         n = rows.stop - rows.start
-        sim = build_simulator(phase_obj, n, harbour, current, vessel, disturbances, sensing)
+        sim = build_simulator(phase_obj, n, harbour, current, vessel, disturbances, sensing, model_error)
         mode = sse if isinstance(sse, str) else "thesis"
         integrator = compensator(mode, n, sim.vessel.time_step, phase_obj.near_field_column) if sse else None
         safety = ContactShield(sim, **({} if shield is True else shield)) if shield else None
@@ -315,8 +322,24 @@ def evaluate(
         "chunk_size": chunk_size,
         **({"disturbances": dict(disturbances)} if disturbances else {}),
         **({"sensing": dict(sensing)} if sensing else {}),
+        **vessel_settings(vessel, sim.vessel),
     }
     return Evaluation(phase_obj.name, ctrl.name, records, summarise(records), kept, settings)
+
+
+def vessel_settings(given: str | Path | VesselParams | None, simulated: VesselParams) -> dict[str, Any]:
+    """An evaluation's record of its vessel: ``vessel`` (the file given, with its SHA-256, or the parameters'
+    name; nothing for the bundled default) and ``model_error`` (the ``[uncertainty]`` table the plant drew
+    from, nothing without one)."""
+    settings: dict[str, Any] = {}
+    if isinstance(given, str | Path):
+        digest = hashlib.sha256(Path(given).read_bytes()).hexdigest()
+        settings["vessel"] = {"file": str(given), "name": simulated.name, "sha256": digest}
+    elif given is not None:
+        settings["vessel"] = {"name": simulated.name}
+    if simulated.uncertainty is not None:
+        settings["model_error"] = simulated.uncertainty.model_dump(exclude_none=True)
+    return settings
 
 
 def evaluate_thesis_starts(
@@ -333,11 +356,13 @@ def evaluate_thesis_starts(
     harbour: str | Path | Harbour | None = None,
     disturbances: dict[str, float] | None = None,
     sensing: dict[str, float] | None = None,
+    vessel: str | Path | VesselParams | None = None,
+    model_error: float | dict | Uncertainty | None = None,
 ) -> Evaluation:
     """Evaluate on the thesis's test starts of the phase, each with its current and length from the CSV.
 
     ``current`` (if given) replaces every row's current; ``max_steps`` replaces the CSV's durations;
-    ``fender_speed``, ``disturbances`` and ``sensing`` as in :func:`evaluate`.
+    ``fender_speed``, ``disturbances``, ``sensing``, ``vessel`` and ``model_error`` as in :func:`evaluate`.
     """
     phase_obj = with_fenders(phase if isinstance(phase, Phase) else load_phase(phase, harbour=harbour), fender_speed)
     ctrl = resolve_controller(controller, phase_obj)
@@ -362,6 +387,8 @@ def evaluate_thesis_starts(
             harbour=harbour,
             disturbances=disturbances,
             sensing=sensing,
+            vessel=vessel,
+            model_error=model_error,
         )
         for i, record, trajectory in zip(indices, result.records, result.trajectories, strict=True):
             records[i] = {"episode": i, "thesis_tables": " ".join(starts[i].tables), **record}
@@ -377,6 +404,7 @@ def evaluate_thesis_starts(
         "criteria": vars(criteria or SuccessCriteria()),
         **({"disturbances": dict(disturbances)} if disturbances else {}),
         **({"sensing": dict(sensing)} if sensing else {}),
+        **{key: result.settings[key] for key in ("vessel", "model_error") if key in result.settings},
     }
     kept = [t for t in trajectories[:keep] if t is not None]
     return Evaluation(phase_obj.name, ctrl.name, records, summarise(records), kept, settings)
