@@ -47,8 +47,8 @@ def test_the_results_are_written_with_a_row_per_family(short_runs, tmp_path):
 
 
 def test_a_folder_without_an_index_or_with_a_missing_file_is_refused(tmp_path):
-    with pytest.raises(ConfigError, match="no index.csv"):
+    with pytest.raises(ConfigError, match=r"no index\.csv"):
         harbour_index(tmp_path)
     (tmp_path / "index.csv").write_text("file,family\nnone.toml,convex\n")
-    with pytest.raises(ConfigError, match="names none.toml, which is not in"):
+    with pytest.raises(ConfigError, match=r"names none\.toml, which is not in"):
         harbour_index(tmp_path)
