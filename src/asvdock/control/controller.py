@@ -19,6 +19,7 @@ from asvdock.control.allocation import ThrustAllocator, normalised_action
 from asvdock.control.dp import DynamicPositioning, HeadingReference
 from asvdock.control.gains import ControllerGains
 from asvdock.control.guidance import ApproachGuidance
+from asvdock.control.planning import hull_reach
 from asvdock.model.vessel import VesselParams, load_vessel
 from asvdock.sim.phase import Phase, load_phase
 
@@ -45,7 +46,9 @@ class ClassicalController:
         self.columns = self.phase.action_indices
         self.allocator = ThrustAllocator(self.vessel, use_tunnel="f3" in self.phase.actions)
         harbour = self.phase.harbour
-        self.guidance = ApproachGuidance(harbour, self.gains, harbour.speed_limit, self.vessel.time_step)
+        self.guidance = ApproachGuidance(
+            harbour, self.gains, harbour.speed_limit, self.vessel.time_step, hull_reach(self.vessel)
+        )
         self.heading = HeadingReference(self.gains, self.vessel.time_step)
         self.dp = DynamicPositioning(self.vessel, self.gains)
         self.num_vessels = 0

@@ -31,6 +31,9 @@ class ControllerGains:
     """Heading error [rad] below which a start near the berth goes straight to station keeping."""
     clear_radius: float = 47.0
     """Centre distance to every docking-area edge that lets the hull turn freely [m] (> 42.6 m hull radius)."""
+    path_margin: float = 10.0
+    """Distance [m] beyond the safety hull's reach (42.6 m) that the planned path keeps from land and obstacles
+    (:mod:`asvdock.control.planning`): the 5 m arrival tolerance and the tracking error on a leg."""
     clear_speed: float = 0.25
     """Speed while backing off an edge before turning [m/s]."""
     clear_angle: float = 0.35

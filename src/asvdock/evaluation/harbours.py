@@ -25,6 +25,7 @@ import shapely
 
 from asvdock.control.gains import ControllerGains
 from asvdock.control.guidance import ApproachGuidance
+from asvdock.control.planning import hull_reach
 from asvdock.envs.common import build_simulator
 from asvdock.evaluation.rollout import evaluate
 from asvdock.model.harbour import Harbour, harbour_from_table
@@ -36,6 +37,7 @@ from asvdock.model.harbour_family import (
     harbour_measures,
     harbour_toml,
 )
+from asvdock.model.vessel import load_vessel
 from asvdock.sim.phase import Phase, load_phase
 from asvdock.util.files import write_text_atomically
 
@@ -69,7 +71,7 @@ def open_starts(phase: Phase, count: int, rng: np.random.Generator) -> tuple[np.
     ``ValueError`` if 50 batches of draws keep fewer than ``count``."""
     gains = ControllerGains()
     harbour = phase.harbour
-    guidance = ApproachGuidance(harbour, gains, harbour.speed_limit, 1.0)
+    guidance = ApproachGuidance(harbour, gains, harbour.speed_limit, 1.0, hull_reach(load_vessel()))
     obstacles = shapely.union_all([shapely.Polygon(obstacle.vertices) for obstacle in harbour.obstacles])
     water = harbour.docking_area
     starts, targets = [], []
