@@ -13,8 +13,10 @@ from typer.testing import CliRunner
 from asvdock.cli import app
 from asvdock.control.guidance import quay_inward
 from asvdock.control.planning import PathPlanner, hull_reach
+from asvdock.evaluation.rollout import evaluate
 from asvdock.model.harbour import harbour_from_table, load_harbour
 from asvdock.model.vessel import load_vessel
+from asvdock.sim.phase import load_phase
 
 REFERENCE = Path(__file__).parent / "data" / "classical-LP4-seed0-20.csv"
 """``asvdock evaluate classical --phase LP4 --episodes 20 --seed 0``'s metrics.csv at commit 19ecfe0, before
@@ -108,3 +110,16 @@ def test_trondheim_classical_evaluation_is_unchanged(tmp_path):
     result = CliRunner().invoke(app, args)
     assert result.exit_code == 0, result.output
     assert (out / "metrics.csv").read_bytes() == REFERENCE.read_bytes()
+
+
+def test_guidance_follows_the_path_round_the_pier_to_the_approach_point():
+    # basin: from east of the detached pier to the west quay, the straight leg crosses the pier
+    phase = load_phase("LP4", harbour="basin", overrides={"target": {"berth": "west quay"}})
+    start = np.array([[600.0, 700.0, 0.0, 0.0, 0.0, 0.0]])
+    result = evaluate("classical", phase, starts=start, max_steps=1100, keep=1)
+    trajectory = result.trajectories[0]
+    assert not np.any(trajectory.l)
+    approach = np.array([770.0, 218.6])  # 120 m ahead of the berth (650, 158.6), 60 m off the quay
+    assert np.min(np.linalg.norm(trajectory.eta[:, :2] - approach, axis=1)) < 5.0
+    pier = shapely.Polygon(load_harbour("basin").obstacles[0].vertices)
+    assert shapely.LineString(trajectory.eta[:, :2]).distance(pier) > hull_reach(load_vessel())

@@ -69,7 +69,8 @@ class ApproachGuidance:
         self.side = np.ones(n)
         self.started = np.zeros(n, dtype=bool)
         self.route = [np.zeros((0, 2))] * n
-        """Per vessel, the planned path's turning points ``(k, 2)`` [m] still ahead of the current leg."""
+        """Per vessel, the ends ``(k, 2)`` [m] of the transit legs after the current one: the planned path's
+        turning points still ahead, then the approach point."""
 
     # --------------------------------------------------------------- geometry
     def waypoints(self, target: np.ndarray, side: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
@@ -139,7 +140,8 @@ class ApproachGuidance:
             routes = self._routes(p, self.waypoints(target, side)[0])
         self.side[indices] = side
         approach, berth = self.waypoints(target, np.broadcast_to(side, len(target)))
-        first = np.array([route[0] if len(route) else point for route, point in zip(routes, approach, strict=True)])
+        legs = [np.vstack([route, point]) for route, point in zip(routes, approach, strict=True)]
+        first = np.array([ends[0] for ends in legs])
         too_near, clear_point = self._clear_points(p)
         bearing = np.arctan2(first[:, 1] - p[:, 1], first[:, 0] - p[:, 0])
         must_turn = np.abs(wrap_angle(bearing - eta[:, 2])) > g.clear_angle
@@ -151,8 +153,8 @@ class ApproachGuidance:
         self.stage[indices] = stage
         self.start_point[indices] = p
         self.end_point[indices] = np.select([near[:, None], clear[:, None]], [berth, clear_point], first)
-        for i, route, k in zip(indices, routes, stage, strict=True):
-            self.route[i] = np.zeros((0, 2)) if k == FINAL else route if k == CLEAR else route[1:]
+        for i, ends, k in zip(indices, legs, stage, strict=True):
+            self.route[i] = np.zeros((0, 2)) if k == FINAL else ends if k == CLEAR else ends[1:]
         self.s[indices] = 0.0
         self.hold_heading[indices] = eta[:, 2]
         self.started[indices] = True
@@ -161,7 +163,7 @@ class ApproachGuidance:
     def _advance_stages(self, eta: np.ndarray, nu: np.ndarray, target: np.ndarray, psi_ref: np.ndarray) -> None:
         """Move vessels that reached their waypoint (or heading) to the next stage."""
         g = self.gains
-        approach, berth = self.waypoints(target)
+        _, berth = self.waypoints(target)
         p = eta[:, :2]
         stage = self.stage.copy()  # one transition per step, decided on the stages at its start
         length = np.linalg.norm(self.end_point - self.start_point, axis=1)
@@ -172,12 +174,12 @@ class ApproachGuidance:
         )
         cleared = at_end & (stage == CLEAR)
         if np.any(cleared):
-            self._next_leg(np.flatnonzero(cleared), approach)
+            self._next_leg(np.flatnonzero(cleared))
             self.stage[cleared] = TRANSIT
         arrived = at_end & (stage == TRANSIT)
         turning_point = arrived & np.array([len(route) > 0 for route in self.route], dtype=bool)
         if np.any(turning_point):
-            self._next_leg(np.flatnonzero(turning_point), approach)
+            self._next_leg(np.flatnonzero(turning_point))
         self.stage[arrived & ~turning_point] = TURN
         heading_error = np.abs(wrap_angle(eta[:, 2] - target[:, 2]))
         reference_error = np.abs(wrap_angle(psi_ref - target[:, 2]))
@@ -188,14 +190,11 @@ class ApproachGuidance:
             self.s[turned] = 0.0
             self.stage[turned] = FINAL
 
-    def _next_leg(self, indices: np.ndarray, approach: np.ndarray) -> None:
-        """Start vessels ``indices`` on the leg from their waypoint to the route's next turning point, or
-        to the approach point ``approach`` ``(N, 2)`` [m] where none is left."""
+    def _next_leg(self, indices: np.ndarray) -> None:
+        """Start vessels ``indices`` on the leg from their waypoint to the next end of their :attr:`route`."""
         self.start_point[indices] = self.end_point[indices]
         for i in indices:
-            route = self.route[i]
-            self.end_point[i] = route[0] if len(route) else approach[i]
-            self.route[i] = route[1:]
+            self.end_point[i], self.route[i] = self.route[i][0], self.route[i][1:]
         self.s[indices] = 0.0
 
     def step(
