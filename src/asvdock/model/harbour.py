@@ -35,7 +35,7 @@ from asvdock.model.geometry import (
 )
 from asvdock.model.harbour_file import HarbourFile, RegionTable
 from asvdock.model.vessel import VesselParams, load_vessel
-from asvdock.util.config import data_path, read_toml
+from asvdock.util.config import closest_name, data_path, read_toml
 from asvdock.util.schema import field_error, validated
 
 ZONE_SLACK = 1.0
@@ -160,7 +160,9 @@ class Harbour:
             return int(name)
         if name in names:
             return names.index(name)
-        raise ValueError(f"harbour {self.name} has no berth {name!r}; its berths are {names}")
+        close = closest_name(str(name), names)
+        hint = f"did you mean '{close}'? " if close else ""
+        raise ValueError(f"harbour {self.name} has no berth {name!r}; {hint}its berths are {names}")
 
     def berth_rectangle(self, pose: np.ndarray | None = None) -> np.ndarray:
         """Vertices ``(4, 2)`` of S_be centred on ``pose`` (default: the first berth), CCW."""
@@ -179,6 +181,25 @@ class Harbour:
     def free_water(self) -> shapely.Polygon:
         """The water less the obstacles, as a shapely polygon with holes."""
         return shapely.Polygon(self.docking_area.vertices, [obstacle.vertices for obstacle in self.obstacles])
+
+    def check_start(self, pose: np.ndarray, vessel: VesselParams) -> None:
+        """``ValueError`` with a one-line reason unless the vessel at ``pose = (x, y, psi)`` [m, m, rad] has its
+        safety hull in the free water: the origin outside the water (on land), inside an obstacle, or the
+        hull reaching over land or into an obstacle."""
+        x, y, _ = pose
+        where = f"start ({x:g}, {y:g})"
+        point = shapely.Point(x, y)
+        water = self.docking_area.polygon
+        if not water.covers(point):
+            raise ValueError(
+                f"{where} is on land, {water.exterior.distance(point):.0f} m outside the water of {self.name}"
+            )
+        for obstacle in self.obstacles:
+            if shapely.Polygon(obstacle.vertices).covers(point):
+                raise ValueError(f"{where} is inside obstacle '{obstacle.name}' of {self.name}")
+        hull = shapely.Polygon(body_to_world(vessel.safety_hull, np.asarray(pose, float)[None])[0])
+        if not self.free_water().covers(hull):
+            raise ValueError(f"{where}: the safety hull at heading {np.rad2deg(pose[2]):g} deg reaches over land")
 
 
 def load_harbour(path: str | Path | None = None, vessel: VesselParams | None = None) -> Harbour:
