@@ -473,10 +473,20 @@ LP5_THESIS_START = (317.0, 664.0, 0.334, 3.0, 0.0, 0.0)
 @app.command()
 def dock(
     phase: Annotated[str, typer.Option(help="Phase name or file")] = "LP5",
+    harbour: Annotated[
+        str | None, typer.Option(help="Harbour file or bundled name to dock in (default: the phase's, Trondheim)")
+    ] = None,
+    berth: Annotated[
+        str | None, typer.Option(help="Berth name (or index) in --harbour (default: the phase's, the first)")
+    ] = None,
     start: Annotated[
-        tuple[float, float, float, float, float, float],
-        typer.Option(help="Start state x y psi u v r [m, m, rad, m/s, m/s, rad/s]"),
-    ] = LP5_THESIS_START,
+        tuple[float, float, float, float, float, float] | None,
+        typer.Option(
+            help="Start state x y psi u v r [m, m, rad, m/s, m/s, rad/s] (default: the thesis's first LP5 test "
+            "start, or with --harbour a start drawn from the phase's distribution there)"
+        ),
+    ] = None,
+    seed: Annotated[int, typer.Option(help="Seed of the start drawn with --harbour and no --start")] = 0,
     current: Annotated[
         tuple[float, float] | None, typer.Option(help="Ocean current: SPEED [m/s] DIRECTION [deg, towards]")
     ] = None,
@@ -495,10 +505,11 @@ def dock(
     overwrite: Overwrite = False,
 ) -> None:
     """Dock the ship once (by default the bundled LP5 agent from the thesis's sea start); print its metrics and
-    write the trajectory figure, time series and the animation to ./asvdock-out/."""
+    write the trajectory figure, time series and the animation to ./asvdock-out/. With --harbour, dock in that
+    harbour (at --berth), from --start or a seeded start of the phase's distribution there."""
     from pathlib import Path
 
-    from asvdock.agents.controllers import ControllerError
+    from asvdock.agents.controllers import ControllerError, resolve_controller
     from asvdock.evaluation.rollout import RESULT_FILES
     from asvdock.evaluation.rollout import evaluate as run_evaluation
     from asvdock.util.config import ConfigError
@@ -510,11 +521,20 @@ def dock(
     current_rad = None if current is None else (current[0], float(np.deg2rad(current[1])))
     try:
         prepare_output(out, [*RESULT_FILES, "dock.gif"], overwrite)
-        ctrl, phase_obj = _controller_and_phase(name, phase)
+        if harbour is None:
+            if berth is not None:
+                raise ValueError("--berth needs --harbour, the harbour the berth is in")
+            ctrl, phase_obj = _controller_and_phase(name, phase)
+            starts = {"starts": np.array([start or LP5_THESIS_START])}
+        else:
+            phase_obj = _phase_in_harbour(phase, harbour, berth)
+            ctrl = resolve_controller(name, phase_obj)
+            starts = _dock_start(phase_obj, start, seed)
+            _warn_outside_families(phase_obj.harbour)
         result = run_evaluation(
             ctrl,
             phase_obj,
-            starts=np.array([start]),
+            **starts,
             current=current_rad,
             max_steps=steps,
             shield=shield,
@@ -536,6 +556,43 @@ def dock(
     _print_evaluation(result)
     for path in paths:
         typer.echo(f"wrote {path}")
+
+
+def _phase_in_harbour(phase: str, harbour: str, berth: str | None):
+    """The phase moved to ``harbour`` (its target at ``berth``: a name or an index)."""
+    from asvdock.model.harbour import load_harbour
+    from asvdock.sim.phase import load_phase
+
+    layout = load_harbour(harbour)
+    if berth is None:
+        return load_phase(phase, harbour=layout)
+    index = layout.berth_index(int(berth) if berth.isdigit() else berth)
+    return load_phase(phase, harbour=layout, overrides={"target": {"berth": index}})
+
+
+def _warn_outside_families(harbour) -> None:
+    """A one-line warning on stderr where ``harbour`` lies outside every generated family's ranges (naming what
+    falls outside the closest family's); nothing inside one."""
+    from asvdock.model.harbour_family import FAMILIES
+
+    outside = min((family.outside(harbour) for family in FAMILIES.values()), key=len)
+    if outside:
+        typer.echo(
+            f"warning: harbour {harbour.name} lies outside the generated families' ranges ({'; '.join(outside)}): "
+            "the controllers were measured inside them (docs/harbours.md)",
+            err=True,
+        )
+
+
+def _dock_start(phase, start, seed: int) -> dict:
+    """The evaluation's start: ``--start`` checked against the harbour (``ValueError`` where the safety hull is
+    not in its free water), or one seeded draw of the phase's distribution."""
+    from asvdock.model.vessel import load_vessel
+
+    if start is None:
+        return {"episodes": 1, "seed": seed}
+    phase.harbour.check_start(np.array(start[:3]), load_vessel())
+    return {"starts": np.array([start])}
 
 
 # --------------------------------------------------------------------------- explaining (issue 6)

@@ -262,6 +262,32 @@ CASES = {
     "zero-max-steps": (["evaluate", "LP4", "--episodes", "2", "--max-steps", "0"], None, "--max-steps"),
     "negative-fender-speed": (["evaluate", "LP2-eta", *QUICK, "--fender-speed", "-1"], None, "fender_speed"),
     "dock-zero-steps": (["dock", "--steps", "0"], None, "--steps"),
+    "dock-berth-without-harbour": (["dock", "--berth", "west quay"], None, "--berth needs --harbour"),
+    "dock-unknown-berth": (
+        ["dock", "--harbour", "basin", "--berth", "west quai", "--controller", "classical"],
+        None,
+        "has no berth 'west quai'; did you mean 'west quay'",
+    ),
+    "dock-start-on-land": (
+        ["dock", "--harbour", "basin", "--controller", "classical", "--start", "500", "50", "0", "0", "0", "0"],
+        None,
+        r"start \(500, 50\) is on land, 100 m outside the water of basin",
+    ),
+    "dock-start-in-an-obstacle": (
+        ["dock", "--harbour", "basin", "--controller", "classical", "--start", "600", "575", "0", "0", "0", "0"],
+        None,
+        "inside obstacle 'pier'",
+    ),
+    "dock-start-outside-the-water": (
+        ["dock", "--harbour", "basin", "--controller", "classical", "--start", "-500", "400", "0", "0", "0", "0"],
+        None,
+        "500 m outside the water",
+    ),
+    "dock-start-hull-over-land": (
+        ["dock", "--harbour", "basin", "--controller", "classical", "--start", "600", "160", "1.57", "0", "0", "0"],
+        None,
+        "the safety hull at heading 90 deg reaches over land",
+    ),
     "dock-zero-frames": (["dock", "--frame-every", "0"], None, "--frame-every"),
     "explain-zero-tests": (["explain", "LP4", "--tests", "0"], None, "--tests"),
     "simulate-zero-steps": (["simulate", "--steps", "0"], None, "--steps"),

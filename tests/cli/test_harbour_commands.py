@@ -132,3 +132,25 @@ def test_bad_harbour_input_gives_one_clear_line_and_changes_nothing(name, tmp_pa
     assert re.search(message, lines[0]), lines[0]
     assert isinstance(result.exception, SystemExit), repr(result.exception)
     assert _snapshot(tmp_path) == before
+
+
+def test_dock_in_a_generated_harbour_writes_its_files(tmp_path):
+    out = tmp_path / "dock"
+    result = _run("dock", "--harbour", "examples/harbours/generated/piers-0-001.toml", "--controller", "classical",
+                  "--phase", "LP4", "--steps", "20", "--frame-every", "10", "--out", str(out))  # fmt: skip
+    assert result.exit_code == 0, result.output
+    assert "warning" not in result.output  # inside the piers family's ranges
+    written = {path.name for path in out.iterdir()}
+    assert {"metrics.json", "metrics.csv", "trajectory.png", "states.png", "dock.gif"} <= written
+    (row,) = csv.DictReader((out / "metrics.csv").open())
+    assert row["phase"] == "LP4" and float(row["target_x"]) == pytest.approx(load_harbour(
+        "examples/harbours/generated/piers-0-001.toml").berth.pose[0])  # fmt: skip
+
+
+def test_dock_outside_the_families_warns_in_one_line(tmp_path):
+    start = ["--start", "700", "450", "1.57", "0", "0", "0"]
+    result = _run("dock", "--harbour", "basin", "--berth", "north quay", "--controller", "classical", "--phase", "LP4",
+                  *start, "--steps", "5", "--out", str(tmp_path / "d"))  # fmt: skip
+    assert result.exit_code == 0, result.output
+    (warning,) = [line for line in result.output.splitlines() if line.startswith("warning:")]
+    assert "obstacles 2 outside [0, 0]" in warning

@@ -199,7 +199,7 @@ class Harbour:
                 raise ValueError(f"{where} is inside obstacle '{obstacle.name}' of {self.name}")
         hull = shapely.Polygon(body_to_world(vessel.safety_hull, np.asarray(pose, float)[None])[0])
         if not self.free_water().covers(hull):
-            raise ValueError(f"{where}: the safety hull at heading {np.rad2deg(pose[2]):g} deg reaches over land")
+            raise ValueError(f"{where}: the safety hull at heading {np.rad2deg(pose[2]):.0f} deg reaches over land")
 
 
 def load_harbour(path: str | Path | None = None, vessel: VesselParams | None = None) -> Harbour:
