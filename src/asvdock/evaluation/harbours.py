@@ -5,10 +5,10 @@ with the harbour checks (``harbour_from_table``) and for dockability (:func:`doc
 dockable ones as harbour files beside an ``index.csv``. A harbour that fails the check is dropped and
 drawn again from the next seed of its slot; the index records how many draws each slot took.
 
-Dockability (:class:`DockabilityRule`): for each berth, the classical controller runs episodes of a phase
-(LP4 by default, 2000 s) from starts drawn from the phase's own distribution, keeping only starts where a
-straight-line approach is reasonable (:func:`open_starts`), since the controller plans no path around land.
-The harbour is dockable if the share of successful episodes, over all its berths, reaches the threshold.
+Dockability (:class:`DockabilityRule`): for each berth, the classical controller (which plans its path round
+land and obstacles, :mod:`asvdock.control.planning`) runs episodes of a phase (LP4 by default, 2000 s) from
+starts drawn from the phase's own distribution (:func:`phase_draws`). The harbour is dockable if the share of
+successful episodes, over all its berths, reaches the threshold.
 """
 
 from __future__ import annotations
@@ -21,11 +21,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
-import shapely
 
-from asvdock.control.gains import ControllerGains
-from asvdock.control.guidance import ApproachGuidance
-from asvdock.control.planning import hull_reach
 from asvdock.envs.common import build_simulator
 from asvdock.evaluation.rollout import evaluate
 from asvdock.model.harbour import Harbour, harbour_from_table
@@ -37,7 +33,6 @@ from asvdock.model.harbour_family import (
     harbour_measures,
     harbour_toml,
 )
-from asvdock.model.vessel import load_vessel
 from asvdock.sim.phase import Phase, load_phase
 from asvdock.util.files import write_text_atomically
 
@@ -63,40 +58,20 @@ class DockabilityRule:
     threshold: float = 0.75
 
 
-def open_starts(phase: Phase, count: int, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
+def phase_draws(phase: Phase, count: int, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
     """``count`` starts ``(count, 6)`` [x, y, psi, u, v, r] and their targets ``(count, 3)`` drawn from the
-    phase's distribution in its harbour, keeping those from which the classical guidance's straight legs are
-    clear: the start at least ``clear_radius`` (47 m) inside every edge line of the water, and the legs
-    start - approach point - berth, for either approach point, at least that far from every obstacle.
-    ``ValueError`` if 50 batches of draws keep fewer than ``count``."""
-    gains = ControllerGains()
-    harbour = phase.harbour
-    guidance = ApproachGuidance(harbour, gains, harbour.speed_limit, 1.0, hull_reach(load_vessel()))
-    obstacles = shapely.union_all([shapely.Polygon(obstacle.vertices) for obstacle in harbour.obstacles])
-    water = harbour.docking_area
-    starts, targets = [], []
-    for _ in range(50):
-        sim = build_simulator(phase, 64, None, None, None)
-        sim.reset(rng)
-        state, target = np.hstack([sim.eta, sim.nu_r]), sim.target.copy()
-        inside = np.all(water.b[None] - state[:, :2] @ water.A.T >= gains.clear_radius, axis=1)
-        legs = [guidance.waypoints(target, np.full(len(target), side)) for side in (1.0, -1.0)]
-        for i in np.flatnonzero(inside):
-            paths = [shapely.LineString([state[i, :2], approach[i], berth[i]]) for approach, berth in legs]
-            if obstacles.is_empty or all(path.distance(obstacles) >= gains.clear_radius for path in paths):
-                starts.append(state[i])
-                targets.append(target[i])
-        if len(starts) >= count:
-            return np.array(starts[:count]), np.array(targets[:count])
-    raise ValueError(f"harbour {harbour.name}: only {len(starts)} open starts of {phase.name} in 3200 draws")
+    phase's distribution in its harbour with ``rng``."""
+    sim = build_simulator(phase, count, None, None, None)
+    sim.reset(rng)
+    return np.hstack([sim.eta, sim.nu_r]), sim.target.copy()
 
 
 def dockability(harbour: Harbour, rule: DockabilityRule, rng: np.random.Generator) -> float:
-    """The share of successful classical-controller episodes from :func:`open_starts`, ``rule.starts`` per berth."""
+    """The share of successful classical-controller episodes from :func:`phase_draws`, ``rule.starts`` per berth."""
     successes = []
     for berth in range(len(harbour.berths)):
         phase = load_phase(rule.phase, harbour=harbour, overrides={"target": {"berth": berth}})
-        starts, targets = open_starts(phase, rule.starts, rng)
+        starts, targets = phase_draws(phase, rule.starts, rng)
         result = evaluate("classical", phase, starts=starts, targets=targets, max_steps=rule.max_steps)
         successes += [bool(record["success"]) for record in result.records]
     return float(np.mean(successes))
@@ -154,7 +129,7 @@ def _dockable_harbour(family: HarbourFamily, seed: int, slot: int, rule: Dockabi
         if share >= rule.threshold:
             header = (
                 f"Generated by asvdock: family '{family.name}', seed {seed}, slot {slot}, draw {draw}.\n"
-                f"Dockability: the classical controller docked {share:.0%} of {rule.starts} open {rule.phase} "
+                f"Dockability: the classical controller docked {share:.0%} of {rule.starts} {rule.phase} "
                 f"starts per berth in {rule.max_steps} s (docs/harbours.md, 'Generated harbours')."
             )
             row = {"file": f"{name}.toml", "name": name, "family": family.name, **harbour_measures(harbour)}
