@@ -203,6 +203,14 @@ def evaluate(
     shield: Annotated[
         bool, typer.Option(help="Filter the actions with the contact shield (asvdock.safety.shield; not in the thesis)")
     ] = False,
+    shield_margin: Annotated[
+        float | None,
+        typer.Option(
+            min=0.0,
+            max=50.0,
+            help="With --shield: the margin [m] its check adds around the safety hull (docs/robustness.md)",
+        ),
+    ] = None,
     fender_speed: Annotated[
         float | None,
         typer.Option(
@@ -257,6 +265,10 @@ def evaluate(
             prepare_output(Path(failed_starts).parent, [Path(failed_starts).name], overwrite)
         ctrl, phase_obj = _controller_and_phase(controller, phase)
         options = {"current": current_rad, "max_steps": max_steps, "sse": compensation, "shield": shield}
+        if shield_margin is not None:
+            if not shield:
+                raise ValueError("--shield-margin: a margin of the contact shield; give --shield too")
+            options["shield"] = {"margin_m": shield_margin}
         options["disturbances"] = _disturbances(wind, gust, waves)
         options["sensing"] = _sensing(gnss, gnss_bias, gnss_dropout, heading_noise, heading_bias)
         options |= {"vessel": vessel, "model_error": model_error}

@@ -245,6 +245,11 @@ CASES = {
         None,
         "no index.csv",
     ),
+    "shield-margin-without-shield": (
+        ["evaluate", "LP4", *QUICK, "--shield-margin", "1.0"],
+        None,
+        "--shield-margin: a margin of the contact shield; give --shield too",
+    ),
     "sweep-missing-file": (["sweep", "{tmp}/none.toml", "--out", "{tmp}/s"], None, "none.toml: no such file"),
     "explain-unknown-agent": (["explain", "LP9-v1"], None, "no shipped agent 'LP9-v1'"),
     "dock-phase-without-an-agent": (["dock", "--phase", "LP4-near-field"], None, "try --controller classical"),

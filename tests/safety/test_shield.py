@@ -311,3 +311,28 @@ def test_an_escape_is_held_while_it_passes_and_each_of_its_steps_is_checked():
     # the example of docs/evaluation.md: f1 full astern and full tunnel thrust, azimuth 2 idle, for 8 s
     np.testing.assert_array_equal(applied[0], [-1.0, 0.0, 1.0, 0.5, -0.5])
     assert held == 8
+
+
+def test_a_margin_makes_the_check_keep_that_much_farther_from_land():
+    hard_turn = constant_controller([1.0, 1.0, -1.0, -1.0])
+    plain = _run(hard_turn, "LP3", TOWARDS_WEST_WALL, 300, shield=True)
+    wide = _run(hard_turn, "LP3", TOWARDS_WEST_WALL, 300, shield={"margin_m": 5.0})
+    assert not plain["contact"] and not wide["contact"]
+    assert wide["min_clearance_m"] > plain["min_clearance_m"] + 3.0  # the hull at least 5 m off, less a step's drift
+
+
+def test_the_inflated_hull_moves_every_side_out_by_at_least_the_margin():
+    sim = DockingSimulator(load_phase("LP4"), 1)
+    shield = ContactShield(sim, margin_m=2.0)
+    _, (_, _, _, offsets, _) = shield._kernel_constants[3][:2]
+    assert np.all(offsets >= sim.vessel.safety_hull_b + 2.0 - 1e-9)
+    with pytest.raises(ValueError, match=r"margin_m must be in \[0, 50\] m"):
+        ContactShield(sim, margin_m=-1.0)
+
+
+def test_with_sensing_the_shield_checks_the_estimated_state():
+    sim = DockingSimulator(load_phase("LP4"), 1, sensing={"gnss_sigma_m": 1.0})
+    sim.reset(np.random.default_rng(0), states=np.array([[800.0, 700.0, 1.0, 1.0, 0.0, 0.0]]))
+    shield = ContactShield(sim)
+    np.testing.assert_array_equal(shield._eta, sim.estimate.eta)
+    assert not np.array_equal(shield._eta, sim.eta)  # the estimate starts on a noisy fix

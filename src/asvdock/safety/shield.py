@@ -49,8 +49,9 @@ import numpy as np
 from numba import njit
 
 from asvdock.control import ControllerGains, ThrustAllocator, normalised_action, pid_matrices
+from asvdock.model.boundary import hull_tuple
 from asvdock.model.geometry import ned_to_body, wrap_angle, wrap_scalar
-from asvdock.model.scene import contact_and_zone_of
+from asvdock.model.scene import contact_and_zone_of, harbour_geometry
 from asvdock.model.vessel import current_in_body_of, euler_step_of, thrust, thrust_of, velocity_over_ground
 from asvdock.sim.simulator import DockingSimulator
 
@@ -58,6 +59,8 @@ STOPPING_GAINS = ControllerGains(omega=(0.2, 0.2, 0.3))
 """Gains whose derivative part brakes the vessel and whose proportional part keeps station (about
 three times the DP's natural frequencies)."""
 ALL = slice(None)
+MAX_MARGIN_M = 50.0
+"""[m] The largest margin the shield's check may add around the safety hull."""
 """Every vessel."""
 DEFAULT_CANDIDATES = 8
 DEFAULT_PERTURBATION = 0.8
@@ -103,6 +106,7 @@ class ContactShield:
         retreat_after_s: float | None = DEFAULT_RETREAT_AFTER_S,
         retreat_m: float = DEFAULT_RETREAT_M,
         escape: bool = True,
+        margin_m: float = 0.0,
     ) -> None:
         if horizon_s <= 0:
             raise ValueError(f"horizon_s must be positive, got {horizon_s}")
@@ -110,6 +114,9 @@ class ContactShield:
             raise ValueError(f"retreat_after_s and retreat_m must be positive, got {retreat_after_s} and {retreat_m}")
         if candidates < 0 or perturbation <= 0:
             raise ValueError(f"candidates must be >= 0 and perturbation > 0, got {candidates} and {perturbation}")
+        if not 0 <= margin_m <= MAX_MARGIN_M:
+            raise ValueError(f"margin_m must be in [0, {MAX_MARGIN_M:g}] m, got {margin_m}")
+        self.margin_m = margin_m
         self.simulator = simulator
         vessel = simulator.vessel
         self.stiffness, _, self.damping_gain = pid_matrices(STOPPING_GAINS, vessel.mass, vessel.damping)
@@ -126,12 +133,12 @@ class ContactShield:
         self.candidates, self.perturbation = candidates, perturbation
         used = np.zeros(5, dtype=bool)
         used[simulator.action_indices] = True
-        allocator, scene = self.allocator, simulator.scene
+        allocator = self.allocator
         self._kernel_constants = (
             (self.damping_gain, self.stiffness, self.unit_thrust, allocator.azimuth_high, allocator.azimuth_low),
             (np.array(allocator.tunnel_range), vessel.action_low, vessel.action_high, used),
             (vessel.thrust_matrix, vessel.velocity_matrix, vessel.force_matrix, vessel.time_step),
-            (scene.geometry, scene.hull_arrays, simulator.harbours[0].speed_limit, self.horizon_steps),
+            (*_checked_scene(simulator, margin_m), simulator.harbours[0].speed_limit, self.horizon_steps),
         )
         """Gains, limits, vessel and scene arrays of :func:`_stops_safely_vessels`."""
         self.rng = np.random.default_rng(seed)
@@ -169,6 +176,18 @@ class ContactShield:
         self._plan_steps[rows] = 0
 
     @property
+    def _eta(self) -> np.ndarray:
+        """(N, 3) The poses the shield knows [m, m, rad]: the observer's estimate with sensing on, else the truth."""
+        sim = self.simulator
+        return sim.eta if sim.estimate is None else sim.estimate.eta
+
+    @property
+    def _nu_r(self) -> np.ndarray:
+        """(N, 3) The velocities through the water the shield knows [m/s, m/s, rad/s] (as :attr:`_eta`)."""
+        sim = self.simulator
+        return sim.nu_r if sim.estimate is None else sim.estimate.nu_r
+
+    @property
     def retreating(self) -> np.ndarray:
         """``(N,)``: the vessels the shield is moving off a wall now."""
         return ~np.isnan(self._retreat[:, 0])
@@ -191,15 +210,15 @@ class ContactShield:
 
     def _retreating(self, action: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """``action`` with the retreat's station keeping for the vessels retreating (module doc), and which do."""
-        sim = self.simulator
+        sim, eta, nu_r = self.simulator, self._eta, self._nu_r
         stuck = np.flatnonzero(self._held_steps >= self.retreat_after_steps)
         if len(stuck) == 0 and not self.retreating.any():
             return action, np.zeros(len(action), dtype=bool)
-        self._retreat[stuck] = self.retreat_poses(sim.eta[stuck], sim.harbour_index[stuck])
+        self._retreat[stuck] = self.retreat_poses(eta[stuck], sim.harbour_index[stuck])
         self._held_steps[stuck], self._retreat_steps[stuck] = 0, 0
         retreating = self.retreating
-        offset = np.hypot(*(sim.eta[:, :2] - self._retreat[:, :2]).T)
-        nu = velocity_over_ground(sim.nu_r, sim.eta[:, 2], (sim.current_speed, sim.current_direction))
+        offset = np.hypot(*(eta[:, :2] - self._retreat[:, :2]).T)
+        nu = velocity_over_ground(nu_r, eta[:, 2], (sim.current_speed, sim.current_direction))
         arrived = (offset < 1.0) & (np.hypot(nu[:, 0], nu[:, 1]) < 0.1)
         ended = retreating & (arrived | (self._retreat_steps >= self.horizon_steps))
         self._retreat[ended] = np.nan
@@ -209,7 +228,7 @@ class ContactShield:
         rows = np.flatnonzero(retreating)
         if len(rows):
             action = action.copy()
-            action[rows] = self.holding_action(sim.eta[rows], sim.nu_r[rows], self._retreat[rows], rows)
+            action[rows] = self.holding_action(eta[rows], nu_r[rows], self._retreat[rows], rows)
         return action, retreating
 
     def stopping_action(self, eta: np.ndarray, nu_r: np.ndarray, rows: np.ndarray | slice = ALL) -> np.ndarray:
@@ -282,7 +301,7 @@ class ContactShield:
         sim = self.simulator
         first = thrust(sim.vessel, sim.physical_action(action))
         lead = np.zeros(len(first), dtype=np.int64) + lead_steps
-        state = (sim.eta[rows], sim.nu_r[rows], first, *self._current_of(rows), lead)
+        state = (self._eta[rows], self._nu_r[rows], first, *self._current_of(rows), lead)
         return self._predicts_safe(state, _harbour_rows(sim.harbour_index[rows], len(first)))
 
     def _predicts_safe(self, state: tuple[np.ndarray, ...], harbours: np.ndarray) -> np.ndarray:
@@ -304,8 +323,8 @@ class ContactShield:
 
         ``active`` ``(N,)`` marks the vessels whose overrides count (default: all).
         """
-        sim = self.simulator
-        self._hold[self._hold_pending] = sim.eta[self._hold_pending]
+        eta, nu_r = self._eta, self._nu_r
+        self._hold[self._hold_pending] = eta[self._hold_pending]
         proposed = np.asarray(action, dtype=float)
         if self.retreat_after_steps:
             action, retreating = self._retreating(proposed)
@@ -320,7 +339,7 @@ class ContactShield:
         if len(unsafe) == 0:
             return action, failed | retreating
         applied = action.copy()
-        applied[unsafe] = self.backup_action(sim.eta[unsafe], sim.nu_r[unsafe], self._hold[unsafe], unsafe)
+        applied[unsafe] = self.backup_action(eta[unsafe], nu_r[unsafe], self._hold[unsafe], unsafe)
         found = self._nearest_safe_perturbations(action, applied, unsafe)
         stranded = unsafe[~found]
         escaping = np.zeros(len(action), dtype=bool)
@@ -342,10 +361,11 @@ class ContactShield:
         found = []
         for row in np.setdiff1d(stranded, kept):
             count = len(self._escape_actions)
-            eta, nu_r = (np.repeat(array[row : row + 1], count, axis=0) for array in (sim.eta, sim.nu_r))
+            poses, velocities = (np.repeat(array[row : row + 1], count, axis=0) for array in (self._eta, self._nu_r))
             current = (np.full(count, sim.current_speed[row]), np.full(count, sim.current_direction[row]))
             harbours = np.full(count, sim.harbour_index[row], dtype=np.int64)
-            safe = self._predicts_safe((eta, nu_r, self._escape_thrust, *current, self._escape_leads), harbours)
+            state = (poses, velocities, self._escape_thrust, *current, self._escape_leads)
+            safe = self._predicts_safe(state, harbours)
             if safe.any():
                 distance = np.abs(self._escape_actions - action[row]).sum(axis=1)
                 best = int(np.argmin(np.where(safe, distance, np.inf)))
@@ -416,6 +436,18 @@ def _manoeuvre_thrust(pose, velocity, hold, speed, direction, gains, limits, ves
     a1 = min(max(a1, low[3]), high[3]) if used[3] else 0.0
     a2 = min(max(a2, low[4]), high[4]) if used[4] else 0.0
     return thrust_of(f1, f2, f3, a1, a2, vessel[0])
+
+
+def _checked_scene(simulator: DockingSimulator, margin_m: float) -> tuple[tuple, tuple]:
+    """The harbours' kernel geometry and the hull the shield's check tests against land: the safety hull S_b
+    scaled about the body origin by ``1 + margin_m / b_min`` (``b_min`` [m]: the origin's least distance to a
+    side of S_b), so that every side moves out by at least ``margin_m`` [m] (the bow and stern more); at 0
+    the simulator's own."""
+    if margin_m == 0.0:
+        return simulator.scene.geometry, simulator.scene.hull_arrays
+    hull = simulator.vessel.safety_hull
+    inflated = hull * (1.0 + margin_m / float(np.min(simulator.vessel.safety_hull_b)))
+    return harbour_geometry(simulator.harbours, inflated), hull_tuple(inflated)
 
 
 def _harbour_rows(harbours: np.ndarray | None, n: int) -> np.ndarray:
