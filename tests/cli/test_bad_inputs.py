@@ -250,6 +250,18 @@ CASES = {
         None,
         "--shield-margin: a margin of the contact shield; give --shield too",
     ),
+    "gnss-negative": (["evaluate", "LP4", *QUICK, "--gnss", "-1"], None, "gnss_sigma_m: must be at least 0.0"),
+    "gnss-dropout-probability": (
+        ["evaluate", "LP4", *QUICK, "--gnss-dropout", "1.5", "10"],
+        None,
+        "gnss_dropout_probability: must be at most 1.0, got 1.5",
+    ),
+    "heading-noise-nan": (["evaluate", "LP4", *QUICK, "--heading-noise", "nan"], None, "must be a finite number"),
+    "heading-noise-absurd": (
+        ["dock", "--heading-noise", "90", "--out", "{tmp}/d"],
+        None,
+        "heading_sigma_deg: must be at most 45.0, got 90.0",
+    ),
     "sweep-missing-file": (["sweep", "{tmp}/none.toml", "--out", "{tmp}/s"], None, "none.toml: no such file"),
     "explain-unknown-agent": (["explain", "LP9-v1"], None, "no shipped agent 'LP9-v1'"),
     "dock-phase-without-an-agent": (["dock", "--phase", "LP4-near-field"], None, "try --controller classical"),
