@@ -52,3 +52,15 @@ def test_a_folder_without_an_index_or_with_a_missing_file_is_refused(tmp_path):
     (tmp_path / "index.csv").write_text("file,family\nnone.toml,convex\n")
     with pytest.raises(ConfigError, match=r"names none\.toml, which is not in"):
         harbour_index(tmp_path)
+
+
+def test_results_md_shows_each_run_per_family(short_runs, tmp_path):
+    from asvdock.evaluation.report import held_out_section
+
+    assert held_out_section(tmp_path) == []  # no run: no section
+    short_runs[0].write(tmp_path / "LP4-LP4")
+    short_runs[1].write(tmp_path / "classical-LP4")
+    lines = held_out_section(tmp_path)
+    rows = [line for line in lines if line.startswith("| LP4 |") or line.startswith("| classical |")]
+    assert len(rows) == 2 * 4  # convex, moored, piers, all for each
+    assert rows[3].startswith("| LP4 | LP4 | all | 6 | 12 |")

@@ -5,7 +5,9 @@
 Every number comes from a scorecard (:mod:`asvdock.evaluation.scorecard`, the frozen ``thesis`` suite) of a
 shipped agent (``data/agents/manifest.toml``) or of the classical controller, kept as JSON under
 ``--scorecards`` (``--run`` recomputes them all; missing ones are always computed), and from the thesis's test
-episodes (``thesis_tables.csv``) run again from the same starts. Nothing in the page is written by hand.
+episodes (``thesis_tables.csv``) run again from the same starts, and from the evaluations in held-out generated
+harbours kept under ``docs/held-out-harbours`` (:data:`HELD_OUT_COMMANDS` make them). Nothing in the page is
+written by hand.
 """
 
 from __future__ import annotations
@@ -28,6 +30,14 @@ from asvdock.util.files import write_text_atomically
 
 SCORECARDS = Path("docs/scorecards")
 OUT = Path("docs/results.md")
+HELD_OUT = Path("docs/held-out-harbours")
+"""The evaluations in held-out generated harbours, each ``CONTROLLER-PHASE/metrics.json`` of
+``asvdock harbour evaluate`` (:mod:`asvdock.evaluation.harbour_set`); the commands are in :data:`HELD_OUT_COMMANDS`."""
+HELD_OUT_RUNS = (("LP4", "LP4"), ("classical", "LP4"), ("LP5", "LP5"), ("classical", "LP5"))
+HELD_OUT_COMMANDS = (
+    "asvdock harbour generate --n 120 --seed 1 --family all --out HELD_OUT",
+    "asvdock harbour evaluate CONTROLLER HELD_OUT --phase PHASE --episodes 5 --seed 0 --out CONTROLLER-PHASE",
+)
 ROLE_ORDER = {"recommended": 0, "current": 1, "thesis": 2}
 
 
@@ -180,6 +190,37 @@ def thesis_section() -> list[str]:
     return lines
 
 
+def held_out_section(folder: Path = HELD_OUT) -> list[str]:
+    """The held-out generated harbours: success, contact and speeding per family of each run of
+    :data:`HELD_OUT_RUNS` found in ``folder`` (none found: no section)."""
+    runs = [(c, p, folder / f"{c}-{p}" / "metrics.json") for c, p in HELD_OUT_RUNS]
+    records = [(c, p, json.loads(path.read_text())) for c, p, path in runs if path.exists()]
+    if not records:
+        return []
+    commits = ", ".join(f"`{commit}`" for commit in sorted({record["commit"][:12] for _, _, record in records}))
+    lines = [
+        "## Held-out harbours",
+        "",
+        "Harbours none of the agents was trained in (they were trained in Trondheim only): the generated family "
+        "of docs/harbours.md drawn with a seed never used for anything else, each run on the same seeded starts "
+        f"in every harbour, the berth drawn per episode. From asvdock commit(s) {commits}:",
+        "",
+        *(f"    {command}" for command in HELD_OUT_COMMANDS),
+        "",
+        "| controller | phase | family | harbours | episodes | success (95 % CI) | contact | speeding |",
+        "|---|---|---|---:|---:|---|---:|---:|",
+    ]
+    for controller, phase, record in records:
+        for family, summary in record["families"].items():
+            low, high = summary["success_ci95"]
+            lines.append(
+                f"| {controller} | {phase} | {family} | {summary['harbours']} | {summary['episodes']} "
+                f"| {summary['success_rate']:.1%} ({low:.1%}-{high:.1%}) | {summary['contact_rate']:.1%} "
+                f"| {summary['violation_rate']:.1%} |"
+            )
+    return [*lines, ""]
+
+
 def report(cards: dict[tuple[str, str], dict[str, Any]]) -> str:
     commits = sorted({card["asvdock"]["git_commit"] for card in cards.values()})
     lines = [
@@ -192,6 +233,7 @@ def report(cards: dict[tuple[str, str], dict[str, Any]]) -> str:
         *agents_section(),
         *scorecard_section(cards),
         *thesis_section(),
+        *held_out_section(),
     ]
     return "\n".join(lines).rstrip("\n") + "\n"
 
