@@ -106,6 +106,10 @@ def train(
     config: Annotated[str | None, typer.Option(help="TOML file overriding any TrainConfig field")] = None,
     n_envs: Annotated[int | None, typer.Option(help="Parallel vessels (default: the preset's)")] = None,
     checkpoint_every: Annotated[int | None, typer.Option(help="Interactions between checkpoints")] = None,
+    harbours: Annotated[
+        str | None,
+        typer.Option(help="A harbour set (asvdock harbour generate's folder): each episode in one of its harbours"),
+    ] = None,
     keep_agents: Annotated[
         bool | None,
         typer.Option("--keep-agents/--no-keep-agents", help="Keep the actor of every checkpoint (asvdock progress)"),
@@ -135,6 +139,7 @@ def train(
             "preset": preset,
             "n_envs": n_envs,
             "checkpoint_every": checkpoint_every,
+            "harbours": harbours,
             "keep_agents": keep_agents,
         }
         if resume:
@@ -1253,13 +1258,14 @@ def harbour_evaluate(
 ) -> None:
     """Evaluate a controller in every harbour of a set, with success, contact and violations per family."""
     from asvdock.agents.controllers import ControllerError
-    from asvdock.evaluation.harbour_set import HARBOUR_SET_FILES, evaluate_harbour_set, harbour_index
+    from asvdock.evaluation.harbour_set import HARBOUR_SET_FILES, evaluate_harbour_set
+    from asvdock.model.harbour_family import read_harbour_set
     from asvdock.util.config import ConfigError
     from asvdock.util.files import OutputError, prepare_output
 
     try:
         prepare_output(out, HARBOUR_SET_FILES, overwrite)
-        harbour_index(harbours)
+        read_harbour_set(harbours)
         _, phase_obj = _controller_and_phase(controller, phase)
         result = evaluate_harbour_set(
             controller,

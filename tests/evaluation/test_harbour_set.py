@@ -8,7 +8,8 @@ from pathlib import Path
 
 import pytest
 
-from asvdock.evaluation.harbour_set import evaluate_harbour_set, harbour_index
+from asvdock.evaluation.harbour_set import evaluate_harbour_set
+from asvdock.model.harbour_family import read_harbour_set
 from asvdock.util.config import ConfigError
 
 GENERATED = Path(__file__).parents[2] / "examples" / "harbours" / "generated"
@@ -21,7 +22,7 @@ def short_runs():
 
 
 def test_every_harbour_of_the_set_gets_its_episodes_with_its_family(short_runs):
-    rows = harbour_index(GENERATED)
+    rows = read_harbour_set(GENERATED)
     for result in short_runs:
         assert len(result.records) == 2 * len(rows)
         assert [r["family"] for r in result.records[::2]] == [row["family"] for row in rows]
@@ -48,10 +49,10 @@ def test_the_results_are_written_with_a_row_per_family(short_runs, tmp_path):
 
 def test_a_folder_without_an_index_or_with_a_missing_file_is_refused(tmp_path):
     with pytest.raises(ConfigError, match=r"no index\.csv"):
-        harbour_index(tmp_path)
+        read_harbour_set(tmp_path)
     (tmp_path / "index.csv").write_text("file,family\nnone.toml,convex\n")
     with pytest.raises(ConfigError, match=r"names none\.toml, which is not in"):
-        harbour_index(tmp_path)
+        read_harbour_set(tmp_path)
 
 
 def test_results_md_shows_each_run_per_family(short_runs, tmp_path):

@@ -34,7 +34,7 @@ class DockingVectorEnv(VectorEnv):
         self,
         num_envs: int = 1,
         phase: str | Path | Phase = "LP4",
-        harbour: str | Path | Harbour | None = None,
+        harbour: str | Path | Harbour | list | None = None,
         current: tuple[float, float] | None = None,
         vessel: str | Path | VesselParams | None = None,
         max_episode_steps: int | None = None,

@@ -11,7 +11,6 @@ the same seed meets the same starts. The records of all harbours, with their har
 
 from __future__ import annotations
 
-import csv
 import json
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -20,35 +19,17 @@ from typing import Any
 
 import numpy as np
 
-from asvdock.evaluation.harbours import INDEX_FILE
 from asvdock.evaluation.metrics import summarise
 from asvdock.evaluation.rollout import evaluate, json_ready, write_csv
 from asvdock.model.harbour import load_harbour
+from asvdock.model.harbour_family import read_harbour_set
 from asvdock.sim.phase import load_phase
-from asvdock.util.config import ConfigError
 from asvdock.util.files import write_text_atomically
 from asvdock.util.provenance import asvdock_version, git_commit
 
 HARBOUR_SET_FILES = ("metrics.json", "metrics.csv", "families.csv")
 """What :meth:`HarbourSetEvaluation.write` writes into its folder."""
 FAMILY_COLUMNS = ("family", "harbours", "episodes", "success_rate", "success_ci95", "contact_rate", "violation_rate")
-
-
-def harbour_index(folder: str | Path) -> list[dict[str, str]]:
-    """The rows of a harbour set's ``index.csv`` (at least ``file`` and ``family``); a :class:`ConfigError`
-    naming the folder where it has none or a row names a missing file."""
-    folder = Path(folder)
-    index = folder / INDEX_FILE
-    if not index.is_file():
-        raise ConfigError(f"{folder}: no {INDEX_FILE} (a folder of `asvdock harbour generate`)")
-    with index.open(newline="") as handle:
-        rows = list(csv.DictReader(handle))
-    if not rows or not {"file", "family"} <= set(rows[0]):
-        raise ConfigError(f"{index}: needs the columns file and family, and at least one row")
-    for row in rows:
-        if not (folder / row["file"]).is_file():
-            raise ConfigError(f"{index}: names {row['file']}, which is not in {folder}")
-    return rows
 
 
 @dataclass
@@ -104,7 +85,7 @@ def evaluate_harbour_set(
         raise ValueError(f"--episodes: at least 1 per harbour, got {episodes}")
     folder = Path(folder)
     records = []
-    rows = harbour_index(folder)
+    rows = read_harbour_set(folder)
     for k, row in enumerate(rows):
         harbour = load_harbour(folder / row["file"])
         phase_obj = load_phase(phase, harbour=harbour, overrides={"target": {"berth": "any"}})

@@ -27,6 +27,7 @@ from asvdock.evaluation.rollout import evaluate
 from asvdock.model.harbour import Harbour, harbour_from_table
 from asvdock.model.harbour_family import (
     FAMILIES,
+    INDEX_FILE,
     HarbourFamily,
     PlacementError,
     generate_harbour,
@@ -36,8 +37,6 @@ from asvdock.model.harbour_family import (
 from asvdock.sim.phase import Phase, load_phase
 from asvdock.util.files import write_text_atomically
 
-INDEX_FILE = "index.csv"
-"""The list of generated harbours, one row each (:data:`INDEX_COLUMNS`)."""
 INDEX_COLUMNS = ("file", "name", "family", "span_m", "width_m", "berths", "piers", "obstacles", "draws", "dockable")
 MAX_DRAWS = 20
 """Draws of one slot before the generator gives up (:class:`GenerationError`)."""

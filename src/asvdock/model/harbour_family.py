@@ -18,9 +18,11 @@ classical guidance's (``asvdock.control.gains.ControllerGains``; a test holds th
 
 from __future__ import annotations
 
+import csv
 import json
 import math
 from dataclasses import dataclass
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -28,6 +30,7 @@ import shapely
 
 from asvdock.model.geometry import counter_clockwise, halfspaces_from_vertices
 from asvdock.model.harbour import Harbour
+from asvdock.util.config import ConfigError
 
 QUAY_OFFSET = 8.57
 """[m] From the quay line to the berth pose: Trondheim's berth (700, 529.5) lies 8.57 m off its quay line
@@ -359,3 +362,24 @@ def _toml_pair(key: str, value: Any) -> str:
 
 def _number(value: float) -> str:
     return repr(float(value))
+
+
+INDEX_FILE = "index.csv"
+"""The list of a harbour set's files, one row each, with the family of each (``asvdock harbour generate``)."""
+
+
+def read_harbour_set(folder: str | Path) -> list[dict[str, str]]:
+    """The rows of a harbour set's ``index.csv`` (at least ``file`` and ``family``); a :class:`ConfigError`
+    naming the folder where it has none or a row names a missing file."""
+    folder = Path(folder)
+    index = folder / INDEX_FILE
+    if not index.is_file():
+        raise ConfigError(f"{folder}: no {INDEX_FILE} (a folder of `asvdock harbour generate`)")
+    with index.open(newline="") as handle:
+        rows = list(csv.DictReader(handle))
+    if not rows or not {"file", "family"} <= set(rows[0]):
+        raise ConfigError(f"{index}: needs the columns file and family, and at least one row")
+    for row in rows:
+        if not (folder / row["file"]).is_file():
+            raise ConfigError(f"{index}: names {row['file']}, which is not in {folder}")
+    return rows

@@ -17,13 +17,14 @@ from typing import Annotated, Any, Literal
 
 from pydantic import ConfigDict, Field, StrictBool, StrictFloat, StrictInt, StrictStr, with_config
 
+from asvdock.model.harbour_family import read_harbour_set
 from asvdock.rl.presets import ALGORITHMS, PRESETS, preset
 from asvdock.sim.phase import Phase, load_phase
 from asvdock.util.config import ConfigError, beside, read_toml
 from asvdock.util.schema import Share, validated
 
 CHECKPOINTS_KEPT = 2
-PATH_FIELDS = ("phase", "harbour", "init_from")
+PATH_FIELDS = ("phase", "harbour", "harbours", "init_from")
 """The fields of a training config that may name a file or a run directory."""
 
 
@@ -69,6 +70,10 @@ class TrainConfig:
     """Constant current [speed m/s, direction rad] for every episode; None = the phase's."""
     harbour: StrictStr | None = None
     """Harbour name or file; None = the phase's."""
+    harbours: StrictStr | None = None
+    """A harbour set, the folder of ``asvdock harbour generate`` with its ``index.csv``: each episode in one of
+    its harbours, drawn uniformly (``DockingSimulator(harbours=...)``), at the berth the phase's target names
+    (``phase_overrides = {target = {berth = "any"}}`` draws one per episode); None: one harbour."""
     phase_overrides: dict[str, Any] = field(default_factory=dict)
     """Table merged over the phase's (e.g. {"reward": {"C_psi": 1.0}})."""
     hyperparameters: dict[str, Any] = field(default_factory=dict)
@@ -140,6 +145,10 @@ class TrainConfig:
                 )
         check_hyperparameters(self.algo, self.hyperparameters)
         config_phase(self)  # an unknown phase, harbour or override fails here
+        if self.harbours is not None:
+            if self.harbour is not None:
+                raise ConfigError("harbours: a set of harbours instead of one; give harbour or harbours, not both")
+            config_harbours(self)
         self._check_options()
 
     def _check_options(self) -> None:
@@ -376,6 +385,14 @@ def resolved_settings(config: TrainConfig) -> dict[str, Any]:
         if getattr(config, name) is not None:
             settings[name] = getattr(config, name)
     return settings
+
+
+def config_harbours(config: TrainConfig) -> list[Path] | None:
+    """The harbour files of the config's harbour set (:attr:`TrainConfig.harbours`), None without one."""
+    if config.harbours is None:
+        return None
+    folder = Path(config.harbours)
+    return [folder / row["file"] for row in read_harbour_set(folder)]
 
 
 def config_phase(config: TrainConfig) -> Phase:

@@ -67,7 +67,7 @@ from asvdock.rl.checkpoints import (
     restore_resume_state,
     scan_checkpoints,
 )
-from asvdock.rl.config import TrainConfig, config_phase, resolved_settings
+from asvdock.rl.config import TrainConfig, config_harbours, config_phase, resolved_settings
 from asvdock.rl.policies import FrozenStatistics, policy_class
 from asvdock.sim.phase import phase_table
 from asvdock.util.config import ConfigError
@@ -84,7 +84,11 @@ def build_env(config: TrainConfig, settings: dict[str, Any], monitor_file: Path 
     phase = config_phase(config)
     current = tuple(config.current) if config.current is not None else None
     vector = DockingVectorEnv(
-        settings["n_envs"], phase=phase, current=current, max_episode_steps=config.max_episode_steps
+        settings["n_envs"],
+        phase=phase,
+        harbour=config_harbours(config),
+        current=current,
+        max_episode_steps=config.max_episode_steps,
     )
     venv = VecMonitor(SB3VecEnv(vector), filename=str(monitor_file) if monitor_file else None)
     gamma = settings["kwargs"].get("gamma", 0.99)
