@@ -36,9 +36,12 @@ The stopping manoeuvre is velocity damping, the derivative part of the classical
 phase's thrusters by the weighted pseudo-inverse of ``asvdock.control.ThrustAllocator`` with each
 thruster saturated on its own (no redistribution: one matrix product). The 120 predicted steps of
 every vessel run in one compiled pass (:func:`_stops_safely_vessels`, numba); :meth:`ContactShield.stopping_action`
-is the same manoeuvre in numpy, for the step that applies it. The prediction is the simulator's own model
-and current: exact in simulation; on a vessel, model error and a current known only from the speed
-log and GNSS would need margins. A shielded agent is reported beside the plain one, never instead.
+is the same manoeuvre in numpy, for the step that applies it. The prediction is the nominal model and the
+simulator's current, from the state the ship knows: the observer's estimate where the simulator has sensing
+(``asvdock.model.sensing``), else the truth. It is exact only for an exact model and state; ``margin_m``
+makes the check keep the safety hull scaled out by at least that many metres off land (the measured effect
+of a wrong model and noisy sensing: docs/robustness.md). A shielded agent is reported beside the plain one,
+never instead.
 """
 
 from __future__ import annotations
