@@ -44,10 +44,8 @@ from pydantic import Field, StrictFloat
 from asvdock.model.disturbances import gauss_markov_coefficients
 from asvdock.model.geometry import wrap_angle, wrap_scalar
 from asvdock.model.vessel import VesselParams, thrust_of
-from asvdock.util.schema import StrictModel, validated
+from asvdock.util.schema import NonNegative, PositiveNumber, Share, StrictModel, validated
 
-NonNegative = Annotated[StrictFloat, Field(ge=0.0)]
-Positive = Annotated[StrictFloat, Field(gt=0.0)]
 MAX_HEADING_SIGMA_DEG = 45.0
 """[deg] The largest heading noise or offset accepted: beyond it a compass is broken, not noisy."""
 HeadingDegrees = Annotated[StrictFloat, Field(ge=0.0, le=MAX_HEADING_SIGMA_DEG)]
@@ -69,11 +67,11 @@ class Sensing(StrictModel):
     """Standard deviation of the GNSS position's white noise, per axis (north, east) [m]."""
     gnss_bias_sigma_m: NonNegative = 0.0
     """Stationary standard deviation of the GNSS bias, per axis [m] (Gauss-Markov; 0: no bias)."""
-    gnss_bias_time_constant_s: Positive = 300.0
+    gnss_bias_time_constant_s: PositiveNumber = 300.0
     """Correlation time T_b of the GNSS bias [s]."""
-    gnss_dropout_probability: Annotated[StrictFloat, Field(ge=0.0, le=1.0)] = 0.0
+    gnss_dropout_probability: Share = 0.0
     """Probability per step [-] that the GNSS fix is lost (0: never)."""
-    gnss_dropout_duration_s: Positive = 10.0
+    gnss_dropout_duration_s: PositiveNumber = 10.0
     """Mean duration of a GNSS dropout [s]."""
     heading_sigma_deg: HeadingDegrees = 0.0
     """Standard deviation of the heading's white noise [deg]."""

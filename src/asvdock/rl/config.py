@@ -21,7 +21,7 @@ from asvdock.model.harbour_family import read_harbour_set
 from asvdock.rl.presets import ALGORITHMS, PRESETS, preset
 from asvdock.sim.phase import Phase, load_phase
 from asvdock.util.config import ConfigError, beside, read_toml
-from asvdock.util.schema import Share, validated
+from asvdock.util.schema import Count, NonNegative, PositiveNumber, Share, validated
 
 CHECKPOINTS_KEPT = 2
 PATH_FIELDS = ("phase", "harbour", "harbours", "init_from")
@@ -32,8 +32,6 @@ ACTIVATIONS = ("relu", "tanh")
 """Hidden-layer activations a network may use (names of torch modules)."""
 
 
-Positive = Annotated[StrictInt, Field(ge=1)]
-"""A whole number, at least 1."""
 Algorithm = Literal[ALGORITHMS]  # type: ignore[valid-type]
 Preset = Literal[tuple(PRESETS)]  # type: ignore[valid-type]
 Activation = Literal[ACTIVATIONS]  # type: ignore[valid-type]
@@ -51,20 +49,20 @@ class TrainConfig:
     """Bundled phase name or phase file."""
     algo: Algorithm = "ppo"
     """One of ppo, ddpg, td3, sac."""
-    steps: Positive = 1_000_000
+    steps: Count = 1_000_000
     """Total environment interactions (vessel-steps)."""
     seed: Annotated[StrictInt, Field(ge=0)] = 0
     preset: Preset = "fast"
     """Hyperparameter preset: thesis or fast (asvdock.rl.presets)."""
-    n_envs: Positive | None = None
+    n_envs: Count | None = None
     """Parallel vessels; None = the preset's."""
-    checkpoint_every: Positive = 100_000
+    checkpoint_every: Count = 100_000
     """Interactions between checkpoints (PPO checkpoints at the end of the rollout reaching it)."""
     keep_agents: StrictBool = False
     """At each checkpoint also write the actor as an agent file ``DIR/agents/step-N.safetensors`` and keep
     it (of the checkpoints only the last two are kept), to evaluate the run along the way
     (``asvdock progress DIR``, asvdock.evaluation.progress)."""
-    max_episode_steps: Positive | None = None
+    max_episode_steps: Count | None = None
     """Episode length; None = the phase's (1200)."""
     current: Annotated[list[StrictFloat], Field(min_length=2, max_length=2)] | None = None
     """Constant current [speed m/s, direction rad] for every episode; None = the phase's."""
@@ -78,7 +76,7 @@ class TrainConfig:
     """Table merged over the phase's (e.g. {"reward": {"C_psi": 1.0}})."""
     hyperparameters: dict[str, Any] = field(default_factory=dict)
     """SB3 constructor keywords overriding the preset's."""
-    net_arch: dict[str, list[Positive]] | None = None
+    net_arch: dict[str, list[Count]] | None = None
     """Hidden layer sizes of the actor (``pi``) and the critic (``vf`` for PPO, ``qf`` for the others)."""
     activation: Activation | None = None
     """Hidden-layer activation (:data:`ACTIVATIONS`); None = the preset's."""
@@ -97,7 +95,7 @@ class TrainConfig:
     bounded_mean: StrictBool = False
     """PPO only: the Gaussian's mean is tanh of the network's output (:class:`BoundedMeanPolicy`), so
     it stays inside the action range, where exploration noise changes the applied action."""
-    saturation_penalty: Annotated[StrictFloat, Field(ge=0.0)] = 0.0
+    saturation_penalty: NonNegative = 0.0
     """PPO (not with ``squashed_gaussian``): weight w of a loss ``w * mean(sum(relu(|z| - b)^2))`` on the
     network's output z, the Gaussian's mean (b = 1, the action clip) or, with ``bounded_mean``, the
     output before the mean's tanh (b = 2). Beyond the clip noise never changes the applied action,
@@ -124,7 +122,7 @@ class TrainConfig:
     exploration_std: Annotated[StrictFloat, Field(gt=0.0, le=2.0)] | None = None
     """PPO with init_from only: set the transferred policy's action standard deviation (in units of the
     [-1, 1] action range) to this value, for every action, before training; None keeps the source's."""
-    torch_threads: Positive = 1
+    torch_threads: Count = 1
     """torch intra-op threads. The networks are small: on a shared machine more threads slow training
     down (2.6x with two runs on two cores; a lone run on an idle machine gains 1.4x from two; docs/performance.md)."""
 
@@ -407,17 +405,17 @@ class ImitationSettings:
 
     rounds: Annotated[StrictInt, Field(ge=0)] = 4
     """DAgger rounds after the controller's own round."""
-    vessels: Positive = 128
+    vessels: Count = 128
     """Vessels (episodes) per round."""
-    episode_steps: Positive | None = None
+    episode_steps: Count | None = None
     """Steps per episode; None = the phase's episode length."""
-    epochs: Positive = 10
+    epochs: Count = 10
     """Passes over the aggregated data after each round."""
-    batch_size: Positive = 4096
-    learning_rate: Annotated[StrictFloat, Field(gt=0.0)] = 1e-3
+    batch_size: Count = 4096
+    learning_rate: PositiveNumber = 1e-3
     log_std: StrictFloat = -1.5
     """The PPO policy's log standard deviation after cloning the controller (exploration of the fine-tuning)."""
-    override_weight: Annotated[StrictFloat, Field(gt=0.0)] = 1.0
+    override_weight: PositiveNumber = 1.0
     """``imitate = "shield"``: weight in the fit of the pairs whose label the shield changed (the others: 1)."""
     before_tanh: StrictBool = False
     """``imitate = "shield"`` with ``bounded_mean``: fit the network's output before the mean's tanh

@@ -39,7 +39,7 @@ from pydantic import ConfigDict, Field, StrictFloat, StrictInt, StrictStr, model
 
 from asvdock.util.config import ConfigError, beside, closest_name, deep_merge, read_toml
 from asvdock.util.files import write_text_atomically
-from asvdock.util.schema import StrictModel, field_error, validated
+from asvdock.util.schema import Count, StrictModel, field_error, validated
 
 DISTRIBUTIONS = ("grid", "choice", "uniform", "loguniform", "randint")
 """Search distributions: grid and choice take a list; uniform, loguniform [low, high] (floats);
@@ -93,9 +93,6 @@ class SearchParam:
         return self.values[0]
 
 
-AtLeastOne = Annotated[StrictInt, Field(ge=1)]
-
-
 @with_config(ConfigDict(extra="forbid", allow_inf_nan=False))
 @dataclass
 class TuneSettings:
@@ -105,27 +102,27 @@ class TuneSettings:
     """Reported metric the searcher and scheduler optimise (one of METRICS)."""
     mode: Literal["max", "min"] = "max"
     """max or min."""
-    num_samples: AtLeastOne = 1
+    num_samples: Count = 1
     """Samples of the search space (with searcher grid: repeats of the whole grid)."""
     searcher: Literal[SEARCHERS] = "grid"  # type: ignore[valid-type]
     """grid (Ray's grid/random variant generator) or optuna (TPE; no grid distributions)."""
     scheduler: Literal[SCHEDULERS] = "none"  # type: ignore[valid-type]
     """asha, median (median stopping rule) or none."""
-    chunks: AtLeastOne = 4
+    chunks: Count = 4
     """Training segments per trial; one evaluation and report after each."""
-    eval_episodes: AtLeastOne = 20
+    eval_episodes: Count = 20
     """Seeded evaluation episodes per report."""
     eval_seed: Annotated[StrictInt, Field(ge=0)] = 12345
     """Seed of the evaluation starts (the same for every trial and chunk)."""
-    eval_max_steps: AtLeastOne | None = None
+    eval_max_steps: Count | None = None
     """Evaluation episode length [s]; None = the training's max_episode_steps or the phase's."""
-    grace_period: AtLeastOne = 1
+    grace_period: Count = 1
     """Chunks before a trial may be stopped early."""
     reduction_factor: Annotated[StrictInt, Field(ge=2)] = 2
     """ASHA's halving rate."""
-    min_samples_required: AtLeastOne = 3
+    min_samples_required: Count = 3
     """Median stopping: trials needed before comparing."""
-    max_concurrent: AtLeastOne | None = None
+    max_concurrent: Count | None = None
     """Trials running at once; None = as many as the CPUs allow."""
     searcher_seed: StrictInt | None = 0
     """Seed of Optuna's sampler or the random variant generator."""

@@ -362,9 +362,10 @@ class ContactShield:
         applied[kept] = self._plan[kept]
         self._plan_steps[kept] -= 1
         found = []
+        eta, nu_r = self._eta, self._nu_r  # with sensing, the estimate's through-water velocity is computed once
         for row in np.setdiff1d(stranded, kept):
             count = len(self._escape_actions)
-            poses, velocities = (np.repeat(array[row : row + 1], count, axis=0) for array in (self._eta, self._nu_r))
+            poses, velocities = (np.repeat(array[row : row + 1], count, axis=0) for array in (eta, nu_r))
             current = (np.full(count, sim.current_speed[row]), np.full(count, sim.current_direction[row]))
             harbours = np.full(count, sim.harbour_index[row], dtype=np.int64)
             state = (poses, velocities, self._escape_thrust, *current, self._escape_leads)

@@ -40,7 +40,7 @@ from asvdock.model.vessel import ACTION_NAMES
 from asvdock.sim.observations import expand, state_vector_of
 from asvdock.sim.rewards import RewardConfig, RewardTable, inputs_read, reward_config
 from asvdock.util.config import ConfigError, data_path, deep_merge, read_toml
-from asvdock.util.schema import Range, StrictModel, validated
+from asvdock.util.schema import NonNegative, Range, Share, StrictModel, validated
 
 BUNDLED_PHASES = ("LP1-a", "LP1-eta", "LP2-a", "LP2-eta", "LP3", "LP4", "LP4-penalty", "LP4-extended", "LP5")
 """The thesis's phases, unchanged."""
@@ -334,11 +334,8 @@ def _resolved_table(path: Path, seen: tuple[Path, ...]) -> dict[str, Any]:
     return deep_merge(_resolved_table(base_path, (*seen, path.resolve())), table)
 
 
-Fraction = Annotated[StrictFloat, Field(ge=0.0, le=1.0)]
-"""A share of draws in [0, 1]."""
 KeptShare = Annotated[StrictFloat, Field(gt=0.0, le=1.0)]
 """A share of starts kept, in (0, 1]."""
-NonNegative = Annotated[StrictFloat, Field(ge=0.0)]
 Pose = tuple[StrictFloat, StrictFloat, StrictFloat]
 REPLAY_KEYS = ("replay_fraction", "replay_jitter", "replay_current", "replay_target")
 """The ``[start]`` keys that need a ``replay_file``."""
@@ -361,13 +358,13 @@ class StartTable(StrictModel):
     admissible_braking: StrictBool = False
     admissible_margin: NonNegative = 0.0
     recoverable: StrictBool = False
-    near_fraction: Fraction = 0.0
+    near_fraction: Share = 0.0
     near_offset: Range = (-10.0, 10.0)
     harbour_keep: KeptShare = 1.0
     open_keep: KeptShare = 1.0
     open_clearance: NonNegative = 30.0
     replay_file: StrictStr | None = None
-    replay_fraction: Fraction = 0.0
+    replay_fraction: Share = 0.0
     replay_jitter: tuple[NonNegative, NonNegative] = (5.0, 0.1)
     replay_current: StrictBool = False
     replay_target: StrictBool = False

@@ -19,7 +19,7 @@ import typing
 from collections.abc import Sequence
 from typing import Annotated, Any, TypeVar
 
-from pydantic import AfterValidator, BaseModel, ConfigDict, Field, StrictFloat, TypeAdapter, ValidationError
+from pydantic import AfterValidator, BaseModel, ConfigDict, Field, StrictFloat, StrictInt, TypeAdapter, ValidationError
 
 from asvdock.util.config import ConfigError, closest_name
 
@@ -42,6 +42,12 @@ Range = Annotated[tuple[StrictFloat, StrictFloat], AfterValidator(_ordered)]
 """A ``[low, high]`` pair of numbers with ``low <= high``."""
 Share = Annotated[StrictFloat, Field(ge=0.0, le=1.0)]
 """A share in [0, 1]."""
+NonNegative = Annotated[StrictFloat, Field(ge=0.0)]
+"""A number >= 0."""
+PositiveNumber = Annotated[StrictFloat, Field(gt=0.0)]
+"""A number > 0."""
+Count = Annotated[StrictInt, Field(ge=1)]
+"""A whole number >= 1."""
 
 TYPE_WORDS = {
     "int_type": "must be a whole number",
