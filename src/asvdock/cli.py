@@ -826,6 +826,10 @@ def robustness(
     ] = None,
     seed: Annotated[int, typer.Option(help="Seed of the start states")] = 0,
     max_steps: Annotated[int | None, typer.Option(help="Episode length [steps of 1 s] (default: the phase's)")] = None,
+    directions: Annotated[
+        str,
+        typer.Option(help="onshore: every disturbance onto the quay; any: each one's direction drawn per episode"),
+    ] = "onshore",
     out: Annotated[str, typer.Option(help="Directory for robustness.csv, robustness.json and the figure")] = (
         "asvdock-robustness"
     ),
@@ -833,9 +837,9 @@ def robustness(
     overwrite: Overwrite = False,
 ) -> None:
     """The agent and the classical controller on the same seeded starts under growing wind, waves, current
-    (each onto the quay), model error of the simulated vessel and all of them combined (docs/robustness.md):
-    success, contact, speed violations and final errors per axis and magnitude, in robustness.csv,
-    robustness.json and robustness.png/svg."""
+    (each onto the quay, or with --directions any from a direction drawn per episode), model error of the
+    simulated vessel and all of them combined (docs/robustness.md): success, contact, speed violations and
+    final errors per axis and magnitude, in robustness.csv, robustness.json and robustness.png/svg."""
     from asvdock.agents.controllers import ControllerError
     from asvdock.agents.files import AgentFileError
     from asvdock.evaluation.robustness import ROBUSTNESS_FILES, markdown_table, robustness_sweep
@@ -846,13 +850,21 @@ def robustness(
     try:
         prepare_output(out, ROBUSTNESS_FILES, overwrite)
         result = robustness_sweep(
-            agent, phase, episodes=episodes, seed=seed, axes=axes, max_steps=max_steps, progress=progress
+            agent,
+            phase,
+            episodes=episodes,
+            seed=seed,
+            axes=axes,
+            max_steps=max_steps,
+            directions=directions,
+            progress=progress,
         )
     except (AgentFileError, ConfigError, ControllerError, OutputError, FileNotFoundError, ValueError) as error:
         typer.echo(f"error: {error}", err=True)
         raise typer.Exit(2) from error
     rows = result.rows()
-    title = f"{agent} and classical on {result.phase}: {episodes} starts (seed {seed}), disturbances onto the quay"
+    way = "onto the quay" if directions == "onshore" else "from any direction"
+    title = f"{agent} and classical on {result.phase}: {episodes} starts (seed {seed}), disturbances {way}"
     paths = result.write(out, robustness_figure(rows, title))
     typer.echo(markdown_table(rows))
     for path in paths:

@@ -153,3 +153,18 @@ def test_bad_settings_are_refused_before_any_rollout():
         robustness_sweep("LP4", episodes=0)
     with pytest.raises(ValueError, match="classical controller runs beside it"):
         robustness_sweep("classical", phase="LP4")
+
+
+def test_any_direction_draws_each_episode_its_own_directions():
+    """``directions="any"``: the wind's, the waves' and the current's directions drawn per episode, apart."""
+    swept = robustness_sweep("LP4", episodes=8, seed=SEED, axes="combined", max_steps=STEPS, directions="any")
+    assert swept.settings["directions"] == "any" and swept.settings["direction_deg"] == [-180.0, 180.0]
+    full = next(c for c in swept.cells if c.magnitude == 1.0 and c.controller == "classical")
+    assert full.condition.disturbances.wind_direction == (-math.pi, math.pi)
+    currents = [r["current_direction_rad"] for r in full.evaluation.records]
+    assert len(set(currents)) == 8 and all(-math.pi <= d <= math.pi for d in currents)
+    onshore = robustness_sweep("LP4", episodes=8, seed=SEED, axes="combined", max_steps=STEPS)
+    same = next(c for c in onshore.cells if c.magnitude == 1.0 and c.controller == "classical")
+    assert len({r["current_direction_rad"] for r in same.evaluation.records}) == 1
+    with pytest.raises(ValueError, match="--directions must be one of onshore, any, got 'north'"):
+        robustness_sweep("LP4", episodes=2, directions="north")

@@ -15,6 +15,7 @@ from asvdock.model.disturbances import (
     gauss_markov_coefficients,
     gauss_markov_step,
     hull_dimensions,
+    unit_vectors,
     wave_drift_of,
     wind_load_of,
     windage_areas,
@@ -83,14 +84,23 @@ def test_environment_loads_batched_sum_wind_over_ground_and_waves():
     nu_r = np.array([[1.0, 0.2, 0.0], [0.0, 0.0, 0.01]])
     speed, direction = np.array([0.3, 0.0]), np.array([0.5, 0.0])
     wind = np.array([8.0, 12.0])
+    wind_direction, wave_height, wave_direction = np.array([2.0, -0.4]), np.array([0.5, 0.0]), np.array([-1.0, 3.0])
+    wind_unit, wave_unit = np.zeros((2, 2)), np.zeros((2, 2))
+    unit_vectors(wind_direction, wind_unit)
+    unit_vectors(wave_direction, wave_unit)
+    np.testing.assert_allclose(wind_unit[0], (math.cos(2.0), math.sin(2.0)), rtol=1e-15)
     loads = np.zeros((2, 3))
-    environment_loads(eta, nu_r, speed, direction, True, wind, 2.0, (0.5, -1.0), (L, B, A_F, A_L), loads)
-    for i in range(2):
+    dimensions = (L, B, A_F, A_L)
+    environment_loads(eta, nu_r, speed, direction, True, wind, wind_unit, wave_height, wave_unit, dimensions, loads)
+    for i in range(2):  # each vessel its own wind and sea state; no waves for vessel 1
         psi = eta[i, 2]
         c, s = math.cos(psi), math.sin(psi)
         north, east = speed[i] * math.cos(direction[i]), speed[i] * math.sin(direction[i])
         u, v = nu_r[i, 0] + c * north + s * east, nu_r[i, 1] - s * north + c * east
-        expected = np.add(wind_load_of(psi, u, v, wind[i], 2.0, A_F, A_L, L), wave_drift_of(psi, 0.5, -1.0, L, B))
+        expected = np.add(
+            wind_load_of(psi, u, v, wind[i], wind_direction[i], A_F, A_L, L),
+            wave_drift_of(psi, wave_height[i], wave_direction[i], L, B),
+        )
         np.testing.assert_allclose(loads[i], expected, rtol=1e-12)
 
 

@@ -197,3 +197,82 @@ def test_a_zero_episode_length_of_the_vector_env_is_refused_not_the_default():
 
     with pytest.raises(ValueError, match="max_episode_steps must be at least 1, got 0"):
         DockingVectorEnv(2, phase="LP4", max_episode_steps=0)
+
+
+DRAWN = {
+    "wind_speed": [0.0, 12.0],
+    "wind_direction": [-math.pi, math.pi],
+    "gust_sigma": [0.0, 2.0],
+    "wave_height": [0.0, 1.2],
+    "wave_direction": [-math.pi, math.pi],
+}
+
+
+def test_ranges_are_drawn_per_episode_and_held_through_it(lp4):
+    sim = DockingSimulator(lp4, 64, disturbances=DRAWN)
+    sim.reset(np.random.default_rng(5))
+    drawn = {name: values.copy() for name, values in sim.conditions.items()}
+    for name, (low, high) in DRAWN.items():
+        assert np.all((drawn[name] >= low) & (drawn[name] <= high)), name
+        assert np.ptp(drawn[name]) > 0.5 * (high - low), name  # one draw per vessel, spread over the range
+    for _ in range(5):
+        sim.step(np.zeros((64, len(lp4.actions))))
+    for name in DRAWN:
+        assert np.array_equal(sim.conditions[name], drawn[name]), name  # held through the episode
+    sim.reset(np.random.default_rng(6), indices=np.arange(4))
+    for name in DRAWN:
+        assert not np.array_equal(sim.conditions[name][:4], drawn[name][:4]), name  # new episodes, new draws
+        assert np.array_equal(sim.conditions[name][4:], drawn[name][4:]), name
+
+
+def test_each_vessel_meets_its_own_drawn_wind_and_waves(lp4):
+    """From rest at the target: every vessel's tau_env is the hand formula of its own episode's draws."""
+    settings = dict(DRAWN, gust_sigma=0.0)
+    sim = DockingSimulator(lp4, N, disturbances=settings)
+    states = np.zeros((N, 6))
+    states[:, :3] = lp4.target_pose
+    sim.reset(np.random.default_rng(3), states=states)
+    sim.step(np.zeros((N, len(lp4.actions))))
+    length, beam, frontal, lateral = sim._dimensions
+    c = sim.conditions
+    for i in range(N):
+        psi = states[i, 2]
+        tau_env = np.add(
+            wind_load_of(psi, 0.0, 0.0, c["wind_speed"][i], c["wind_direction"][i], frontal, lateral, length),
+            wave_drift_of(psi, c["wave_height"][i], c["wave_direction"][i], length, beam),
+        )
+        np.testing.assert_allclose(sim.environment_loads[i], tau_env, rtol=1e-12)
+    assert np.ptp(sim.environment_loads[:, 1]) > 10.0  # [kN]: the vessels' loads differ
+
+
+def test_drawn_run_is_reproducible_and_the_gusts_follow_each_sigma(lp4):
+    first = trajectory(lp4, steps=50, disturbances=DRAWN)
+    again = trajectory(lp4, steps=50, disturbances=DRAWN)
+    for key in first:
+        assert np.array_equal(first[key], again[key]), key
+    sim = DockingSimulator(lp4, 512, disturbances={"wind_speed": 10.0, "gust_sigma": [0.0, 3.0]})
+    sim.reset(np.random.default_rng(4))
+    winds = []
+    for _ in range(200):
+        sim.step(np.zeros((512, len(lp4.actions))))
+        winds.append(sim.wind_speed.copy())
+    spread = np.array(winds).std(axis=0)
+    sigma = sim.conditions["gust_sigma"]
+    assert np.corrcoef(sigma, spread)[0, 1] > 0.8  # each vessel's gusts have its own drawn sigma
+    assert spread[sigma < 0.3].mean() < 0.4 and spread[sigma > 2.7].mean() > 1.5
+
+
+@pytest.mark.parametrize(
+    ("settings", "message"),
+    [
+        ({"wind_speed": [12.0, 2.0]}, "wind_speed range [low, high] has low > high"),
+        ({"wind_speed": [1.0, 2.0, 3.0]}, "wind_speed must be a number or a range [low, high]"),
+        ({"wave_height": [-1.0, 1.0]}, "wave_height must be >= 0 m"),
+        ({"wind_direction": [0.0, 360.0]}, "wind_direction is in radians"),
+        ({"gust_sigma": ["a", 1.0]}, "gust_sigma must be a number or a range"),
+        ({"wave_period": [6.0, 9.0]}, "wave_period must be a number, got"),
+    ],
+)
+def test_bad_ranges_are_refused(settings, message):
+    with pytest.raises(ValueError, match=message.replace("[", r"\[").replace("]", r"\]")):
+        Disturbances(**settings)

@@ -23,10 +23,6 @@ HarbourOption = str | Path | Harbour
 """A harbour given by bundled name, file or object."""
 
 
-MAX_CURRENT_SPEED = 5.0
-"""[m/s] The fastest current accepted (about 10 kn, beyond any harbour's and the vessel's own top speed)."""
-
-
 def build_simulator(
     phase: str | Path | Phase,
     num_vessels: int,
@@ -60,13 +56,6 @@ def build_simulator(
         phase = load_phase(phase, harbour=harbour)
     elif harbour is not None:
         phase = replace(phase, harbour=harbour)
-    if current is not None:
-        speed, direction = (float(c) for c in current)
-        if not (np.isfinite(speed) and np.isfinite(direction)) or not 0 <= speed <= MAX_CURRENT_SPEED:
-            raise ValueError(
-                f"current must be (speed in [0, {MAX_CURRENT_SPEED}] m/s, finite direction in rad), got {current}"
-            )
-        current = (speed, direction)
     disturbances = disturbances_from(disturbances)  # ValueError naming the key and its unit
     sensing = sensing_from(sensing)  # a one-line ConfigError naming the key
     simulator = DockingSimulator(

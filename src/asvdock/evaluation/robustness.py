@@ -75,6 +75,13 @@ GNSS_BIAS_SHARE = 0.5
 :data:`GNSS_BIAS_TIME` (the slow multipath and atmosphere part of a receiver's error)."""
 GNSS_BIAS_TIME = 300.0
 """[s] Correlation time of the GNSS bias on the ``gnss`` axis (the model's default)."""
+Direction = float | tuple[float, float]
+"""A direction [rad, towards, from North], or a range ``(low, high)`` of them drawn uniformly per episode."""
+DIRECTIONS = {
+    "onshore": "every disturbance towards the nearest point of the water's outline from the target",
+    "any": "the wind's, the waves' and the current's directions each drawn uniformly in [-180, 180) deg per episode",
+}
+"""The ways the disturbances go (``directions`` of :func:`robustness_sweep`), with their rule in words."""
 COMBINED = {
     "wind_speed_m_s": 10.0,
     "wave_height_m": 1.0,
@@ -90,8 +97,9 @@ the GNSS bias and the heading noise, 0.5 deg, by :func:`gnss_sensing`)."""
 class Condition:
     """What the episodes of one point of the sweep meet besides the phase; calm water by default."""
 
-    current: tuple[float, float] | None = None
-    """Constant current (speed [m/s], direction [rad, towards]); None: the phase's (none)."""
+    current: tuple[float, Direction] | None = None
+    """Constant current (speed [m/s], direction [rad, towards] or a range of them drawn per episode); None:
+    the phase's (none)."""
     disturbances: Disturbances | None = None
     """Wind, gusts and wave drift; None: the phase's (none)."""
     sensing: Sensing | None = None
@@ -144,7 +152,7 @@ def gnss_sensing(sigma: float) -> Sensing | None:
 
 
 def disturbed(
-    direction: float,
+    direction: Direction,
     wind: float = 0.0,
     wave_height: float = 0.0,
     current: float = 0.0,
@@ -152,7 +160,8 @@ def disturbed(
     model_error: float = 0.0,
 ) -> Condition:
     """The condition of a mean ``wind`` [m/s] with its gusts, a sea state of ``wave_height`` Hs [m] and a
-    constant ``current`` [m/s], all towards ``direction`` [rad], GNSS noise ``gnss`` [m] by
+    constant ``current`` [m/s], all towards ``direction`` [rad] (a range ``(low, high)``: each one's direction
+    drawn uniformly per episode, independently), GNSS noise ``gnss`` [m] by
     :func:`gnss_sensing` and a ``model_error`` fraction [-]; calm (the phase as it is) where all are 0."""
     settings: dict[str, float] = {}
     if wind > 0:
@@ -161,7 +170,7 @@ def disturbed(
         period = PEAK_PERIOD_FACTOR * math.sqrt(wave_height)
         settings |= {"wave_height": wave_height, "wave_period": period, "wave_direction": direction}
     return Condition(
-        current=(float(current), float(direction)) if current > 0 else None,
+        current=(float(current), direction) if current > 0 else None,
         disturbances=Disturbances(**settings) if settings else None,
         sensing=gnss_sensing(gnss),
         model_error=float(model_error),
@@ -404,13 +413,15 @@ def robustness_sweep(
     axes: str | Sequence[str] | None = None,
     max_steps: int | None = None,
     criteria: SuccessCriteria | None = None,
+    directions: str = "onshore",
     progress: bool = False,
 ) -> Robustness:
     """Evaluate ``agent`` (a shipped agent's name or alias, an agent file or a run directory) and the classical
     controller on the same ``episodes`` starts of ``phase`` (default: the agent's) drawn with ``seed``, under
     every magnitude of every axis of ``axes`` (names, or a comma-separated string; default all of
-    :data:`AXES`), episodes of ``max_steps`` steps (default the phase's). ``progress`` shows a bar over the
-    grid on stderr.
+    :data:`AXES`), episodes of ``max_steps`` steps (default the phase's). ``directions`` (:data:`DIRECTIONS`):
+    ``onshore``, every disturbance towards :func:`onshore_direction`; ``any``, the wind's, the waves' and the
+    current's directions each drawn uniformly per episode. ``progress`` shows a bar over the grid on stderr.
 
     Raises ``ValueError`` (bad episodes, axes or steps), :class:`ControllerError` (an agent that cannot be
     loaded or does not fit the phase, or ``classical`` as the agent) or
@@ -422,13 +433,15 @@ def robustness_sweep(
     if max_steps is not None and max_steps < 1:
         raise ValueError(f"--max-steps must be at least 1, got {max_steps}")
     chosen = axes_named(axes)
+    if directions not in DIRECTIONS:
+        raise ValueError(f"--directions must be one of {', '.join(DIRECTIONS)}, got '{directions}'")
     phase_obj = comparison_phase([agent], phase)
     controllers = {
         str(agent): resolve_controller(agent, phase_obj),
         CLASSICAL: resolve_controller(CLASSICAL, phase_obj),
     }
     starts, targets = draw_starts(phase_obj, episodes, seed)
-    direction = onshore_direction(phase_obj)
+    direction = onshore_direction(phase_obj) if directions == "onshore" else (-math.pi, math.pi)
     grid = [(axis, magnitude, name) for axis in chosen for magnitude in axis.magnitudes for name in controllers]
     done: dict[tuple[str, Condition], Evaluation] = {}
     cells: list[Cell] = []
@@ -459,9 +472,10 @@ def robustness_sweep(
         "starts_sha256": hashlib.sha256(np.ascontiguousarray(np.hstack([starts, targets])).tobytes()).hexdigest(),
         "max_steps": phase_obj.episode_steps if max_steps is None else max_steps,
         "criteria": vars(criteria or SuccessCriteria()),
+        "directions": directions,
         "direction_rad": direction,
-        "direction_deg": math.degrees(direction),
-        "direction_rule": "every disturbance towards the nearest point of the water's outline from the target",
+        "direction_deg": math.degrees(direction) if directions == "onshore" else [-180.0, 180.0],
+        "direction_rule": DIRECTIONS[directions],
         "axes": {axis.name: axis.describe() for axis in chosen},
         "evaluations": len(done),
         "wall_seconds": time.perf_counter() - began,

@@ -57,21 +57,23 @@ class Disturbances:
     """The disturbance settings of a simulator; every field's default is off (or unused while off).
 
     Speeds in m/s, times in s, heights in m, directions in rad (the way it moves towards, from North).
+    The fields of :data:`DRAWN_KEYS` are a number or a range ``(low, high)`` drawn uniformly per episode
+    (domain randomisation: each vessel's wind, gusts and sea state of its episode).
     """
 
-    wind_speed: float = 0.0
+    wind_speed: Drawn = 0.0
     """Mean wind speed V_w [m/s]."""
-    wind_direction: float = 0.0
+    wind_direction: Drawn = 0.0
     """Direction beta_w the wind blows towards [rad]."""
-    gust_sigma: float = 0.0
+    gust_sigma: Drawn = 0.0
     """Standard deviation of the gusts on the wind speed [m/s]; 0: steady wind."""
     gust_time_constant: float = 30.0
     """Correlation time T of the gusts [s]."""
-    wave_height: float = 0.0
+    wave_height: Drawn = 0.0
     """Significant wave height Hs [m] of the sea state; 0: no waves."""
     wave_period: float = 8.0
     """Peak period Tp [s] of the sea state (checked; the mean drift model does not use it)."""
-    wave_direction: float = 0.0
+    wave_direction: Drawn = 0.0
     """Direction beta_wave the waves travel towards [rad]."""
     current_sigma: float = 0.0
     """Standard deviation of the slowly varying current speed about its mean [m/s]; 0: constant."""
@@ -79,45 +81,92 @@ class Disturbances:
     """Correlation time T of the current speed [s]."""
 
     def __post_init__(self) -> None:
-        units = {
-            "wind_speed": ("m/s", 0.0),
-            "gust_sigma": ("m/s", 0.0),
-            "wave_height": ("m", 0.0),
-            "current_sigma": ("m/s", 0.0),
-        }
-        positive = {"gust_time_constant": "s", "wave_period": "s", "current_time_constant": "s"}
         for item in fields(self):
-            name = item.name
-            value = getattr(self, name)
-            if isinstance(value, bool) or not isinstance(value, int | float | np.floating | np.integer):
-                raise ValueError(f"disturbances: {name} must be a number, got {value!r}")
-            value = float(value)
-            if not math.isfinite(value):
-                raise ValueError(f"disturbances: {name} must be finite, got {value}")
-            object.__setattr__(self, name, value)
-            if name in units and value < 0:
-                raise ValueError(f"disturbances: {name} must be >= 0 {units[name][0]}, got {value}")
-            if name in positive and value <= 0:
-                raise ValueError(f"disturbances: {name} must be > 0 {positive[name]}, got {value}")
-            if name.endswith("_direction") and abs(value) > TWO_PI:
-                raise ValueError(
-                    f"disturbances: {name} is in radians (the way it moves towards, from North), "
-                    f"|value| <= 2 pi; got {value} (degrees? use {math.radians(value):.6g} rad)"
-                )
+            name, value = item.name, getattr(self, item.name)
+            if name in DRAWN_KEYS and isinstance(value, list | tuple):
+                object.__setattr__(self, name, _checked_range(name, value))
+            else:
+                object.__setattr__(self, name, _checked_number(name, value))
+
+    @property
+    def drawn(self) -> tuple[str, ...]:
+        """The fields given as ranges, drawn per episode."""
+        return tuple(name for name in DRAWN_KEYS if isinstance(getattr(self, name), tuple))
 
     @property
     def active(self) -> bool:
-        """True if any disturbance is on."""
-        return self.has_wind or self.wave_height > 0 or self.current_sigma > 0
+        """True if any disturbance is on (in some episode, where drawn)."""
+        return self.has_wind or self.has_waves or self.current_sigma > 0
 
     @property
     def has_wind(self) -> bool:
-        return self.wind_speed > 0 or self.gust_sigma > 0
+        return highest(self.wind_speed) > 0 or self.has_gusts
+
+    @property
+    def has_gusts(self) -> bool:
+        return highest(self.gust_sigma) > 0
+
+    @property
+    def has_waves(self) -> bool:
+        return highest(self.wave_height) > 0
 
     @property
     def has_loads(self) -> bool:
         """True if wind or waves give generalised forces (the varying current gives none)."""
-        return self.has_wind or self.wave_height > 0
+        return self.has_wind or self.has_waves
+
+
+Drawn = float | tuple[float, float]
+"""A setting that is a number, or a range ``(low, high)`` drawn uniformly per episode."""
+DRAWN_KEYS = ("wind_speed", "wind_direction", "gust_sigma", "wave_height", "wave_direction")
+"""The :class:`Disturbances` fields that may be ranges drawn per episode."""
+UNITS = {"wind_speed": "m/s", "gust_sigma": "m/s", "wave_height": "m", "current_sigma": "m/s"}
+"""Fields that must be >= 0, with their units."""
+POSITIVE_UNITS = {"gust_time_constant": "s", "wave_period": "s", "current_time_constant": "s"}
+"""Fields that must be > 0, with their units."""
+
+
+def highest(value: Drawn) -> float:
+    """The largest value a setting takes: itself, or a range's high end."""
+    return value[1] if isinstance(value, tuple) else value
+
+
+def lowest(value: Drawn) -> float:
+    """The smallest value a setting takes: itself, or a range's low end."""
+    return value[0] if isinstance(value, tuple) else value
+
+
+def _checked_number(name: str, value: object) -> float:
+    """``value`` of field ``name`` as a float, refused (ValueError naming the field and unit) where it is not a
+    finite number, negative where :data:`UNITS` says >= 0, not positive for :data:`POSITIVE_UNITS`, or a
+    direction beyond 2 pi (degrees given for radians)."""
+    if isinstance(value, bool) or not isinstance(value, int | float | np.floating | np.integer):
+        expected = "a number or a range [low, high]" if name in DRAWN_KEYS else "a number"
+        raise ValueError(f"disturbances: {name} must be {expected}, got {value!r}")
+    value = float(value)
+    if not math.isfinite(value):
+        raise ValueError(f"disturbances: {name} must be finite, got {value}")
+    if name in UNITS and value < 0:
+        raise ValueError(f"disturbances: {name} must be >= 0 {UNITS[name]}, got {value}")
+    if name in POSITIVE_UNITS and value <= 0:
+        raise ValueError(f"disturbances: {name} must be > 0 {POSITIVE_UNITS[name]}, got {value}")
+    if name.endswith("_direction") and abs(value) > TWO_PI:
+        raise ValueError(
+            f"disturbances: {name} is in radians (the way it moves towards, from North), "
+            f"|value| <= 2 pi; got {value} (degrees? use {math.radians(value):.6g} rad)"
+        )
+    return value
+
+
+def _checked_range(name: str, value: list | tuple) -> tuple[float, float]:
+    """A range ``[low, high]`` of field ``name``: two numbers each checked as :func:`_checked_number`,
+    ``low <= high``."""
+    if len(value) != 2:
+        raise ValueError(f"disturbances: {name} must be a number or a range [low, high], got {list(value)!r}")
+    low, high = (_checked_number(name, end) for end in value)
+    if low > high:
+        raise ValueError(f"disturbances: {name} range [low, high] has low > high: [{low}, {high}]")
+    return low, high
 
 
 DISTURBANCE_KEYS = tuple(item.name for item in fields(Disturbances))
@@ -205,43 +254,61 @@ def _wave_drift_body(c, s, height, length, beam):
 
 @njit(cache=True)
 def environment_loads(
-    eta, nu_r, current_speed, current_direction, has_wind, wind_speed, wind_direction, waves, dimensions, loads
+    eta,
+    nu_r,
+    current_speed,
+    current_direction,
+    has_wind,
+    wind_speed,
+    wind_unit,
+    wave_height,
+    wave_unit,
+    dimensions,
+    loads,
 ) -> None:
     """``loads[i] = tau_env`` (N, 3) of every vessel: :func:`wind_load_of` (relative to the velocity over
-    ground ``nu_r + nu_c^b``, where ``has_wind``) plus :func:`wave_drift_of` (where Hs > 0).
+    ground ``nu_r + nu_c^b``, where ``has_wind``) plus :func:`wave_drift_of` (where its Hs > 0).
 
-    ``wind_speed`` (N,) [m/s] (gusts included), ``wind_direction`` [rad]; ``waves`` = (Hs [m], direction
-    [rad]); ``dimensions`` = (L, B, A_F, A_L) [m, m, m^2, m^2].
+    ``wind_speed`` (N,) [m/s] (gusts included) and ``wind_unit`` (N, 2) = (cos beta_w, sin beta_w) of each
+    vessel's wind direction; ``wave_height`` (N,) Hs [m] and ``wave_unit`` (N, 2) of each vessel's wave
+    direction (:func:`unit_vectors`); ``dimensions`` = (L, B, A_F, A_L) [m, m, m^2, m^2].
     """
     length, beam, frontal, lateral = dimensions
-    height, wave_direction = waves
-    wind_north, wind_east = np.cos(wind_direction), np.sin(wind_direction)
-    wave_north, wave_east = np.cos(wave_direction), np.sin(wave_direction)
     for i in range(eta.shape[0]):
         c, s = np.cos(eta[i, 2]), np.sin(eta[i, 2])
         X, Y, N = 0.0, 0.0, 0.0
         if has_wind:
-            north, east = wind_speed[i] * wind_north, wind_speed[i] * wind_east  # air over ground
+            north, east = wind_speed[i] * wind_unit[i, 0], wind_speed[i] * wind_unit[i, 1]  # air over ground
             if current_speed[i] != 0.0:  # the vessel's velocity over ground is nu_r + nu_c^b
                 north -= current_speed[i] * np.cos(current_direction[i])
                 east -= current_speed[i] * np.sin(current_direction[i])
             u_rw = nu_r[i, 0] - (c * north + s * east)
             v_rw = nu_r[i, 1] - (-s * north + c * east)
             X, Y, N = relative_wind_load_of(u_rw, v_rw, frontal, lateral, length)
-        if height > 0.0:  # cos and sin of chi = beta_wave - psi
+        if wave_height[i] > 0.0:  # cos and sin of chi = beta_wave - psi
+            wave_north, wave_east = wave_unit[i, 0], wave_unit[i, 1]
             wx, wy, wn = _wave_drift_body(
-                wave_north * c + wave_east * s, wave_east * c - wave_north * s, height, length, beam
+                wave_north * c + wave_east * s, wave_east * c - wave_north * s, wave_height[i], length, beam
             )
             X, Y, N = X + wx, Y + wy, N + wn
         loads[i, 0], loads[i, 1], loads[i, 2] = X, Y, N
 
 
 @njit(cache=True)
+def unit_vectors(direction, out) -> None:
+    """``out[i] = (cos direction[i], sin direction[i])`` (N, 2) of directions [rad]: the North and East
+    components of a unit vector towards each."""
+    for i in range(direction.shape[0]):
+        out[i, 0], out[i, 1] = np.cos(direction[i]), np.sin(direction[i])
+
+
+@njit(cache=True)
 def gauss_markov_clipped(state, a, b, noise, mean, value) -> None:
     """``state = a state + b noise`` (:func:`gauss_markov_step`) and ``value = max(mean + state, 0)`` in
-    place, ``mean`` a scalar or ``(N,)`` array (a speed about its mean, never negative)."""
+    place, ``b`` and ``mean`` ``(N,)`` arrays (each vessel's process; a speed about its mean, never
+    negative)."""
     for i in range(state.shape[0]):
-        state[i] = a * state[i] + b * noise[i]
+        state[i] = a * state[i] + b[i] * noise[i]
         value[i] = max(mean[i] + state[i], 0.0)
 
 

@@ -20,12 +20,15 @@ import numpy as np
 from numba import njit
 
 from asvdock.model.disturbances import (
+    DRAWN_KEYS,
     Disturbances,
     disturbances_from,
     environment_loads,
     gauss_markov_clipped,
     gauss_markov_coefficients,
     hull_dimensions,
+    lowest,
+    unit_vectors,
     windage_areas,
 )
 from asvdock.model.geometry import body_to_world, wrap_angle
@@ -223,6 +226,28 @@ def phase_scene(vessel: VesselParams, phase: Phase, harbours: Sequence[Harbour] 
     return Scene(vessel, harbours or phase.harbour, overlap=phase.needs_overlap, zone_gap=phase.needs_zone_gap)
 
 
+MAX_CURRENT_SPEED = 5.0
+"""[m/s] The fastest constant current accepted (about 10 kn, beyond any harbour's and the vessel's own top
+speed)."""
+
+
+def _fixed_current(current: tuple) -> tuple[float, float | tuple[float, float]]:
+    """The ``current`` option as (speed [m/s], direction [rad] or a range ``(low, high)`` of directions drawn
+    per episode); ValueError where the speed is outside [0, MAX_CURRENT_SPEED], a direction is not finite or a
+    range is reversed."""
+    speed, direction = current
+    ranged = isinstance(direction, list | tuple)
+    directions = [float(d) for d in direction] if ranged else [float(direction)]
+    speed = float(speed)
+    good = np.isfinite(speed) and 0 <= speed <= MAX_CURRENT_SPEED and np.all(np.isfinite(directions))
+    if not good or (ranged and (len(directions) != 2 or directions[0] > directions[1])):
+        raise ValueError(
+            f"current must be (speed in [0, {MAX_CURRENT_SPEED}] m/s, finite direction in rad or a range "
+            f"[low, high] of them), got {current}"
+        )
+    return speed, (directions[0], directions[1]) if ranged else directions[0]
+
+
 class DockingSimulator:
     """N vessels in one phase: reset, step, observe and reward, all batched.
 
@@ -237,8 +262,9 @@ class DockingSimulator:
         the start rules. With its ``uncertainty`` the plant (:attr:`plant`) is drawn per episode and vessel
         at each reset, after every other draw (:mod:`asvdock.model.plant`, docs/model.md "Model error").
     current:
-        Constant ocean current (speed [m/s], direction [rad] the water moves towards).
-        ``None`` uses the phase's per-episode current range (none for the thesis phases).
+        Constant ocean current (speed [m/s], direction [rad] the water moves towards); the direction may be
+        a range ``(low, high)`` [rad] drawn uniformly per episode. ``None`` uses the phase's per-episode
+        current range (none for the thesis phases).
     harbours:
         Several harbours, each vessel in one of them (``harbour_index``): drawn uniformly per episode
         at reset (seeded by its generator) unless the reset names them. ``None``: the phase's harbour.
@@ -280,7 +306,7 @@ class DockingSimulator:
         """(H, B, 3): per harbour and berth, the target pose before the heading offset is drawn."""
         self._berth_poses = _per_berth(self.harbours, lambda harbour, berth: harbour.berths[berth].pose)
         """(H, B, 3): per harbour and berth, the berth pose."""
-        self.fixed_current = None if current is None else (float(current[0]), float(current[1]))
+        self.fixed_current = None if current is None else _fixed_current(current)
         self.action_indices = phase.action_indices
         self.action_range = self.vessel.action_high - self.vessel.action_low
         self.observation_names = phase.observation_names
@@ -348,20 +374,35 @@ class DockingSimulator:
         n, d, h = self.num_vessels, disturbances, float(self.vessel.time_step)
         length, beam = hull_dimensions(self.vessel.hull)
         self._dimensions = (length, beam, *windage_areas(length, beam))
-        self._gust_coefficients = gauss_markov_coefficients(h, d.gust_time_constant, d.gust_sigma)
-        self._drift_coefficients = gauss_markov_coefficients(h, d.current_time_constant, d.current_sigma)
+        self._gust_correlation, self._gust_gain = gauss_markov_coefficients(h, d.gust_time_constant, 1.0)
+        a, b = gauss_markov_coefficients(h, d.current_time_constant, d.current_sigma)
+        self._drift_coefficients = (a, np.full(n, b))
         self.gust = np.zeros(n)
         """Gust of each vessel's wind speed [m/s] (Gauss-Markov about 0; the wind is ``max(V_w + gust, 0)``)."""
         self.current_drift = np.zeros(n)
         """Deviation of each vessel's current speed from its episode's mean [m/s] (Gauss-Markov)."""
         self.current_mean = np.zeros(n)
         """Each episode's mean current speed [m/s]; :attr:`current_speed` is the present one."""
-        self._wind_mean = np.full(n, d.wind_speed)
-        self.wind_speed = np.full(n, d.wind_speed)
+        self.conditions = {name: np.full(n, lowest(getattr(d, name))) for name in DRAWN_KEYS}
+        """Each episode's wind speed V_w [m/s], wind direction [rad], gust sigma [m/s], Hs [m] and wave direction
+        [rad] (:data:`~asvdock.model.disturbances.DRAWN_KEYS`): the settings, or their per-episode draws."""
+        self._gust_input = np.zeros(n)
+        self._wind_unit, self._wave_unit = np.zeros((n, 2)), np.zeros((n, 2))
+        self._update_conditions(np.arange(n))
+        self.wind_speed = self.conditions["wind_speed"].copy()
         """Each vessel's present wind speed [m/s]."""
         self.environment_loads = np.zeros((n, 3))
         """tau_env [kN, kN, kNm] of the last step, in the body frame."""
         self._noise: np.random.Generator | None = None
+
+    def _update_conditions(self, indices: np.ndarray) -> None:
+        """The derived per-vessel arrays of :attr:`conditions` for episodes ``indices``: the gusts' input gain
+        ``b = sigma sqrt(1 - a^2)`` and the unit vectors of the wind and wave directions."""
+        self._gust_input[indices] = self.conditions["gust_sigma"][indices] * self._gust_gain
+        for name, unit in (("wind_direction", self._wind_unit), ("wave_direction", self._wave_unit)):
+            held = np.empty((len(indices), 2))
+            unit_vectors(self.conditions[name][indices], held)
+            unit[indices] = held
 
     # ------------------------------------------------------------------ resets
     def reset(
@@ -420,15 +461,21 @@ class DockingSimulator:
         return self.observations()[indices]
 
     def _reset_disturbances(self, rng: np.random.Generator, indices: np.ndarray) -> None:
-        """New episodes ``indices``: their gust and current processes drawn from the stationary distributions,
-        and (on a full reset, or the first) the generator of the steps' noise seeded from ``rng``."""
+        """New episodes ``indices``: their drawn settings (:attr:`conditions`, uniformly in each range, in the
+        order of :data:`~asvdock.model.disturbances.DRAWN_KEYS`), their gust and current processes drawn from
+        the stationary distributions, and (on a full reset, or the first) the generator of the steps' noise
+        seeded from ``rng``."""
         d, n = self.disturbances, len(indices)
         if self._noise is None or n == self.num_vessels:
             self._noise = np.random.default_rng(rng.integers(2**63))
+        if d.drawn:
+            for name in d.drawn:
+                self.conditions[name][indices] = rng.uniform(*getattr(d, name), size=n)
+            self._update_conditions(indices)
         self.current_mean[indices] = self.current_speed[indices]
-        if d.gust_sigma > 0:
-            self.gust[indices] = d.gust_sigma * rng.standard_normal(n)
-            self.wind_speed[indices] = np.maximum(d.wind_speed + self.gust[indices], 0.0)
+        if d.has_gusts:
+            self.gust[indices] = self.conditions["gust_sigma"][indices] * rng.standard_normal(n)
+        self.wind_speed[indices] = np.maximum(self.conditions["wind_speed"][indices] + self.gust[indices], 0.0)
         if d.current_sigma > 0:
             self.current_drift[indices] = d.current_sigma * rng.standard_normal(n)
             self.current_speed[indices] = np.maximum(self.current_mean[indices] + self.current_drift[indices], 0.0)
@@ -445,11 +492,12 @@ class DockingSimulator:
     def _disturb(self) -> np.ndarray:
         """Advance the gust and current processes one step and return tau_env ``(N, 3)`` of the present state."""
         d = self.disturbances
-        gusty, drifting = d.gust_sigma > 0, d.current_sigma > 0
+        gusty, drifting = d.has_gusts, d.current_sigma > 0
         if gusty or drifting:
             noise = self._noise.standard_normal((gusty + drifting, self.num_vessels))
         if gusty:
-            gauss_markov_clipped(self.gust, *self._gust_coefficients, noise[0], self._wind_mean, self.wind_speed)
+            wind = self.conditions["wind_speed"]
+            gauss_markov_clipped(self.gust, self._gust_correlation, self._gust_input, noise[0], wind, self.wind_speed)
         if drifting:
             drift = self._drift_coefficients
             gauss_markov_clipped(self.current_drift, *drift, noise[-1], self.current_mean, self.current_speed)
@@ -462,8 +510,9 @@ class DockingSimulator:
                 self.current_direction,
                 d.has_wind,
                 self.wind_speed,
-                d.wind_direction,
-                (d.wave_height, d.wave_direction),
+                self._wind_unit,
+                self.conditions["wave_height"],
+                self._wave_unit,
                 self._dimensions,
                 self.environment_loads,
             )
@@ -508,7 +557,10 @@ class DockingSimulator:
 
     def _currents(self, rng: np.random.Generator, n: int) -> tuple[np.ndarray, np.ndarray]:
         if self.fixed_current is not None:
-            return np.full(n, self.fixed_current[0]), np.full(n, self.fixed_current[1])
+            speed, direction = self.fixed_current
+            if isinstance(direction, tuple):
+                return np.full(n, speed), rng.uniform(*direction, size=n)
+            return np.full(n, speed), np.full(n, direction)
         start = self.phase.start
         return rng.uniform(*start.current_speed, size=n), rng.uniform(*start.current_direction, size=n)
 
