@@ -18,13 +18,14 @@ from typing import Annotated, Any, Literal
 from pydantic import ConfigDict, Field, StrictBool, StrictFloat, StrictInt, StrictStr, with_config
 
 from asvdock.model.harbour_family import read_harbour_set
+from asvdock.model.plant import MAX_MODEL_ERROR
 from asvdock.rl.presets import ALGORITHMS, PRESETS, preset
 from asvdock.sim.phase import Phase, load_phase
 from asvdock.util.config import ConfigError, beside, read_toml
 from asvdock.util.schema import Count, NonNegative, PositiveNumber, Share, validated
 
 CHECKPOINTS_KEPT = 2
-PATH_FIELDS = ("phase", "harbour", "harbours", "init_from")
+PATH_FIELDS = ("phase", "harbour", "harbours", "vessel", "init_from")
 """The fields of a training config that may name a file or a run directory."""
 
 
@@ -72,6 +73,13 @@ class TrainConfig:
     """A harbour set, the folder of ``asvdock harbour generate`` with its ``index.csv``: each episode in one of
     its harbours, drawn uniformly (``DockingSimulator(harbours=...)``), at the berth the phase's target names
     (``phase_overrides = {target = {berth = "any"}}`` draws one per episode); None: one harbour."""
+    vessel: StrictStr | None = None
+    """Vessel file (docs/model.md, "Vessel file"); None = the bundled vessel. Its ``[uncertainty]`` table draws
+    each episode's plant."""
+    model_error: Annotated[StrictFloat, Field(ge=0.0, le=MAX_MODEL_ERROR)] | None = None
+    """Per-episode model error of the simulated vessel, a fraction f [-]: mass, damping and thruster force
+    limits each scaled by its own U[1 - f, 1 + f] (``evaluate --model-error``), instead of the vessel file's
+    ``[uncertainty]``; None: the vessel file's."""
     phase_overrides: dict[str, Any] = field(default_factory=dict)
     """Table merged over the phase's (e.g. {"reward": {"C_psi": 1.0}})."""
     hyperparameters: dict[str, Any] = field(default_factory=dict)

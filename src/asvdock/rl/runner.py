@@ -88,7 +88,9 @@ def build_env(config: TrainConfig, settings: dict[str, Any], monitor_file: Path 
         phase=phase,
         harbour=config_harbours(config),
         current=current,
+        vessel=config.vessel,
         max_episode_steps=config.max_episode_steps,
+        model_error=config.model_error,
     )
     venv = VecMonitor(SB3VecEnv(vector), filename=str(monitor_file) if monitor_file else None)
     gamma = settings["kwargs"].get("gamma", 0.99)

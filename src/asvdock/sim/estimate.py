@@ -91,3 +91,12 @@ class Estimate:
             sim = self._sim
             self._vertex_gaps = sim.scene.vertex_gaps(self.eta, self.measurements.nu, sim.harbour_index)
         return self._vertex_gaps
+
+    def unmodelled_loads(self) -> np.ndarray:
+        """The observer's estimate of :meth:`DockingSimulator.unmodelled_loads` (N, 3) [kN, kN, kNm]: its bias
+        ``b^`` (per unit mass, NED) in the body frame of the estimated heading, times M:
+        ``M [R^T(psi^) (b^_N, b^_E), b^_r]``."""
+        bias, psi = self._sim.navigation.bias_hat, self.eta[:, 2]
+        c, s = np.cos(psi), np.sin(psi)
+        body = np.column_stack((c * bias[:, 0] + s * bias[:, 1], c * bias[:, 1] - s * bias[:, 0], bias[:, 2]))
+        return body @ self._sim.vessel.mass.T

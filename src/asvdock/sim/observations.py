@@ -27,6 +27,10 @@ ZONE_RANGE = 200.0
 """[m] Saturation of ``zone_gap``: beyond full astern's stopping distance from sea (75-85 s, under 200 m)."""
 WALL_RANGE = 20.0
 """[m] Distance from a docking-area edge beyond which the wall inputs of a vertex read 0."""
+LOAD_FORCE_SCALE = 100.0
+"""[kN] Unit of the ``load_x``, ``load_y`` inputs: about the sway force the bundled vessel's thrusters can hold."""
+LOAD_MOMENT_SCALE = 4000.0
+"""[kNm] Unit of the ``load_n`` input (100 kN at about half the bundled vessel's length)."""
 WALL_VERTICES = 5
 """Safety-hull vertices the wall inputs describe (the bundled vessel's bow, starboard shoulder, starboard
 stern, port stern, port shoulder)."""
@@ -78,6 +82,10 @@ def _wall_closing(vertex: int) -> Fill:
         return np.where(1.0 - gaps[:, vertex] / WALL_RANGE > 0.0, closing[:, vertex], 0.0)
 
     return fill
+
+
+def _unmodelled_load(axis: int, scale: float) -> Fill:
+    return lambda sim: sim.unmodelled_loads()[:, axis] / scale
 
 
 def _near_x(columns: np.ndarray) -> np.ndarray:
@@ -161,6 +169,23 @@ def _features() -> dict[str, Feature]:
                 thesis=False,
             )
             for k in range(WALL_VERTICES)
+        ),
+        *(
+            Feature(
+                f"load_{axis}",
+                "-",
+                f"Unmodelled {what} on the vessel (wind, waves, current: tau_env + D nu_c^b, body frame) per "
+                f"{scale:g} {unit}; with sensing, the observer's bias estimate times M.",
+                _unmodelled_load(k, scale),
+                thesis=False,
+            )
+            for k, (axis, what, scale, unit) in enumerate(
+                (
+                    ("x", "surge force", LOAD_FORCE_SCALE, "kN"),
+                    ("y", "sway force", LOAD_FORCE_SCALE, "kN"),
+                    ("n", "yaw moment", LOAD_MOMENT_SCALE, "kNm"),
+                )
+            )
         ),
     ]
     return {feature.name: feature for feature in features}

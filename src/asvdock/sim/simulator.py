@@ -38,6 +38,7 @@ from asvdock.model.scene import Measurements, Scene
 from asvdock.model.sensing import Navigation, Sensing, sensing_from
 from asvdock.model.vessel import (
     VesselParams,
+    current_in_body,
     euler_step,
     euler_step_of,
     load_vessel,
@@ -518,6 +519,16 @@ class DockingSimulator:
             )
             return self.environment_loads
         return self._no_loads
+
+    def unmodelled_loads(self) -> np.ndarray:
+        """``tau_env + D nu_c^b`` (N, 3) [kN, kN, kNm], body frame: the loads of wind, waves (:attr:`environment_loads`
+        of the last step) and current that the nominal model over ground ``M nu' + D nu = tau`` lacks, what the
+        thrusters must counter to hold a vessel still (the observer's bias times M, docs/model.md)."""
+        loads = self.environment_loads.copy() if self._has_loads else np.zeros((self.num_vessels, 3))
+        if self._has_current:
+            current = current_in_body(self.eta[:, 2], self.current_speed, self.current_direction)
+            loads += current @ self.vessel.damping.T
+        return loads
 
     def places(
         self, rng: np.random.Generator, n: int, harbours: object = None, berths: object = None
