@@ -11,7 +11,8 @@ import pyproj
 import pytest
 
 from asvdock.chart.geojson import BerthPoint, import_geojson
-from asvdock.model.harbour_family import QUAY_OFFSET
+from asvdock.model.harbour import load_harbour
+from asvdock.model.harbour_family import QUAY_OFFSET, harbour_toml
 from asvdock.util.config import ConfigError
 
 LON, LAT = 10.39, 63.44
@@ -110,3 +111,20 @@ def test_a_berth_point_must_lie_by_a_quay(tmp_path):
         import_geojson(path, [BerthPoint("mid", (250.0, 350.0))], crs="local")
     with pytest.raises(ConfigError, match=r"berth 'far' .* is on land"):
         import_geojson(path, [BerthPoint("far", (-100.0, 350.0))], crs="local")
+
+
+def test_the_charts_credits_go_into_the_header(tmp_path):
+    water = [[0, 0], [500, 0], [500, 700], [0, 700], [0, 0]]
+    credits = {"attribution": "© Kartverket", "license": "CC BY 4.0", "source": "Sjøkart -\n  Dybdedata"}
+    feature = {**_feature("basin", [water]), "properties": {"name": "basin", **credits}}
+    path = _write(tmp_path, [feature, _feature("barge", [[[200, 300], [220, 300], [220, 380], [200, 300]]])],
+                  attribution="© Kartverket")  # fmt: skip
+    imported = import_geojson(path, [BerthPoint("w", (0.0, 350.0))], crs="local")
+    lines = imported.header.splitlines()
+    assert lines[1:] == ["Attribution: © Kartverket", "License: CC BY 4.0", "Source: Sjøkart - Dybdedata"]
+    toml = tmp_path / "h.toml"
+    toml.write_text(harbour_toml(imported.table, imported.header), encoding="utf-8")
+    assert load_harbour(toml).name == "quay" and "# Attribution: © Kartverket" in toml.read_text(encoding="utf-8")
+    bare_path = _write(tmp_path, {"type": "Polygon", "coordinates": [water]})
+    bare = import_geojson(bare_path, [BerthPoint("w", (0.0, 350.0))], crs="local")
+    assert len(bare.header.splitlines()) == 1

@@ -12,6 +12,9 @@ east); distances from that origin are true geodesic ones. The outline is simplif
 A berth is a name and a point on its quay: the nearest edge of the water's outline within
 :data:`QUAY_SNAP` of the point is the quay, and the berth is placed on it as generated berths are
 (:func:`asvdock.model.harbour_family.berth_pose`: parallel, the quay to port, 8.57 m off).
+
+A chart's credits travel with the harbour file: the ``attribution``, ``license`` and ``source`` members of the
+GeoJSON (top level or a feature's properties) become comment lines of its header.
 """
 
 from __future__ import annotations
@@ -35,6 +38,8 @@ QUAY_SNAP = 25.0
 WGS84 = "EPSG:4326"
 LOCAL = "local"
 """The ``crs`` of coordinates already in metres (east, north)."""
+CREDITS = ("attribution", "license", "source")
+"""Members of the GeoJSON's top level or of a feature's ``properties`` copied into the harbour file's header."""
 
 
 @dataclass(frozen=True)
@@ -99,12 +104,13 @@ def import_geojson(
     table["berth_rectangle"] = {"length": BERTH_RECTANGLE[0], "width": BERTH_RECTANGLE[1]}
     harbour = harbour_from_table(table, str(path))
     header = f"Imported by asvdock from {path.name} (CRS {source}, {origin}, simplified to {simplify:g} m)."
+    header = "\n".join([header, *_credits(document)])
     return ImportedHarbour(table, harbour, header)
 
 
 def _read(path: Path) -> dict[str, Any]:
     try:
-        document = json.loads(path.read_text())
+        document = json.loads(path.read_text(encoding="utf-8"))  # JSON is UTF-8 (RFC 8259), whatever the locale
     except FileNotFoundError:
         raise ConfigError(f"{path}: no such file") from None
     except (UnicodeDecodeError, json.JSONDecodeError) as error:
@@ -146,6 +152,22 @@ def _polygons(document: dict[str, Any], path: Path) -> list[tuple[str, shapely.P
     if not found:
         raise ConfigError(f"{path}: no Polygon or MultiPolygon geometry: nothing to take for the water")
     return found
+
+
+def _credits(document: dict[str, Any]) -> list[str]:
+    """Header lines that carry the data's credits into the harbour file: each distinct :data:`CREDITS` text of
+    the document's top level and of its features' properties (a licence's attribution must travel with
+    derived files), as ``Key: text`` lines."""
+    features = document.get("features") if document.get("type") == "FeatureCollection" else [document]
+    tables = [document, *(((feature or {}).get("properties") or {}) for feature in features or [])]
+    lines: list[str] = []
+    for key in CREDITS:
+        for table in tables:
+            value = table.get(key) if isinstance(table, dict) else None
+            line = f"{key.capitalize()}: {' '.join(value.split())}" if isinstance(value, str) and value.strip() else ""
+            if line and line not in lines:
+                lines.append(line)
+    return lines
 
 
 def _crs(option: str | None, document: dict[str, Any], path: Path) -> str:

@@ -42,9 +42,9 @@ def atomic_output(path: str | Path) -> Iterator[Path]:
 
 
 def write_text_atomically(path: str | Path, text: str) -> None:
-    """Replace ``path`` by ``text`` in one step (:func:`atomic_output`)."""
+    """Replace ``path`` by ``text`` (UTF-8) in one step (:func:`atomic_output`)."""
     with atomic_output(path) as temporary:
-        temporary.write_text(text)
+        temporary.write_text(text, encoding="utf-8")
 
 
 def file_sha256(path: str | Path) -> str:
