@@ -859,6 +859,80 @@ def robustness(
         typer.echo(f"wrote {path}")
 
 
+# --------------------------------------------------------------------------- DP capability
+@app.command()
+def capability(
+    vessel: Annotated[
+        str | None, typer.Option(help="Vessel file (TOML, docs/model.md section 2; default the bundled one)")
+    ] = None,
+    wind: Annotated[float, typer.Option(help="Mean wind speed V_w [m/s]")] = 10.0,
+    waves: Annotated[float, typer.Option(help="Significant wave height Hs [m] (its mean wave drift)")] = 1.0,
+    current: Annotated[float, typer.Option(help="Current speed Vc [m/s]")] = 0.25,
+    gust_sigma: Annotated[float, typer.Option(help="Standard deviation of the gusts on the wind speed [m/s]")] = 1.5,
+    gust_factor: Annotated[
+        float, typer.Option(help="Gust allowance k [-]: the design wind is V_w + k x the gusts' sigma")
+    ] = 2.0,
+    step: Annotated[float, typer.Option(help="Step of the relative directions [deg]")] = 5.0,
+    out: Annotated[str, typer.Option(help="Directory for capability.csv, capability.json and the figure")] = (
+        "asvdock-capability"
+    ),
+    overwrite: Overwrite = False,
+) -> None:
+    """DP capability (docs/capability.md): per direction of wind, waves and current (all one way, relative to the
+    bow) the thrust that holds the vessel still, the share of the thrusters' reach it uses and the largest scale of
+    the condition they hold; defaults: the combined condition of docs/robustness.md. Writes capability.csv,
+    capability.json and capability.png/svg."""
+    from asvdock.control.capability import (
+        CAPABILITY_FILES,
+        LoadCondition,
+        capability_analysis,
+        markdown_table,
+        non_negative,
+    )
+    from asvdock.util.config import ConfigError
+    from asvdock.util.files import OutputError, prepare_output
+    from asvdock.viz.figures import capability_figure
+
+    try:
+        for option, value, unit in (
+            ("--wind", wind, "m/s"),
+            ("--waves", waves, "m"),
+            ("--current", current, "m/s"),
+            ("--gust-sigma", gust_sigma, "m/s"),
+            ("--gust-factor", gust_factor, "-"),
+        ):
+            non_negative(option, value, unit)
+        if not 0.0 < step < 360.0:
+            raise ValueError(f"--step must be within (0, 360) deg, got {step}")
+        if wind == waves == current == 0.0:
+            raise ValueError("--wind, --waves and --current are all 0: no load to hold")
+        prepare_output(out, CAPABILITY_FILES, overwrite)
+        result = capability_analysis(
+            LoadCondition(wind, waves, current), vessel, gust_sigma=gust_sigma, gust_factor=gust_factor, step_deg=step
+        )
+    except (ConfigError, OutputError, ValueError) as error:
+        typer.echo(f"error: {error}", err=True)
+        raise typer.Exit(2) from error
+    title = (
+        f"{result.settings['vessel']['name']}: wind {wind:g} m/s (gusts {gust_sigma:g} m/s, allowance k = "
+        f"{gust_factor:g}), Hs {waves:g} m, current {current:g} m/s, all one way"
+    )
+    paths = result.write(out, capability_figure(result.rows, title))
+    capacities = result.capacities
+    typer.echo(
+        f"capacity: surge {capacities['surge_ahead_kN']:.1f} kN ahead, {capacities['surge_astern_kN']:.1f} kN astern; "
+        f"sway {capacities['sway_starboard_kN']:.1f} kN to starboard, {capacities['sway_port_kN']:.1f} kN to port; "
+        f"yaw {capacities['yaw_clockwise_kNm']:.0f} kNm clockwise, {capacities['yaw_anticlockwise_kNm']:.0f} kNm "
+        "anticlockwise"
+    )
+    for label, column in (("mean wind", "utilisation"), ("with the gust allowance", "utilisation_gust")):
+        ranges = ", ".join(f"{first:g}..{last:g}" for first, last in result.holdable_directions(column)) or "none"
+        typer.echo(f"held at the condition ({label}) over the directions [deg]: {ranges}")
+    typer.echo(markdown_table(result))
+    for path in paths:
+        typer.echo(f"wrote {path}")
+
+
 # --------------------------------------------------------------------------- standard scorecards
 @app.command()
 def benchmark(

@@ -12,6 +12,8 @@
   heading at zero speed (thesis figures 4.26 and 4.37).
 * :func:`robustness_figure` — a robustness sweep: success and contact against each disturbance's
   magnitude, one panel per axis, one colour per controller (docs/robustness.md).
+* :func:`capability_figure` — a DP capability plot: the largest holdable scale of a condition and its
+  thruster utilisation against the direction of the loads, in polar form (docs/capability.md).
 
 Every function returns a matplotlib figure; :func:`asvdock.chart.plotting.save_figure` writes it.
 """
@@ -328,6 +330,39 @@ def robustness_figure(rows: list[dict[str, Any]], title: str = "") -> plt.Figure
     panels[0, 0].legend(fontsize=7, loc="center left")
     if title:
         fig.suptitle(title, fontsize=10)
+    fig.tight_layout()
+    return fig
+
+
+def capability_figure(rows: list[dict[str, Any]], title: str = "") -> plt.Figure:
+    """A DP capability plot (IMCA M 140 style) of :meth:`asvdock.control.capability.Capability` rows: per
+    direction the loads go towards (0 at the top: towards the bow; clockwise: towards starboard), the largest
+    holdable scale of the condition (left) and the thrusters' utilisation at the condition (right), at the mean
+    wind (solid) and with the gust allowance (dashed); the circle 1 marks the condition as given (left) and all of
+    the thrusters' reach (right)."""
+    theta = np.radians([row["direction_deg"] for row in rows] + [rows[0]["direction_deg"]])
+    circle = np.linspace(0.0, 2.0 * np.pi, 361)
+    fig, panels = plt.subplots(1, 2, figsize=(10.0, 6.0), subplot_kw={"projection": "polar"})
+    for panel, column, label, unit_circle in (
+        (panels[0], "max_scale", "largest holdable scale s", "s = 1: the condition as given"),
+        (panels[1], "utilisation", "thruster utilisation at s = 1", "1: all the thrust there is"),
+    ):
+        for suffix, style, name in (("", "-", "mean wind"), ("_gust", "--", "with the gust allowance")):
+            values = [row[column + suffix] for row in rows]
+            panel.plot(theta, [*values, values[0]], style, color=PATH, lw=1.6, label=name)
+        panel.plot(circle, np.ones_like(circle), ":", color=OUTCOMES["contact"], lw=1.6, label=unit_circle)
+        panel.set_theta_zero_location("N")
+        panel.set_theta_direction(-1)
+        panel.set_xticks(np.radians([0, 45, 90, 135, 180, 225, 270, 315]))
+        panel.set_xticklabels(["0\nbow", "45", "90\nstbd", "135", "180\nstern", "225", "270\nport", "315"], fontsize=8)
+        panel.set_rlim(0.0, None)
+        panel.set_rlabel_position(22.5)
+        panel.tick_params(axis="y", labelsize=7)
+        panel.set_title(label, fontsize=10, pad=14)
+        panel.grid(alpha=0.4)
+        panel.legend(fontsize=7, loc="upper center", bbox_to_anchor=(0.5, -0.08), ncol=3)
+    caption = "direction: the way wind, waves and current go, relative to the bow (0: pushing the ship ahead)"
+    fig.suptitle(f"{title}\n{caption}" if title else caption, fontsize=10)
     fig.tight_layout()
     return fig
 
