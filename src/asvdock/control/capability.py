@@ -23,9 +23,10 @@ way the wind, the waves and the current all go *towards*, relative to the bow, p
 vessel these are a half-disk of 100 kN to the right and one of 70 kN to the left: their union is not convex.
 Each sector with a span of at most 180 deg is convex; it is replaced by its inscribed polygon (vertices on the
 arc every ``arc_step_deg``, plus the origin), and the best of the 2 x 2 combinations of the two azimuths'
-pieces is taken. The inscribed polygon contains the sector scaled by ``cos(arc_step / 2)``, so the computed
-``lambda`` is at most ``1 / cos(arc_step / 2) - 1`` (3.8e-5 at 1 deg) below the exact one, never above it
-(:attr:`ThrustRegion.error_bound`).
+pieces is taken. The inscribed polygon lies inside the sector and contains it scaled by ``cos(arc_step / 2)``,
+so the exact ``lambda`` lies between the computed one and ``1 / cos(arc_step / 2)`` times it: the computed
+``lambda`` is never too high, the utilisation never too low, each off by at most the relative
+``1 / cos(arc_step / 2) - 1`` (3.8e-5 at 1 deg, :attr:`ThrustRegion.error_bound`).
 """
 
 from __future__ import annotations
@@ -41,6 +42,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+from matplotlib.figure import Figure
 from scipy.optimize import brentq, linprog
 
 from asvdock.chart.plotting import save_figure
@@ -141,7 +143,8 @@ class ThrustRegion:
 
     @property
     def error_bound(self) -> float:
-        """[-] Relative error bound of :func:`capacity`'s ``lambda``: ``1 / cos(arc_step / 2) - 1``."""
+        """[-] ``1 / cos(arc_step / 2) - 1``: the exact ``lambda`` is at most ``1 + error_bound`` times
+        :func:`capacity`'s, and never below it."""
         return 1.0 / math.cos(0.5 * self.arc_step) - 1.0
 
 
@@ -311,7 +314,7 @@ class Capability:
             "rows": self.rows,
         }
 
-    def write(self, directory: str | Path, figure) -> list[Path]:
+    def write(self, directory: str | Path, figure: Figure) -> list[Path]:
         """Write ``capability.csv``, ``figure`` (``capability.png`` and ``.svg``) and ``capability.json`` into
         ``directory``, each atomically, the JSON last (an earlier one removed first), so that a
         ``capability.json`` always has the CSV and figure of its run beside it; their paths."""
