@@ -90,6 +90,29 @@ def test_the_agent_sees_the_estimate_and_info_keeps_the_truth(lp4):
     np.testing.assert_array_equal(nu, sim.navigation.nu_hat)
 
 
+def test_a_partial_reset_measures_the_new_estimates_as_a_full_measurement_does():
+    """Two vessels restarted on the quay's fenders: only their estimates are measured, to the numbers of a
+    measurement of all (the fender rule applied to them), the others' measurements kept."""
+    phase = load_phase("LP1-a", overrides={"fender_speed": 0.3})
+    sim = DockingSimulator(phase, N, sensing={"gnss_sigma_m": 0.05, "heading_sigma_deg": 0.1})
+    rng = np.random.default_rng(4)
+    sim.reset(rng)
+    for action in np.random.default_rng(5).uniform(-1, 1, size=(5, N, len(phase.actions))):
+        sim.step(action)
+    x, y, psi = sim.harbours[0].berths[0].pose
+    starboard = psi + np.pi / 2  # 1.25 m to starboard of the berth: the safety hull on the fenders
+    state = [x - 1.25 * np.cos(starboard), y - 1.25 * np.sin(starboard), psi, 0.0, 0.0, 0.0]
+    restarted = np.array([1, 4])
+    sim.reset(rng, restarted, states=np.array([state, state]))
+    partial = sim.estimate.measurements
+    sim.estimate.remeasure()
+    full = sim.estimate.measurements
+    assert partial is not full and partial.fender[restarted].all() and not partial.l[restarted].any()
+    np.testing.assert_array_equal(partial.table, full.table)
+    np.testing.assert_array_equal(partial.f_a, full.f_a)
+    np.testing.assert_array_equal(partial.fender, full.fender)
+
+
 def test_a_seeded_noisy_run_is_reproducible(lp4, noisy):
     again = trajectory(lp4, sensing=NOISY)
     assert all(np.array_equal(again[key], noisy[key]) for key in noisy)

@@ -63,16 +63,29 @@ class Estimate:
     def action_change(self) -> np.ndarray:
         return self._sim.action_change
 
-    def remeasure(self) -> None:
-        """Measure the scene at the present estimate (the fender rule of the phase applied to it too)."""
+    def remeasure(self, indices: np.ndarray | None = None) -> None:
+        """Measure the scene at the present estimate of every vessel, or only of ``indices`` (new episodes; the
+        other vessels' measurements kept, each vessel's being its own), the fender rule of the phase applied
+        to it too."""
         sim = self._sim
         self._vertex_gaps = None
-        self.measurements = sim.scene.measure(self.eta, self.nu, sim.target, sim.harbour_index)
-        sim.soften_quay_contacts(self.measurements, self.eta)
+        if indices is None or self.measurements is None or len(indices) == self.num_vessels:
+            self.measurements = sim.scene.measure(self.eta, self.nu, sim.target, sim.harbour_index)
+            sim.soften_quay_contacts(self.measurements, self.eta)
+            return
+        eta = self.eta[indices]
+        fresh = sim.scene.measure(eta, self.nu[indices], sim.target[indices], sim.harbour_index[indices])
+        sim.soften_quay_contacts(fresh, eta)
+        m = self.measurements  # its nu is the navigation's nu^ itself, already the new one
+        m.table[:, indices] = fresh.table
+        if fresh.f_a is not None:
+            m.f_a[indices] = fresh.f_a
+        if fresh.fender is not None:
+            m.fender[indices] = fresh.fender
 
     def start(self, indices: np.ndarray) -> None:
-        """New episodes ``indices``: measured, with no rate of ``f_a`` yet."""
-        self.remeasure()
+        """New episodes ``indices``: measured (those vessels only), with no rate of ``f_a`` yet."""
+        self.remeasure(indices)
         self.f_a_dot[indices] = 0.0
         if self.measurements.f_a is not None:
             self.previous_f_a[indices] = self.measurements.f_a[indices]

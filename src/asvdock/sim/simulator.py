@@ -848,10 +848,11 @@ class DockingSimulator:
 
     def soften_quay_contacts(self, m: Measurements, eta: np.ndarray) -> None:
         """With fenders on the quay (:attr:`Phase.fender_speed`), clear ``l`` of the vessels at poses ``eta``
-        whose contact is a fender touch (:meth:`Scene.fender_touch`) and mark them in ``m.fender``."""
+        (n, 3), the n vessels ``m`` measures, whose contact is a fender touch (:meth:`Scene.fender_touch`) and
+        mark them in ``m.fender``."""
         if self.phase.fender_speed <= 0.0:
             return
-        m.fender = np.zeros(self.num_vessels, dtype=bool)
+        m.fender = np.zeros(len(eta), dtype=bool)
         touching = np.flatnonzero(m.l > 0.5)
         if len(touching):
             soft = touching[self.scene.fender_touch(eta[touching], m.nu[touching], self.phase.fender_speed)]
