@@ -74,6 +74,21 @@ def test_heading_noise_and_offset_are_in_degrees_per_episode():
     assert np.degrees(offset[0].std()) == pytest.approx(3.0, rel=0.04)
 
 
+def test_the_estimate_error_is_taken_from_the_measured_truth_into_a_new_array_each_step():
+    n = 64
+    rng = np.random.default_rng(3)
+    eta = np.column_stack([rng.uniform(-5.0, 5.0, (n, 2)), rng.uniform(-np.pi, np.pi, n)])
+    nav = Navigation(Sensing(gnss_sigma_m=0.5, heading_sigma_deg=5.0), VESSEL, n)
+    nav.reset(rng, np.arange(n), eta, np.zeros((n, 3)))
+    action = np.tile(VESSEL.action_mean, (n, 1))
+    nav.step(action, eta)
+    first = nav.error
+    nav.step(action, eta)
+    assert nav.error is not first and not np.array_equal(nav.error, first)
+    np.testing.assert_array_equal(nav.error[0], np.hypot(*(nav.eta_hat[:, :2] - eta[:, :2]).T))
+    np.testing.assert_array_equal(nav.error[1], wrap_angle(nav.eta_hat[:, 2] - eta[:, 2]))
+
+
 def test_the_gains_place_the_triple_pole():
     k1, k2, k3 = observer_gains(0.02, 0.1, 1000.0)
     a, c = 0.02, 1e-3

@@ -182,6 +182,16 @@ def observe(measured, dropout, physical, vessel, gains, eta_hat, nu_hat, bias_ha
         nu_hat[i, 2] += h * ar
 
 
+@njit(cache=True)
+def estimate_errors(eta, eta_hat, error) -> None:
+    """The estimate's error of every vessel, in place: ``error`` (2, N) = ``|p^ - p|`` [m], the distance of the
+    estimated position from the true one, and ``psi^ - psi`` [rad] wrapped, for true poses ``eta`` and
+    estimated ones ``eta_hat`` (N, 3)."""
+    for i in range(eta.shape[0]):
+        error[0, i] = np.hypot(eta_hat[i, 0] - eta[i, 0], eta_hat[i, 1] - eta[i, 1])
+        error[1, i] = wrap_scalar(eta_hat[i, 2] - eta[i, 2])
+
+
 class Navigation:
     """The sensors and the observer of N vessels: their states, reset per episode and stepped once per step.
 
@@ -218,6 +228,9 @@ class Navigation:
         """Estimated body velocity over ground [m/s, m/s, rad/s]."""
         self.bias_hat = np.zeros((n, 3))
         """Estimated bias: the unmodelled loads per unit mass, in NED [m/s^2, m/s^2, rad/s^2]."""
+        self.error = np.zeros((2, n))
+        """The estimate's error after the last step (:func:`estimate_errors`), a new array each step: the
+        distance [m] of the estimated position from the true one, the estimated heading less the true one [rad]."""
         self.noise: np.random.Generator | None = None
 
     def reset(self, rng: np.random.Generator, indices: np.ndarray, eta: np.ndarray, nu: np.ndarray) -> None:
@@ -242,7 +255,7 @@ class Navigation:
 
     def step(self, physical: np.ndarray, eta: np.ndarray) -> None:
         """Advance the observer one step with the last measurement and the applied actions ``physical`` (N, 5),
-        then measure the new true poses ``eta`` (N, 3)."""
+        then measure the new true poses ``eta`` (N, 3) and take the estimate's :attr:`error` from them."""
         observe(
             self.measured, self.dropout, physical, self._vessel, self.gains, self.eta_hat, self.nu_hat, self.bias_hat
         )
@@ -257,3 +270,5 @@ class Navigation:
             self.dropout,
             self.measured,
         )
+        self.error = np.empty((2, n))
+        estimate_errors(eta, self.eta_hat, self.error)

@@ -807,13 +807,14 @@ class DockingSimulator:
     def _estimate_info(self) -> dict[str, np.ndarray]:
         """``info``'s estimate entries: ``estimate_eta`` [m, m, rad], ``estimate_nu`` [m/s, m/s, rad/s] (N, 3),
         ``estimate_error_m`` (N,) the distance [m] of the estimated position from the true one,
-        ``estimate_heading_error`` (N,) [rad] (estimate less truth, wrapped), ``gnss_dropout`` (N,) bool."""
+        ``estimate_heading_error`` (N,) [rad] (estimate less truth, wrapped), both taken in the navigation's step
+        (:attr:`~asvdock.model.sensing.Navigation.error`), ``gnss_dropout`` (N,) bool."""
         nav = self.navigation
         return {
             "estimate_eta": nav.eta_hat.copy(),
             "estimate_nu": nav.nu_hat.copy(),
-            "estimate_error_m": np.hypot(nav.eta_hat[:, 0] - self.eta[:, 0], nav.eta_hat[:, 1] - self.eta[:, 1]),
-            "estimate_heading_error": wrap_angle(nav.eta_hat[:, 2] - self.eta[:, 2]),
+            "estimate_error_m": nav.error[0],
+            "estimate_heading_error": nav.error[1],
             "gnss_dropout": nav.dropout.copy(),
         }
 
