@@ -210,6 +210,27 @@ def test_a_convex_harbour_in_a_batch_of_several_is_measured_bit_for_bit_as_alone
     assert alone.single_convex and not mixed.single_convex
 
 
+def test_a_measurement_without_the_speed_zone_is_the_full_one_less_h_and_zone_gap(vessel, harbour):
+    basin = load_harbour("basin")
+    rng = np.random.default_rng(3)
+    n = 2000
+    eta = np.column_stack([rng.uniform(0, 1400, n), rng.uniform(0, 1100, n), rng.uniform(-4, 4, n)])
+    nu, target = rng.normal(0, 1, (n, 3)), np.tile(harbour.berth.pose, (n, 1))
+    single = Scene(vessel, harbour, overlap=True, zone_gap=True)
+    mixed = Scene(vessel, [basin, harbour], overlap=True, zone_gap=True)
+    index = rng.integers(0, 2, size=n)
+    for full, without in (
+        (single.measure(eta, nu, target), single.measure(eta, nu, target, zone=False)),
+        (mixed.measure(eta, nu, target, index), mixed.measure(eta, nu, target, index, zone=False)),
+    ):
+        zone_rows = [12, 13]  # h, zone_gap
+        others = np.setdiff1d(np.arange(len(full.table)), zone_rows)
+        np.testing.assert_array_equal(without.table[others], full.table[others])
+        np.testing.assert_array_equal(without.f_a, full.f_a)
+        assert np.isnan(without.table[zone_rows]).all() and np.isnan(without.h).all() and without.zone_gap is None
+        assert not np.isnan(full.table).any()
+
+
 def test_polygon_outlines_as_segments():
     square = np.array([[0.0, 0.0], [1.0, 0.0], [1.0, 1.0], [0.0, 1.0]])
     segments = ring_segments(square)

@@ -90,6 +90,25 @@ def test_the_agent_sees_the_estimate_and_info_keeps_the_truth(lp4):
     np.testing.assert_array_equal(nu, sim.navigation.nu_hat)
 
 
+@pytest.mark.parametrize(("name", "zone"), [("LP4", False), ("LP5", True)])
+def test_the_estimate_is_measured_without_the_speed_zone_unless_it_is_observed(name, zone):
+    """LP4 observes neither h nor zone_gap: its estimate is measured without the speed zone, to the
+    observations a full measurement gives; LP5 observes h: measured with it."""
+    phase = load_phase(name)
+    sim = DockingSimulator(phase, N, sensing=NOISY)
+    rng = np.random.default_rng(6)
+    sim.reset(rng)
+    for action in np.random.default_rng(7).uniform(-1, 1, size=(20, N, len(phase.actions))):
+        obs, _, terminated, _, _ = sim.step(action)
+        if terminated.any():
+            sim.reset(rng, np.flatnonzero(terminated))
+            obs = sim.observations()
+    assert np.isnan(sim.estimate.measurements.h).all() != zone
+    nav = sim.navigation
+    sim.estimate.measurements = sim.scene.measure(nav.eta_hat, nav.nu_hat, sim.target, sim.harbour_index)
+    np.testing.assert_array_equal(obs, sim.observations())
+
+
 def test_a_partial_reset_measures_the_new_estimates_as_a_full_measurement_does():
     """Two vessels restarted on the quay's fenders: only their estimates are measured, to the numbers of a
     measurement of all (the fender rule applied to them), the others' measurements kept."""

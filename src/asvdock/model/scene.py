@@ -292,13 +292,20 @@ class Scene:
         return table[0] > 0.5, table[1] > 0.5
 
     def measure(
-        self, eta: np.ndarray, nu: np.ndarray, target: np.ndarray, harbours: np.ndarray | None = None
+        self,
+        eta: np.ndarray,
+        nu: np.ndarray,
+        target: np.ndarray,
+        harbours: np.ndarray | None = None,
+        zone: bool = True,
     ) -> Measurements:
         """Observed quantities of vessels at ``eta`` with velocity ``nu`` heading for ``target`` ``(N, 3)``,
         each in harbour ``harbours[i]`` (default: the first).
 
         One compiled pass over the vessels (:func:`_measure_vessels`, or :func:`_measure_each` for
-        general or several harbours) computes them all.
+        general or several harbours) computes them all; with ``zone`` false it leaves the speed zone out
+        (``h`` and the zone-gap row NaN, ``zone_gap`` None), for a measurement that reads neither (the
+        estimate's of a phase that does not observe them: :class:`asvdock.sim.estimate.Estimate`).
         """
         table = np.empty((len(_MEASURED), len(eta)))
         if self.single_convex:
@@ -313,6 +320,7 @@ class Scene:
                 self.hull_x,
                 self.hull_y,
                 self.hull_scaled_normals,
+                zone,
                 table,
             )
         else:
@@ -324,6 +332,7 @@ class Scene:
                 self.geometry,
                 self.hull_arrays,
                 self.hull_scaled_normals,
+                zone,
                 table,
             )
         return Measurements(
@@ -337,7 +346,7 @@ class Scene:
             d_obs=table[7],
             psi_tilde_obs=table[8],
             f_a=self.overlap(eta, table[14], table[15], target) if self.computes_overlap else None,
-            zone_gap=table[13] if self.computes_zone_gap else None,
+            zone_gap=table[13] if self.computes_zone_gap and zone else None,
             hull_closing=table[16],
             table=table,
         )
@@ -476,15 +485,19 @@ def _least_distances(eta, distance_map, area_rows, area, zone) -> None:
 
 
 @njit(cache=True, error_model="numpy")
-def _measure_vessels(eta, nu, target, distance_map, area_lines, vertices, lines_A, hull_x, hull_y, scaled_normals, out):
+def _measure_vessels(
+    eta, nu, target, distance_map, area_lines, vertices, lines_A, hull_x, hull_y, scaled_normals, zone_on, out
+):
     """Fill ``out`` (rows as ``_MEASURED``, N) for vessels at ``eta`` ``(N, 3)`` with velocity ``nu`` heading
-    for ``target``, all in one convex harbour (the thesis's case).
+    for ``target``, all in one convex harbour (the thesis's case); without ``zone_on`` the speed zone's lines
+    are not read and rows ``h`` and ``zone_gap`` are NaN.
 
     ``distance_map`` (5, m K) maps ``[1, x, y, cos psi, sin psi]`` to the signed distance of hull
     vertex k to line j (column ``j K + k``, the docking area's lines first, then the speed zone's).
     The distances run with the vessels innermost, which the compiler vectorises.
     """
-    n, rows, area_rows = eta.shape[0], distance_map.shape[1], area_lines * vertices
+    n, area_rows = eta.shape[0], area_lines * vertices
+    rows = distance_map.shape[1] if zone_on else area_rows
     x, y, cos, sin = eta[:, 0], eta[:, 1], out[14], out[15]
     for i in range(n):
         cos[i], sin[i] = np.cos(eta[i, 2]), np.sin(eta[i, 2])
@@ -510,6 +523,8 @@ def _measure_vessels(eta, nu, target, distance_map, area_lines, vertices, lines_
         gap = _signed_distance(distance_map, row, x[i], y[i], c, s)
         _thesis_outputs(out, i, nu, area[i], zone[i], gap, lines_A[line], vertex, hull_x, hull_y, scaled_normals)
         _target_outputs(out, i, eta, nu, target)
+        if not zone_on:
+            out[12, i], out[13, i] = np.nan, np.nan
 
 
 @njit(cache=True, inline="always")
@@ -604,11 +619,12 @@ def _thesis_least(maps, lo, split, hi, x, y, c, s) -> tuple[float, float, int]:
 
 
 @njit(cache=True, error_model="numpy")
-def _measure_each(eta, nu, target, index, geometry, hull, scaled_normals, out):
+def _measure_each(eta, nu, target, index, geometry, hull, scaled_normals, zone_on, out):
     """Fill ``out`` (rows as ``_MEASURED``, N) for vessels at ``eta`` with velocity ``nu`` heading for
     ``target``, vessel i in harbour ``index[i]`` of ``geometry`` (:func:`harbour_geometry`): a thesis
     harbour by the thesis's definitions (the numbers of :func:`_measure_vessels`, bit for bit), a general
-    one by :mod:`asvdock.model.boundary`'s."""
+    one by :mod:`asvdock.model.boundary`'s. Without ``zone_on`` the speed zone is given no lines (an empty
+    range) and rows ``h`` and ``zone_gap`` are NaN."""
     kinds, maps, map_start, zone_rows, lines, line_start, land, land_start, zone, zone_start = geometry
     count = hull[0].shape[0]
     scratch = np.empty((5, count))
@@ -618,14 +634,18 @@ def _measure_each(eta, nu, target, index, geometry, hull, scaled_normals, out):
         out[14, i], out[15, i] = c, s
         if kinds[k] == THESIS:
             lo = map_start[k]
-            area, zone_least, row = _thesis_least(maps, lo, zone_rows[k], map_start[k + 1], eta[i, 0], eta[i, 1], c, s)
+            hi = map_start[k + 1] if zone_on else zone_rows[k]
+            area, zone_least, row = _thesis_least(maps, lo, zone_rows[k], hi, eta[i, 0], eta[i, 1], c, s)
             line, vertex = line_start[k] + (row - lo) // count, (row - lo) % count
             gap = _signed_distance(maps, row, eta[i, 0], eta[i, 1], c, s)
             _thesis_outputs(out, i, nu, area, zone_least, gap, lines[line], vertex, hull[0], hull[1], scaled_normals)
         else:
             edges = (land, land_start[k], land_start[k + 1])
-            _general_outputs(out, i, eta, nu, edges, (zone, zone_start[k], zone_start[k + 1]), hull, scratch)
+            zone_end = zone_start[k + 1] if zone_on else zone_start[k]
+            _general_outputs(out, i, eta, nu, edges, (zone, zone_start[k], zone_end), hull, scratch)
         _target_outputs(out, i, eta, nu, target)
+        if not zone_on:
+            out[12, i], out[13, i] = np.nan, np.nan
 
 
 @njit(cache=True)

@@ -19,6 +19,9 @@ import numpy as np
 from asvdock.model.scene import Measurements
 from asvdock.model.vessel import current_in_body
 
+ZONE_FEATURES = frozenset({"h", "zone_gap"})
+"""The observation features that read the speed zone (:data:`asvdock.sim.observations.FEATURES`)."""
+
 
 class Estimate:
     """The measurements of the estimated state of a simulator's vessels, and the features' other inputs.
@@ -34,6 +37,8 @@ class Estimate:
         """Rate of change of the estimated f_a [1/s]."""
         self.previous_f_a = np.zeros(sim.num_vessels)
         self._vertex_gaps: tuple[np.ndarray, np.ndarray] | None = None
+        self._zone = not ZONE_FEATURES.isdisjoint(sim.observation_names)
+        """True if an observation reads the speed zone; else the estimate is measured without it."""
 
     @property
     def num_vessels(self) -> int:
@@ -70,11 +75,11 @@ class Estimate:
         sim = self._sim
         self._vertex_gaps = None
         if indices is None or self.measurements is None or len(indices) == self.num_vessels:
-            self.measurements = sim.scene.measure(self.eta, self.nu, sim.target, sim.harbour_index)
+            self.measurements = sim.scene.measure(self.eta, self.nu, sim.target, sim.harbour_index, self._zone)
             sim.soften_quay_contacts(self.measurements, self.eta)
             return
         eta = self.eta[indices]
-        fresh = sim.scene.measure(eta, self.nu[indices], sim.target[indices], sim.harbour_index[indices])
+        fresh = sim.scene.measure(eta, self.nu[indices], sim.target[indices], sim.harbour_index[indices], self._zone)
         sim.soften_quay_contacts(fresh, eta)
         m = self.measurements  # its nu is the navigation's nu^ itself, already the new one
         m.table[:, indices] = fresh.table
