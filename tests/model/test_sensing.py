@@ -74,6 +74,31 @@ def test_heading_noise_and_offset_are_in_degrees_per_episode():
     assert np.degrees(offset[0].std()) == pytest.approx(3.0, rel=0.04)
 
 
+def test_a_partial_reset_draws_the_offsets_then_the_first_fix_and_starts_the_estimate_on_it():
+    n, indices = 5, np.array([4, 1, 2])
+    sensing = Sensing(gnss_sigma_m=0.5, gnss_bias_sigma_m=0.3, heading_sigma_deg=1.0, heading_bias_sigma_deg=2.0)
+    nav = Navigation(sensing, VESSEL, n)
+    nav.reset(np.random.default_rng(0), np.arange(n), np.zeros((n, 3)), np.zeros((n, 3)))
+    nav.step(np.tile(VESSEL.action_mean, (n, 1)), np.ones((n, 3)))
+    before = {name: getattr(nav, name).copy() for name in ("gnss_bias", "measured", "eta_hat", "nu_hat", "bias_hat")}
+    rng = np.random.default_rng(1)
+    eta = np.column_stack([rng.uniform(-5.0, 5.0, (3, 2)), [3.1, -3.1, 0.5]])
+    nu = rng.normal(0.0, 1.0, (3, 3))
+    nav.reset(np.random.default_rng(2), indices, eta, nu)
+    draw = np.random.default_rng(2).standard_normal
+    bias, offset = 0.3 * draw((3, 2)), math.radians(2.0) * draw(3)
+    fix_noise, heading_noise = 0.5 * draw((3, 2)), math.radians(1.0) * draw(3)
+    fix = np.column_stack([eta[:, :2] + (bias + fix_noise), wrap_angle(eta[:, 2] + offset + heading_noise)])
+    np.testing.assert_array_equal(nav.gnss_bias[indices], bias)
+    np.testing.assert_array_equal(nav.heading_bias[indices], offset)
+    np.testing.assert_array_equal(nav.measured[indices], fix)
+    np.testing.assert_array_equal(nav.eta_hat[indices], fix)
+    np.testing.assert_array_equal(nav.nu_hat[indices], nu)
+    assert not nav.bias_hat[indices].any() and not nav.dropout[indices].any()
+    for name, value in before.items():  # the other vessels untouched
+        np.testing.assert_array_equal(getattr(nav, name)[[0, 3]], value[[0, 3]], err_msg=name)
+
+
 def test_the_estimate_error_is_taken_from_the_measured_truth_into_a_new_array_each_step():
     n = 64
     rng = np.random.default_rng(3)

@@ -42,7 +42,7 @@ from numba import njit
 from pydantic import Field, StrictFloat
 
 from asvdock.model.disturbances import gauss_markov_coefficients
-from asvdock.model.geometry import wrap_angle, wrap_scalar
+from asvdock.model.geometry import wrap_scalar
 from asvdock.model.vessel import VesselParams, thrust_of
 from asvdock.util.schema import NonNegative, PositiveNumber, Share, StrictModel, validated
 
@@ -183,6 +183,35 @@ def observe(measured, dropout, physical, vessel, gains, eta_hat, nu_hat, bias_ha
 
 
 @njit(cache=True)
+def start(indices, eta, nu, normal, sigmas, sensors, observer) -> None:
+    """New episodes ``indices`` (n,) at true poses ``eta`` and velocities over ground ``nu`` (n, 3), in place
+    (:meth:`Navigation.reset`): ``normal`` (6 n,) standard normal draws, in turn the GNSS biases (n, 2), the
+    compass offsets (n,), the first fixes' GNSS noise (n, 2) and heading noise (n,); ``sigmas`` = (sigma_p
+    [m], sigma_b [m], sigma_psi [rad], sigma_beta [rad]); ``sensors`` = (gnss_bias, heading_bias, dropout,
+    measured) and ``observer`` = (eta_hat, nu_hat, bias_hat) as :class:`Navigation` holds them. Vessel
+    ``indices[j]`` gets ``b = sigma_b w``, ``beta = sigma_beta w``, no dropout, the fix
+    ``[p + (b + sigma_p w), wrap(psi + beta + sigma_psi w)]`` as its measurement and estimated pose, ``nu`` as
+    its estimated velocity and no estimated bias."""
+    sigma_p, sigma_b, sigma_psi, sigma_beta = sigmas
+    gnss_bias, heading_bias, dropout, measured = sensors
+    eta_hat, nu_hat, bias_hat = observer
+    n = indices.shape[0]
+    for j in range(n):
+        i = indices[j]
+        gnss_bias[i, 0] = sigma_b * normal[2 * j]
+        gnss_bias[i, 1] = sigma_b * normal[2 * j + 1]
+        heading_bias[i] = sigma_beta * normal[2 * n + j]
+        dropout[i] = False
+        measured[i, 0] = eta[j, 0] + (gnss_bias[i, 0] + sigma_p * normal[3 * n + 2 * j])
+        measured[i, 1] = eta[j, 1] + (gnss_bias[i, 1] + sigma_p * normal[3 * n + 2 * j + 1])
+        measured[i, 2] = wrap_scalar(eta[j, 2] + heading_bias[i] + sigma_psi * normal[5 * n + j])
+        for axis in range(3):
+            eta_hat[i, axis] = measured[i, axis]
+            nu_hat[i, axis] = nu[j, axis]
+            bias_hat[i, axis] = 0.0
+
+
+@njit(cache=True)
 def estimate_errors(eta, eta_hat, error) -> None:
     """The estimate's error of every vessel, in place: ``error`` (2, N) = ``|p^ - p|`` [m], the distance of the
     estimated position from the true one, and ``psi^ - psi`` [rad] wrapped, for true poses ``eta`` and
@@ -211,6 +240,12 @@ class Navigation:
             min(h / sensing.gnss_dropout_duration_s, 1.0),
             math.radians(sensing.heading_sigma_deg),
         )
+        self._sigmas = (
+            sensing.gnss_sigma_m,
+            sensing.gnss_bias_sigma_m,
+            math.radians(sensing.heading_sigma_deg),
+            math.radians(sensing.heading_bias_sigma_deg),
+        )
         self._vessel = (vessel.thrust_matrix, vessel.velocity_matrix, vessel.force_matrix, h, 1.0 / OBSERVER_BIAS_TIME)
         self.gains = vessel_gains(vessel)
         """(3, 3) observer gains: rows k1, k2, k3, columns north, east, yaw."""
@@ -237,21 +272,15 @@ class Navigation:
         """New episodes ``indices`` at true poses ``eta`` and velocities over ground ``nu`` (n, 3): the GNSS
         bias and the compass offset drawn from their stationary distributions, the fix taken, the estimate
         started on the first measurement with the true velocity (the navigation system ran before the episode)
-        and no bias; on a full reset (or the first) the steps' noise generator is seeded from ``rng``."""
-        s, n = self.settings, len(indices)
+        and no bias (:func:`start`: one draw of 6 n normals from ``rng``, the numbers of the four draws in
+        turn); on a full reset (or the first) the steps' noise generator is seeded from ``rng`` first."""
+        n = len(indices)
         if self.noise is None or n == len(self.eta_hat):
             self.noise = np.random.default_rng(rng.integers(2**63))
-        self.gnss_bias[indices] = s.gnss_bias_sigma_m * rng.standard_normal((n, 2))
-        self.heading_bias[indices] = math.radians(s.heading_bias_sigma_deg) * rng.standard_normal(n)
-        self.dropout[indices] = False
-        fix = eta.copy()
-        fix[:, :2] += self.gnss_bias[indices] + s.gnss_sigma_m * rng.standard_normal((n, 2))
-        noise = self._constants[5] * rng.standard_normal(n)
-        fix[:, 2] = wrap_angle(eta[:, 2] + self.heading_bias[indices] + noise)
-        self.measured[indices] = fix
-        self.eta_hat[indices] = fix
-        self.nu_hat[indices] = nu
-        self.bias_hat[indices] = 0.0
+        sensors = (self.gnss_bias, self.heading_bias, self.dropout, self.measured)
+        observer = (self.eta_hat, self.nu_hat, self.bias_hat)
+        indices = np.asarray(indices, dtype=np.int64)
+        start(indices, eta, nu, rng.standard_normal(6 * n), self._sigmas, sensors, observer)
 
     def step(self, physical: np.ndarray, eta: np.ndarray) -> None:
         """Advance the observer one step with the last measurement and the applied actions ``physical`` (N, 5),
