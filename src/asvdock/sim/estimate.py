@@ -19,6 +19,9 @@ import numpy as np
 from asvdock.model.scene import Measurements
 from asvdock.model.vessel import current_in_body
 
+ZONE_FEATURES = frozenset({"h", "zone_gap"})
+"""The observation features that read the speed zone (:data:`asvdock.sim.observations.FEATURES`)."""
+
 
 class Estimate:
     """The measurements of the estimated state of a simulator's vessels, and the features' other inputs.
@@ -34,6 +37,8 @@ class Estimate:
         """Rate of change of the estimated f_a [1/s]."""
         self.previous_f_a = np.zeros(sim.num_vessels)
         self._vertex_gaps: tuple[np.ndarray, np.ndarray] | None = None
+        self._zone = not ZONE_FEATURES.isdisjoint(sim.observation_names)
+        """True if an observation reads the speed zone; else the estimate is measured without it."""
 
     @property
     def num_vessels(self) -> int:
@@ -63,16 +68,29 @@ class Estimate:
     def action_change(self) -> np.ndarray:
         return self._sim.action_change
 
-    def remeasure(self) -> None:
-        """Measure the scene at the present estimate (the fender rule of the phase applied to it too)."""
+    def remeasure(self, indices: np.ndarray | None = None) -> None:
+        """Measure the scene at the present estimate of every vessel, or only of ``indices`` (new episodes; the
+        other vessels' measurements kept, each vessel's being its own), the fender rule of the phase applied
+        to it too."""
         sim = self._sim
         self._vertex_gaps = None
-        self.measurements = sim.scene.measure(self.eta, self.nu, sim.target, sim.harbour_index)
-        sim.soften_quay_contacts(self.measurements, self.eta)
+        if indices is None or self.measurements is None or len(indices) == self.num_vessels:
+            self.measurements = sim.scene.measure(self.eta, self.nu, sim.target, sim.harbour_index, self._zone)
+            sim.soften_quay_contacts(self.measurements, self.eta)
+            return
+        eta = self.eta[indices]
+        fresh = sim.scene.measure(eta, self.nu[indices], sim.target[indices], sim.harbour_index[indices], self._zone)
+        sim.soften_quay_contacts(fresh, eta)
+        m = self.measurements  # its nu is the navigation's nu^ itself, already the new one
+        m.table[:, indices] = fresh.table
+        if fresh.f_a is not None:
+            m.f_a[indices] = fresh.f_a
+        if fresh.fender is not None:
+            m.fender[indices] = fresh.fender
 
     def start(self, indices: np.ndarray) -> None:
-        """New episodes ``indices``: measured, with no rate of ``f_a`` yet."""
-        self.remeasure()
+        """New episodes ``indices``: measured (those vessels only), with no rate of ``f_a`` yet."""
+        self.remeasure(indices)
         self.f_a_dot[indices] = 0.0
         if self.measurements.f_a is not None:
             self.previous_f_a[indices] = self.measurements.f_a[indices]
