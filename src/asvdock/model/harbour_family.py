@@ -94,8 +94,9 @@ class HarbourFamily:
         empty if nothing does."""
         measures = harbour_measures(harbour)
         ranges = {"span_m": self.length, "berths": self.berths, "piers": self.piers, "obstacles": self.moored_ships}
+        counted = {"piers": f" (the outline's {2 * measures['piers']:g} reflex corners, 2 per pier)"}
         return [
-            f"{key} {measures[key]:g} outside [{low:g}, {high:g}]"
+            f"{key} {measures[key]:g}{counted.get(key, '')} outside [{low:g}, {high:g}]"
             for key, (low, high) in ranges.items()
             if not low - 0.5 <= measures[key] <= high + 0.5
         ]
