@@ -392,7 +392,7 @@ def capability_analysis(
         "scale_tolerance": SCALE_TOLERANCE,
         "vessel": {
             "name": vessel.name,
-            "file": str(path),
+            "file": str(vessel_file) if vessel_file is not None else "bundled (asvdock/data/vessel.toml)",
             "sha256": file_sha256(path),
             "azimuth_positions_m": vessel.azimuth_positions.tolist(),
             "tunnel_position_m": vessel.tunnel_position.tolist(),
