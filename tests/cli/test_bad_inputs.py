@@ -163,6 +163,16 @@ CASES = {
         _text("p.toml", 'extends = "LP4"\n[start]\nsurge = [2.0, 1.0]\n'),
         "start.surge: lower bound 2.0 exceeds upper bound 1.0",
     ),
+    "phase-disturbance-range-reversed": (
+        ["evaluate", "LP4", "--phase", "{tmp}/p.toml", *QUICK],
+        _text("p.toml", 'extends = "LP4"\n[disturbances]\nwind_speed = [12.0, 2.0]\n'),
+        r"p.toml: disturbances: wind_speed range \[low, high\] has low > high",
+    ),
+    "phase-disturbance-range-in-degrees": (
+        ["evaluate", "LP4", "--phase", "{tmp}/p.toml", *QUICK],
+        _text("p.toml", 'extends = "LP4"\n[disturbances]\nwind_speed = 5.0\nwind_direction = [0.0, 360.0]\n'),
+        "wind_direction is in radians",
+    ),
     # harbours
     "harbour-misspelt-key": (
         HARBOUR_RUN,
@@ -376,6 +386,11 @@ CASES = {
     "robustness-bad-phase": (["robustness", "LP4", "--phase", "LP44"], None, "unknown phase 'LP44': did you mean"),
     "robustness-no-episodes": (["robustness", "LP4", "--episodes", "0"], None, "--episodes must be at least 1"),
     "robustness-unknown-axis": (["robustness", "LP4", "--axes", "wind,wavs"], None, "did you mean 'waves'"),
+    "robustness-unknown-directions": (
+        ["robustness", "LP4", "--directions", "north"],
+        None,
+        "--directions must be one of onshore, any, got 'north'",
+    ),
     # vessel files and model error (docs/model.md, "Model error")
     "vessel-missing": ([*VESSEL_RUN], None, r"vessel.toml: no such file"),
     "vessel-uncertainty-typo": (
