@@ -36,6 +36,21 @@ def test_render_rgb_array():
     vector.close()
 
 
+def test_render_draws_the_first_vessels_own_harbour():
+    """With several harbours the frame is of the harbour vessel 0's episode is in, redrawn when it changes."""
+    vector = DockingVectorEnv(2, "LP4", harbour=["trondheim", "basin"], render_mode="rgb_array")
+    frames = {}
+    for seed in range(20):
+        vector.reset(seed=seed)
+        sim = vector.simulator
+        frames.setdefault(sim.harbours[int(sim.harbour_index[0])].name, vector.render())
+        if len(frames) == 2:
+            break
+    assert set(frames) == {"trondheim", "basin"}
+    assert not np.array_equal(frames["trondheim"], frames["basin"])
+    vector.close()
+
+
 def rollout(env, seed, actions, options=None):
     obs, _ = env.reset(seed=seed, options=options)
     trajectory = [obs]

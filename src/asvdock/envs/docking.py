@@ -130,11 +130,10 @@ class DockingEnv(gym.Env):
         if self.render_mode != "rgb_array":
             return None
         if self._renderer is None:
-            from asvdock.envs.render import HarbourRenderer
+            from asvdock.envs.render import FirstVesselRenderer
 
-            self._renderer = HarbourRenderer(self.phase.harbour, self.simulator.vessel)
-        sim = self.simulator
-        return self._renderer.draw(sim.eta[0], sim.target[0], self._last_action)
+            self._renderer = FirstVesselRenderer()
+        return self._renderer.draw(self.simulator, self._last_action)
 
     def close(self):
         if self._renderer is not None:

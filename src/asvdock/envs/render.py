@@ -38,3 +38,25 @@ class HarbourRenderer:
 
     def close(self) -> None:
         plt.close(self.fig)
+
+
+class FirstVesselRenderer:
+    """The frames ``render()`` of the environments returns: the first vessel of a simulator in its episode's
+    harbour (``harbours[harbour_index[0]]``), the map redrawn when that episode is in another harbour."""
+
+    def __init__(self) -> None:
+        self._renderer: HarbourRenderer | None = None
+        self._harbour: Harbour | None = None
+
+    def draw(self, sim, action: np.ndarray | None) -> np.ndarray:
+        """An RGB frame of vessel 0 of ``sim`` (a ``DockingSimulator``) with its last ``action``."""
+        harbour = sim.harbours[int(sim.harbour_index[0])]
+        if self._renderer is None or harbour is not self._harbour:
+            self.close()
+            self._renderer, self._harbour = HarbourRenderer(harbour, sim.vessel), harbour
+        return self._renderer.draw(sim.eta[0], sim.target[0], action)
+
+    def close(self) -> None:
+        if self._renderer is not None:
+            self._renderer.close()
+            self._renderer = None

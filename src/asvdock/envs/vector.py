@@ -92,15 +92,14 @@ class DockingVectorEnv(VectorEnv):
         return obs.astype(np.float32), reward, terminated, truncated, info
 
     def render(self):
-        """The first vessel's scene as an RGB array (``render_mode="rgb_array"``)."""
+        """The first vessel's scene in its episode's harbour as an RGB array (``render_mode="rgb_array"``)."""
         if self.render_mode != "rgb_array":
             return None
         if self._renderer is None:
-            from asvdock.envs.render import HarbourRenderer
+            from asvdock.envs.render import FirstVesselRenderer
 
-            self._renderer = HarbourRenderer(self.phase.harbour, self.simulator.vessel)
-        sim = self.simulator
-        return self._renderer.draw(sim.eta[0], sim.target[0], None)
+            self._renderer = FirstVesselRenderer()
+        return self._renderer.draw(self.simulator, None)
 
     def close_extras(self, **kwargs):
         if self._renderer is not None:
