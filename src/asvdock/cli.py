@@ -371,12 +371,20 @@ def evolve(
     current_share: Annotated[
         float, typer.Option(help="Share of the episodes run under --current, the others without (0-1)")
     ] = 1.0,
+    harbours: Annotated[
+        str | None,
+        typer.Option(help="Harbour set (folder of `asvdock harbour generate`): each episode in one of its harbours"),
+    ] = None,
+    berth: Annotated[
+        str | None, typer.Option(help="Target berth: a berth name or index, or 'any' (drawn per episode)")
+    ] = None,
     seed: Annotated[int, typer.Option(help="Seed of the search and of its generations' starts")] = 0,
 ) -> None:
     """Fine-tune an agent's actor with CMA-ES on deterministic episodes (docs/training.md, "Evolution"):
     each generation's candidates run on the same starts; the score is success less contact and violation
-    rates plus 1e-4 x the mean return (--error-weight adds the final position error). Evaluate the kept
-    means with `asvdock progress OUT`."""
+    rates plus 1e-4 x the mean return (--error-weight adds the final position error). With --harbours the
+    starts are spread over a harbour set (a harbour per episode; --berth any draws the berth too). Evaluate
+    the kept means with `asvdock progress OUT`."""
     from asvdock.agents.files import AgentFileError
     from asvdock.rl.evolution import EvolutionConfig, evolve
 
@@ -394,6 +402,8 @@ def evolve(
             error_weight=error_weight,
             current=None if current is None else (current[0], float(np.deg2rad(current[1]))),
             current_share=current_share,
+            harbours=harbours,
+            phase_overrides=None if berth is None else {"target": {"berth": _berth_value(berth)}},
             seed=seed,
         )
 
@@ -411,6 +421,11 @@ def evolve(
         typer.echo(f"error: {error}", err=True)
         raise typer.Exit(2) from error
     typer.echo(f"agent written to {path}")
+
+
+def _berth_value(text: str) -> str | int:
+    """``--berth``: an index where it is digits, else a name (or ``any``)."""
+    return int(text) if text.isdigit() else text
 
 
 def _layer_indices(text: str) -> tuple[int, ...]:

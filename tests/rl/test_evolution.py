@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import csv
 import json
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -23,6 +24,7 @@ from asvdock.rl.evolution import (
     searched_parameters,
     set_vector,
 )
+from asvdock.sim.phase import load_phase
 
 REPLAY_HEADER = "start_x,start_y,start_psi,start_u,start_v,start_r,target_x,target_y,target_psi,success\n"
 
@@ -181,3 +183,104 @@ def test_the_evolve_command_reports_bad_layers_clearly(tmp_path):
     assert not (tmp_path / "e").exists()
     result = CliRunner().invoke(app, ["evolve", "LP1-eta", "--out", str(tmp_path / "e"), "--layers", "last"])
     assert result.exit_code == 2 and "comma-separated layer indices" in result.output
+
+
+GENERATED = Path(__file__).parents[2] / "examples" / "harbours" / "generated"
+ANY_BERTH = {"target": {"berth": "any"}}
+
+
+def harbour_scorer(episodes: int = 12, **settings) -> Scorer:
+    config = EvolutionConfig(
+        agent="LP4", episodes=episodes, harbours=str(GENERATED), phase_overrides=ANY_BERTH, **settings
+    )
+    config.validate()
+    return Scorer(config, "LP4")
+
+
+def test_with_a_harbour_set_the_starts_are_spread_over_its_harbours_and_shared_within_a_generation():
+    scorer = harbour_scorer()
+    starts, targets, places = scorer.generation_starts(1)
+    again = scorer.generation_starts(1)
+    other = scorer.generation_starts(2)
+    assert starts.shape == (12, 6) and targets.shape == (12, 3) and places.shape == (12, 2)
+    assert all(np.array_equal(a, b) for a, b in zip((starts, targets, places), again, strict=True))
+    assert not np.array_equal(starts, other[0])
+    assert sorted(h.name for h in scorer.harbours) == sorted(p.stem for p in GENERATED.glob("*.toml"))
+    assert len(np.unique(places[:, 0])) >= 4  # 12 episodes over 6 harbours
+    for (k, b), target in zip(places, targets, strict=True):  # each target at its own harbour's berth
+        berth = scorer.harbours[k].berths[b].pose
+        assert np.hypot(*(target[:2] - berth[:2])) < 100.0
+    several_berths = [k for k, harbour in enumerate(scorer.harbours) if len(harbour.berths) > 1]
+    _, _, many = harbour_scorer(60).generation_starts(3)
+    assert len(np.unique(many[np.isin(many[:, 0], several_berths), 1])) > 1  # berth "any": drawn per episode
+
+
+def test_with_a_harbour_set_each_episode_is_scored_in_its_own_harbour():
+    """The mixed batch scores what each harbour's own evaluation of the same starts measures."""
+    scorer = harbour_scorer(6)
+    starts, targets, places = scorer.generation_starts(1)
+    agent = load_agent("LP4")
+    mixed = scorer(agent, starts, targets, places)
+    records = []
+    for k in np.unique(places[:, 0]):
+        rows = places[:, 0] == k
+        phase = load_phase("LP4", harbour=scorer.harbours[k], overrides=ANY_BERTH)
+        options = {"starts": starts[rows], "targets": targets[rows], "chunk_size": int(rows.sum())}
+        records += evaluate(agent, phase, **options).records
+    alone = score(records, return_weight=1e-4)
+    assert mixed.value == pytest.approx(alone.value)
+    assert mixed.interactions == alone.interactions
+    assert mixed.mean_return == pytest.approx(alone.mean_return)
+    trondheim = evaluate(agent, "LP4", starts=starts, targets=targets, chunk_size=6).records
+    assert score(trondheim, return_weight=1e-4).mean_return != pytest.approx(mixed.mean_return)  # not the phase's
+
+
+def test_evolve_over_a_harbour_set_records_the_set(tmp_path):
+    config = EvolutionConfig(
+        agent="LP4",
+        generations=1,
+        population=4,
+        layers=(2,),
+        episodes=4,
+        harbours=str(GENERATED),
+        phase_overrides=ANY_BERTH,
+    )
+    evolve(config, tmp_path / "run")
+    record = json.loads((tmp_path / "run" / "evolution.json").read_text())
+    assert record["config"]["harbours"] == str(GENERATED) and record["config"]["phase_overrides"] == ANY_BERTH
+    assert record["harbours"]["files"] == [p.name for p in sorted(GENERATED.glob("*.toml"), key=index_order)]
+    assert record["harbours"]["families"] == {"convex": 2, "moored": 2, "piers": 2}
+    with (tmp_path / "run" / "evolution.csv").open() as handle:
+        row = next(csv.DictReader(handle))
+    scorer = Scorer(config, "LP4")
+    assert scorer(load_agent(tmp_path / "run" / "agent.safetensors"), *scorer.generation_starts(1)).value == (
+        pytest.approx(float(row["score"]))
+    )
+
+
+def index_order(path: Path) -> int:
+    return int(path.stem.rsplit("-", 1)[1])
+
+
+@pytest.mark.parametrize(
+    ("settings", "message"),
+    [({"replay_file": "failed.csv"}, "name no harbour"), ({"episodes": 0}, "at least 1")],
+)
+def test_a_harbour_set_refuses_replayed_starts_and_no_episodes(settings, message):
+    with pytest.raises(ValueError, match=message):
+        EvolutionConfig(agent="LP4", harbours=str(GENERATED), **settings).validate()
+
+
+def test_the_evolve_command_takes_a_harbour_set_and_names_a_bad_one(tmp_path):
+    from typer.testing import CliRunner
+
+    from asvdock.cli import app
+
+    result = CliRunner().invoke(app, ["evolve", "LP4", "--out", str(tmp_path / "e"), "--harbours", str(tmp_path)])
+    assert result.exit_code == 2 and "no index.csv" in result.output
+    out = tmp_path / "ok"
+    arguments = ["evolve", "LP4", "--out", str(out), "--harbours", str(GENERATED), "--berth", "any"]
+    result = CliRunner().invoke(app, [*arguments, "--generations", "1", "--population", "4", "--episodes", "2"])
+    assert result.exit_code == 0, result.output
+    record = json.loads((out / "evolution.json").read_text())
+    assert record["config"]["phase_overrides"] == ANY_BERTH and len(record["harbours"]["files"]) == 6

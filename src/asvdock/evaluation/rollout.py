@@ -48,18 +48,23 @@ def rollout(
     targets: np.ndarray | None = None,
     compensator: SteadyStateCompensator | None = None,
     shield: ContactShield | None = None,
+    places: np.ndarray | None = None,
 ) -> list[Trajectory]:
     """One episode per vessel of ``simulator``, at most ``steps`` steps, without autoreset.
 
     ``states`` ``(N, 6)`` and ``targets`` ``(N, 3)`` fix the starts (else drawn with ``rng``);
     ``compensator`` shifts the observations the controller sees (steady-state compensation,
-    spec section 8); ``shield`` (built on ``simulator``) filters its actions (asvdock.safety.shield).
+    spec section 8); ``shield`` (built on ``simulator``) filters its actions (asvdock.safety.shield);
+    ``places`` ``(N, 2)``: each vessel's harbour and berth index in the simulator's harbours (else drawn).
     A vessel's recording stops at its first contact. The controller sees the observations and
     :meth:`~asvdock.sim.simulator.DockingSimulator.seen_state` (the estimate where the simulator has sensing);
     the recordings, and so the metrics, hold the true state.
     """
     sim, n = simulator, simulator.num_vessels
-    obs = sim.reset(rng, states=states, targets=targets)
+    if places is None:
+        obs = sim.reset(rng, states=states, targets=targets)
+    else:
+        obs = sim.reset(rng, states=states, targets=targets, harbours=places[:, 0], berths=places[:, 1])
     start = np.hstack([sim.eta, sim.nu_r])
     controller.reset(n)
     if compensator is not None:
@@ -243,11 +248,12 @@ def evaluate(
     criteria: SuccessCriteria | None = None,
     keep: int = 0,
     chunk_size: int = DEFAULT_CHUNK,
-    harbour: str | Path | Harbour | None = None,
+    harbour: str | Path | Harbour | list[str | Path | Harbour] | None = None,
     vessel: str | Path | VesselParams | None = None,
     disturbances: dict[str, float] | None = None,
     sensing: dict[str, float] | None = None,
     model_error: float | dict | Uncertainty | None = None,
+    places: np.ndarray | None = None,
 ) -> Evaluation:
     """Run ``episodes`` seeded episodes of ``controller`` (batched) and measure them.
 
@@ -268,8 +274,13 @@ def evaluate(
     ``[uncertainty]`` the plant's per-episode error unless ``model_error`` replaces it (a fraction f: mass,
     damping and force limits each by U[1 - f, 1 + f]; or a mapping of ``[uncertainty]`` keys; docs/model.md
     "Model error"); both are recorded in the settings (:func:`vessel_settings`).
+    ``harbour`` may be a list of harbours, each episode in one of them (the phase in the first): drawn
+    uniformly per episode, or given with ``starts`` as ``places`` ``(E, 2)``, each start's harbour and berth
+    index (then ``targets`` must be given too).
     """
-    phase_obj = with_fenders(phase if isinstance(phase, Phase) else load_phase(phase, harbour=harbour), fender_speed)
+    several = isinstance(harbour, list | tuple)
+    first = (harbour[0] if harbour else None) if several else harbour
+    phase_obj = with_fenders(phase if isinstance(phase, Phase) else load_phase(phase, harbour=first), fender_speed)
     ctrl = resolve_controller(controller, phase_obj)
     phase_obj = observing(phase_obj, ctrl.observation_names)  # a near-field agent on the phase it varies
     check_compatible(ctrl, phase_obj)
@@ -281,7 +292,15 @@ def evaluate(
         if starts.shape[1] != 6:
             raise ValueError(f"starts must have shape (E, 6), got {starts.shape}")
         episodes = len(starts)
+        if places is not None and targets is None:
+            raise ValueError("places: give the starts' targets too (closest_targets knows one harbour)")
         targets = closest_targets(phase_obj, starts) if targets is None else np.atleast_2d(targets)
+    if places is not None:
+        places = np.asarray(places, dtype=np.int64)
+        if starts is None or not several or places.shape != (len(starts), 2):
+            raise ValueError(
+                f"places: (E, 2) harbour and berth indices of E starts in a list of harbours, got {places.shape}"
+            )
     if episodes < 1:
         raise ValueError(f"episodes must be at least 1, got {episodes}")
     rng = np.random.default_rng(seed)
@@ -303,6 +322,7 @@ def evaluate(
             targets=None if targets is None else targets[rows],
             compensator=integrator,
             shield=safety,
+            places=None if places is None else places[rows],
         )
         for index, trajectory in enumerate(trajectories, start=first):
             records.append({"episode": index, **episode_metrics(trajectory, criteria)})

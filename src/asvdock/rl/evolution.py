@@ -15,6 +15,10 @@ starts, the population's best score, the step size, the interactions simulated s
 every generation as an agent file named by those interactions, ``agents/step-N.safetensors``, as a
 training run with ``keep_agents`` keeps them (``agent.safetensors`` is the last). ``asvdock progress``
 evaluates them on validation starts, where one is picked.
+
+With a harbour set (``harbours``: the folder of ``asvdock harbour generate``), each generation's episodes are
+spread over its harbours, a harbour drawn per episode and the same for every candidate; evolution.json
+records the set's folder and files.
 """
 
 from __future__ import annotations
@@ -36,7 +40,9 @@ from asvdock.envs.common import build_simulator
 from asvdock.evaluation.metrics import summarise
 from asvdock.evaluation.rollout import evaluate
 from asvdock.evaluation.starts import read_starts_file
-from asvdock.sim.phase import load_phase
+from asvdock.model.harbour import load_harbour
+from asvdock.model.harbour_family import read_harbour_set
+from asvdock.sim.phase import Phase, load_phase
 from asvdock.util.files import write_text_atomically
 from asvdock.util.provenance import environment_versions, git_commit
 
@@ -89,6 +95,14 @@ class EvolutionConfig:
     """With ``current``: the share of each generation's episodes run under it, spread evenly over its
     fresh and replayed starts; the others run without current (so that a search under a current does
     not unlearn calm water)."""
+    harbours: str | None = None
+    """A harbour set, the folder of ``asvdock harbour generate`` with its ``index.csv``: each episode in one of
+    its harbours, drawn uniformly per episode with the generation's seed (the same for every candidate), at
+    the berth the phase's target names (``phase_overrides = {target = {berth = "any"}}`` draws one per
+    episode). None: the phase's harbour."""
+    phase_overrides: dict[str, Any] | None = None
+    """Changes to the phase's tables, as :attr:`asvdock.rl.config.TrainConfig.phase_overrides`
+    (``{"target": {"berth": "any"}}``)."""
     seed: int = 0
 
     def validate(self) -> None:
@@ -109,6 +123,10 @@ class EvolutionConfig:
             raise ValueError("episodes must be at least 1 (or give a replay_file)")
         if not self.layers or len(set(self.layers)) != len(self.layers):
             raise ValueError(f"layers: distinct indices of the actor's linear layers, got {self.layers}")
+        if self.harbours is not None and self.replay_file:
+            raise ValueError("replay_file: its starts name no harbour; not with harbours")
+        if self.harbours is not None and self.episodes < 1:
+            raise ValueError("harbours: episodes must be at least 1 (the starts drawn over the set)")
 
 
 @dataclass
@@ -186,17 +204,31 @@ class Scorer:
     in one batch."""
 
     def __init__(self, config: EvolutionConfig, phase: str) -> None:
-        self.config, self.phase = config, phase
+        self.config = config
+        self.phase: str | Phase = phase
         self.replay = (
             read_starts_file(config.replay_file, failed_only=True, role="replay_file") if config.replay_file else None
         )
-        self.sampler = build_simulator(load_phase(phase), max(config.episodes, 1), None, config.current, None)
+        self.harbours = None
+        """The harbours of the set, in its index's order (None without one)."""
+        if config.harbours is not None or config.phase_overrides:
+            self.phase = load_phase(phase, overrides=config.phase_overrides or None)
+        if config.harbours is not None:
+            folder = Path(config.harbours)
+            self.harbours = [load_harbour(folder / row["file"]) for row in read_harbour_set(folder)]
+        phase_obj = self.phase if isinstance(self.phase, Phase) else load_phase(phase)
+        self.sampler = build_simulator(phase_obj, max(config.episodes, 1), self.harbours, config.current, None)
 
-    def generation_starts(self, generation: int) -> tuple[np.ndarray, np.ndarray]:
+    def generation_starts(self, generation: int) -> tuple[np.ndarray, ...]:
         """The start states ``(E, 6)`` and targets ``(E, 3)`` of ``generation``: ``episodes`` drawn from the
-        phase with seed ``seed * 100003 + generation``, then the replayed rows drawn with the same seed."""
+        phase with seed ``seed * 100003 + generation``, then the replayed rows drawn with the same seed. With a
+        harbour set, also each start's harbour and berth index ``(E, 2)`` (drawn first, with the same seed)."""
         rng = np.random.default_rng(self.config.seed * 100_003 + generation)
         starts, targets = np.empty((0, 6)), np.empty((0, 3))
+        if self.harbours is not None:
+            harbour_index, berth_index = self.sampler.places(rng, self.config.episodes)
+            drawn = self.sampler.sample_starts(rng, self.config.episodes, harbours=harbour_index, berths=berth_index)
+            return np.hstack(drawn[:2]), drawn[2], np.stack([harbour_index, berth_index], axis=1)
         if self.config.episodes > 0:
             eta, nu_r, targets = self.sampler.sample_starts(rng, self.config.episodes)[:3]
             starts = np.hstack([eta, nu_r])
@@ -208,13 +240,19 @@ class Scorer:
             starts, targets = np.vstack([starts, replay_starts[rows]]), np.vstack([targets, replay_targets[rows]])
         return starts, targets
 
-    def __call__(self, agent: Agent, starts: np.ndarray, targets: np.ndarray) -> Score:
-        """The :class:`Score` of ``agent`` on the starts and targets of :meth:`generation_starts`."""
+    def __call__(
+        self, agent: Agent, starts: np.ndarray, targets: np.ndarray, places: np.ndarray | None = None
+    ) -> Score:
+        """The :class:`Score` of ``agent`` on the starts, targets and (with a harbour set) places of
+        :meth:`generation_starts`."""
         under_current = current_episodes(len(starts), self.config.current_share if self.config.current else 0.0)
         records = []
         for chosen, current in ((~under_current, None), (under_current, self.config.current)):
             if chosen.any():
-                options = {"starts": starts[chosen], "targets": targets[chosen], "chunk_size": int(chosen.sum())}
+                options: dict[str, Any] = {"starts": starts[chosen], "targets": targets[chosen]}
+                options["chunk_size"] = int(chosen.sum())
+                if self.harbours is not None:
+                    options |= {"harbour": self.harbours, "places": places[chosen]}
                 records += evaluate(agent, self.phase, current=current, **options).records
         return score(records, self.config.return_weight, self.config.error_weight)
 
@@ -248,6 +286,11 @@ def evolve(
     scorer = Scorer(config, phase)
     (out / "agents").mkdir(parents=True, exist_ok=True)
     record = {"config": asdict(config), "phase": phase, "dimension": len(start), "generation": 0}
+    if config.harbours is not None:
+        rows = read_harbour_set(config.harbours)
+        families = {name: sum(r["family"] == name for r in rows) for name in sorted({r["family"] for r in rows})}
+        folder = str(Path(config.harbours).resolve())
+        record["harbours"] = {"folder": folder, "files": [r["file"] for r in rows], "families": families}
     record |= {"versions": environment_versions(), "commit": git_commit()}
     write_text_atomically(out / "evolution.json", json.dumps(record, indent=2))
     options = {
