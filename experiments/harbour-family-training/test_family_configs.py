@@ -16,3 +16,20 @@ def test_each_try_loads_with_its_harbour_set_beside_it(path):
     config = load_train_config(path)
     assert config.harbours == "train-harbours" or Path(config.harbours) == HERE / "train-harbours"
     assert config.init_from == "LP4" and config.phase_overrides["target"] == {"berth": "any"}
+
+
+def test_weight_family_repeats_one_family_under_new_names(tmp_path):
+    import importlib.util
+
+    from asvdock.model.harbour import load_harbour
+    from asvdock.model.harbour_family import read_harbour_set
+
+    spec = importlib.util.spec_from_file_location("weight_family", HERE / "weight_family.py")
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    source = HERE.parents[1] / "examples" / "harbours" / "generated"
+    assert module.weight_family(source, tmp_path / "w", "convex", 3) == 10
+    rows = read_harbour_set(tmp_path / "w")
+    assert [r["family"] for r in rows].count("convex") == 6
+    names = [load_harbour(tmp_path / "w" / r["file"]).name for r in rows]
+    assert names == [r["name"] for r in rows] and len(set(names)) == 10
