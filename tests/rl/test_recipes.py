@@ -14,6 +14,7 @@ from typer.testing import CliRunner
 
 from asvdock.agents.files import evolution_stages, load_agent
 from asvdock.agents.registry import manifest
+from asvdock.model.harbour_family import read_harbour_set
 from asvdock.rl.config import TrainConfig, resolved_settings
 from asvdock.rl.evolution import EvolutionConfig
 from asvdock.rl.recipes import PREVIOUS, PREVIOUS_AGENT, check_recipe, find_recipe, load_recipe, reproduce
@@ -141,6 +142,9 @@ def test_the_evolve_stages_are_the_recorded_cma_es_stages(agent):
         assert config["agent"] == PREVIOUS
         assert config["phase"] == (settings["phase"] or manifest().agents[agent].judged_on)
         assert config["generations"] == record["generation"] <= settings["generations"]
+        if settings.get("harbours"):  # recorded as the folder given then; the recipe keeps its own copy
+            assert len(read_harbour_set(config["harbours"])) > 1
+            del config["harbours"], settings["harbours"]
         for key in ("agent", "phase", "generations", "replay_file"):
             del config[key], settings[key]
         assert {k: tuple(v) if isinstance(v, list) else v for k, v in config.items()} == {

@@ -20,9 +20,11 @@ from typing import Any
 from asvdock.util.config import data_path
 from asvdock.util.files import file_sha256
 
-ROLES = ("recommended", "thesis", "current")
+ROLES = ("recommended", "thesis", "current", "harbours")
 """``recommended``: the agent a phase's name stands for; ``thesis``: trained as the thesis trains (its
-phase, reward and presets); ``current``: the recommended agent's lineage trained for the 0.25 m/s current."""
+phase, reward and presets); ``current``: the recommended agent's lineage trained for the 0.25 m/s current;
+``harbours``: the recommended agent's lineage fine-tuned over a generated harbour family, for harbours it never
+saw (docs/harbours.md)."""
 
 
 class RegistryError(ValueError):

@@ -38,7 +38,7 @@ HELD_OUT_COMMANDS = (
     "asvdock harbour generate --n 120 --seed 1 --family all --out HELD_OUT",
     "asvdock harbour evaluate CONTROLLER HELD_OUT --phase PHASE --episodes 5 --seed 0 --out CONTROLLER-PHASE",
 )
-ROLE_ORDER = {"recommended": 0, "current": 1, "thesis": 2}
+ROLE_ORDER = {"recommended": 0, "current": 1, "harbours": 2, "thesis": 3}
 
 
 def controllers() -> list[tuple[str, str]]:

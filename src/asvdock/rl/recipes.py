@@ -31,8 +31,8 @@ does; its agent file otherwise. ``previous-agent`` names the stage before's agen
 (``init_from = "agent.safetensors"``: actor and observation statistics, a fresh critic). A recipe stage
 names a shipped agent by its versioned name; its recipe is looked for in the same folder, and a chain of
 recipe stages that comes back to a recipe it is already in is refused. Relative paths in a stage's
-config (a phase or harbour file, ``phase_overrides.start.replay_file``, an evolve stage's
-``replay_file``, an ``init_from`` or ``agent`` file) are read from the recipe file's folder.
+config (a phase or harbour file, a harbour set's folder (``harbours``), ``phase_overrides.start.replay_file``, an
+evolve stage's ``replay_file``, an ``init_from`` or ``agent`` file) are read from the recipe file's folder.
 
 :func:`reproduce` runs the stages into ``OUT/1-recipe``, ``OUT/2-train``, ``OUT/3-evolve`` ... (a recipe
 stage's own stages inside its folder). A stopped reproduction is continued by the same call: a
@@ -144,10 +144,14 @@ def _check_recipe_stage(config: dict[str, Any], where: str) -> None:
 def _with_paths_from(folder: Path, kind: str, config: dict[str, Any]) -> dict[str, Any]:
     """``config`` with its relative file paths made absolute from ``folder`` (the recipe's)."""
     config = dict(config)
-    names = {"train": ("phase", "harbour", "init_from"), "evolve": ("agent", "phase", "replay_file")}.get(kind, ())
+    names = {
+        "train": ("phase", "harbour", "harbours", "init_from"),
+        "evolve": ("agent", "phase", "replay_file", "harbours"),
+    }.get(kind, ())
     for name in names:
         value = config.get(name)
-        if isinstance(value, str) and (name == "replay_file" or "/" in value or value.endswith(PATH_SUFFIXES)):
+        always = name in ("replay_file", "harbours")  # always a file or folder, never a bundled name
+        if isinstance(value, str) and (always or "/" in value or value.endswith(PATH_SUFFIXES)):
             config[name] = str((folder / value).resolve())  # an absolute path stays as it is
     overrides = config.get("phase_overrides")
     start = overrides.get("start") if isinstance(overrides, dict) else None
