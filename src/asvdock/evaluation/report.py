@@ -35,7 +35,7 @@ HELD_OUT = Path("docs/held-out-harbours")
 ``asvdock harbour evaluate`` (:mod:`asvdock.evaluation.harbour_set`); the commands are in :data:`HELD_OUT_COMMANDS`."""
 HELD_OUT_RUNS = (("LP4", "LP4"), ("classical", "LP4"), ("LP5", "LP5"), ("classical", "LP5"))
 HELD_OUT_COMMANDS = (
-    "asvdock harbour generate --n 120 --seed 1 --family all --out HELD_OUT",
+    "asvdock harbour generate --n 200 --seed 1 --family all --out HELD_OUT",
     "asvdock harbour evaluate CONTROLLER HELD_OUT --phase PHASE --episodes 5 --seed 0 --out CONTROLLER-PHASE",
 )
 ROLE_ORDER = {"recommended": 0, "current": 1, "thesis": 2}
