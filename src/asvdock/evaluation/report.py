@@ -33,7 +33,7 @@ OUT = Path("docs/results.md")
 HELD_OUT = Path("docs/held-out-harbours")
 """The evaluations in held-out generated harbours, each ``CONTROLLER-PHASE/metrics.json`` of
 ``asvdock harbour evaluate`` (:mod:`asvdock.evaluation.harbour_set`); the commands are in :data:`HELD_OUT_COMMANDS`."""
-HELD_OUT_RUNS = (("LP4", "LP4"), ("classical", "LP4"), ("LP5", "LP5"), ("classical", "LP5"))
+HELD_OUT_RUNS = (("LP4", "LP4"), ("LP4-harbours-v1", "LP4"), ("classical", "LP4"), ("LP5", "LP5"), ("classical", "LP5"))
 HELD_OUT_COMMANDS = (
     "asvdock harbour generate --n 200 --seed 1 --family all --out HELD_OUT",
     "asvdock harbour evaluate CONTROLLER HELD_OUT --phase PHASE --episodes 5 --seed 0 --out CONTROLLER-PHASE",
@@ -201,9 +201,10 @@ def held_out_section(folder: Path = HELD_OUT) -> list[str]:
     lines = [
         "## Held-out harbours",
         "",
-        "Harbours none of the agents was trained in (they were trained in Trondheim only): the generated family "
-        "of docs/harbours.md drawn with a seed never used for anything else, each run on the same seeded starts "
-        f"in every harbour, the berth drawn per episode. From asvdock commit(s) {commits}:",
+        "Harbours none of the agents was trained in (LP4-v3 and LP5-v4 were trained in Trondheim only, "
+        "LP4-harbours-v1 over 60 other generated harbours): the generated family of docs/harbours.md drawn with a "
+        "seed never used for anything else, each run on the same seeded starts in every harbour, the berth drawn "
+        f"per episode. From asvdock commit(s) {commits}:",
         "",
         *(f"    {command}" for command in HELD_OUT_COMMANDS),
         "",
