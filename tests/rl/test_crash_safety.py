@@ -604,7 +604,7 @@ def test_sigkill_at_seeded_moments_then_resume_ends_with_a_complete_run(tmp_path
 @pytest.mark.slow
 @pytest.mark.parametrize("algo", ["ppo", "sac"])
 def test_many_sigkills_at_seeded_moments_end_with_a_complete_run(tmp_path, algo):
-    steps = 32768 if algo == "ppo" else 16384
+    steps = 65536 if algo == "ppo" else 16384  # long enough that the kills land before it ends on a fast machine
     run, landed = _killed_and_resumed(tmp_path, algo, kills=24, steps=steps, seed=1, window=4.0, aimed=3)
     assert landed >= 20
     _assert_killed_run_is_complete(run, steps)
